@@ -1,0 +1,205 @@
+//! The `splash` command line: parse flags, call the library, map errors to one line and an exit
+//! code (1 for errors; `compare` exits 1 when images differ and 2 when it cannot compare).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+
+use splash::compare::{self, Tolerance};
+use splash::output::png::PngSequence;
+use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
+use splash::run::{self, RunOptions};
+use splash::scene::{self, Scene};
+
+#[derive(Parser)]
+#[command(
+    name = "splash",
+    version,
+    about = "Particle-based fluid simulations rendered off-screen (headless EGL/OpenGL) into PNG sequences",
+    after_help = "Make a video from the frames:\n  ffmpeg -framerate 50 -i OUT/frame_%05d.png -c:v libx264 -pix_fmt yuv420p out.mp4"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scene and write its frames as OUT/frame_00000.png, frame_00001.png, …
+    Render(RenderArgs),
+    /// Print the EGL and OpenGL implementation splash would render with, and every EGL device.
+    Info {
+        /// EGL device: auto, hardware, software, surfaceless or an index from this list
+        /// [env: SPLASH_DEVICE]
+        #[arg(long)]
+        device: Option<DeviceChoice>,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// Compare two images with tolerances; exit 0 if they match, 1 if not, 2 on error.
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A built-in scene name (see `splash scenes`) or a path to a scene .toml file.
+    scene: String,
+    /// Output folder for the PNG frames (created if missing).
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Number of frames to write [default: the scene's output.frames].
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Frame width in pixels [default: the scene's output.width].
+    #[arg(long)]
+    width: Option<u32>,
+    /// Frame height in pixels [default: the scene's output.height].
+    #[arg(long)]
+    height: Option<u32>,
+    /// Random seed of the simulation [default: the scene's seed].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// MSAA samples per pixel, 1 = off [default: the scene's output.samples].
+    #[arg(long)]
+    samples: Option<u32>,
+    /// EGL device: auto (a GPU if there is one, else llvmpipe), hardware, software,
+    /// surfaceless, or an index from `splash info` [env: SPLASH_DEVICE]
+    #[arg(long)]
+    device: Option<DeviceChoice>,
+    /// PNG encoder threads [default: the number of CPU cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Print the time per frame of each stage (simulate, draw, readback, encode) at the end.
+    #[arg(long)]
+    stats: bool,
+    /// No progress bar and no summary line.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// The reference image.
+    expected: PathBuf,
+    /// The image to check.
+    actual: PathBuf,
+    /// Largest per-channel difference (0-255) that still counts as equal.
+    #[arg(long, default_value_t = Tolerance::default().channel)]
+    threshold: u8,
+    /// Largest fraction of pixels (0-1) allowed to differ by more than the threshold.
+    #[arg(long, default_value_t = Tolerance::default().max_fraction)]
+    max_fraction: f64,
+    /// Write a picture of the differing pixels here.
+    #[arg(long)]
+    diff: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(args).map(|_| ExitCode::SUCCESS),
+        Command::Info { device } => info(device).map(|_| ExitCode::SUCCESS),
+        Command::Scenes => {
+            for (name, about, _) in scene::BUILTIN {
+                println!("{name:<20} {about}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Compare(args) => match compare_cmd(args) {
+            Ok(true) => Ok(ExitCode::SUCCESS),
+            Ok(false) => Ok(ExitCode::from(1)),
+            Err(e) => {
+                eprintln!("splash: error: {e:#}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    result.unwrap_or_else(|e| {
+        eprintln!("splash: error: {e:#}");
+        ExitCode::from(1)
+    })
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let mut scene = Scene::load(&args.scene)?;
+    let o = &mut scene.output;
+    o.frames = args.frames.unwrap_or(o.frames);
+    o.width = args.width.unwrap_or(o.width);
+    o.height = args.height.unwrap_or(o.height);
+    o.samples = args.samples.unwrap_or(o.samples);
+    if let (Some(seed), Some(f)) = (args.seed, scene.fountain.as_mut()) {
+        f.seed = seed;
+    }
+    // Flags go through the same checks as the file.
+    scene.validate("command-line flags")?;
+
+    let device = DeviceChoice::resolve(args.device)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    if jobs == 0 {
+        bail!("--jobs must be at least 1");
+    }
+    // The folder is checked before any simulation or GL work.
+    let mut sink = PngSequence::new(&args.out, jobs)?;
+    let opts = RunOptions {
+        device,
+        progress: !args.quiet,
+    };
+    let report = run::render(&scene, &opts, &mut sink)?;
+    if args.stats {
+        eprintln!("{}", report.stage_table());
+    }
+    if !args.quiet {
+        eprintln!("{} → {}", report.summary(), args.out.display());
+    }
+    Ok(())
+}
+
+fn info(device: Option<DeviceChoice>) -> Result<()> {
+    let choice = DeviceChoice::resolve(device)?;
+    let ctx = GlContext::new(choice)?;
+    let i = &ctx.info;
+    println!("EGL vendor:     {}", i.egl_vendor);
+    println!("EGL version:    {}", i.egl_version);
+    println!("device choice:  {choice} (--device or ${DEVICE_ENV})");
+    println!("chosen device:  {}", i.device);
+    println!("GL version:     {}", i.gl_version);
+    println!("GL renderer:    {}", i.gl_renderer);
+    println!("GL vendor:      {}", i.gl_vendor);
+    println!("GLSL version:   {}", i.glsl_version);
+    println!("EGL devices:");
+    if i.devices.is_empty() {
+        println!("  (none enumerated)");
+    }
+    for d in &i.devices {
+        println!("  {d}");
+    }
+    for n in &i.notes {
+        println!("note: {n}");
+    }
+    Ok(())
+}
+
+fn compare_cmd(args: CompareArgs) -> Result<bool> {
+    if !(0.0..=1.0).contains(&args.max_fraction) {
+        bail!("--max-fraction must be in 0..1 (got {})", args.max_fraction);
+    }
+    let tol = Tolerance {
+        channel: args.threshold,
+        max_fraction: args.max_fraction,
+    };
+    let a = compare::load(&args.expected)?;
+    let b = compare::load(&args.actual)?;
+    let c = compare::compare(&a, &b, tol)?;
+    println!("{c}");
+    if let Some(path) = args.diff {
+        compare::diff_image(&a, &b, tol)
+            .save(&path)
+            .with_context(|| format!("cannot write diff image {}", path.display()))?;
+        println!("diff image: {}", path.display());
+    }
+    Ok(c.passed())
+}

@@ -1,0 +1,289 @@
+//! A PNG sequence `DIR/frame_00000.png, …`, encoded on a pool of worker threads.
+//!
+//! The render thread hands frames over a bounded queue, so encoding overlaps with simulating and
+//! drawing the next frames while memory stays flat however long the run: when the workers fall
+//! behind, the render thread waits. Written frames' buffers come back over a second channel and
+//! are reused for readback. Each file is written under a temporary name and renamed, so a run
+//! killed at any moment leaves only complete PNGs (a rename within a folder is atomic).
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use image::ImageEncoder;
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+
+use super::{Frame, FrameSink, OutputError, SinkStats};
+
+/// `frame_00000.png`: ffmpeg reads the sequence with `-i frame_%05d.png`.
+pub fn frame_name(index: u64) -> String {
+    format!("frame_{index:05}.png")
+}
+
+/// Check that `dir` exists or can be created, and that a file can be written and renamed in it.
+pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
+    let err = |source| OutputError::Folder {
+        path: dir.to_path_buf(),
+        source,
+    };
+    fs::create_dir_all(dir).map_err(err)?;
+    let probe = dir.join(format!(".splash-probe-{}", std::process::id()));
+    let probe2 = probe.with_extension("renamed");
+    File::create(&probe)
+        .and_then(|mut f| f.write_all(b"ok"))
+        .and_then(|_| fs::rename(&probe, &probe2))
+        .map_err(|e| {
+            let _ = fs::remove_file(&probe);
+            err(e)
+        })?;
+    fs::remove_file(&probe2).map_err(err)?;
+    Ok(())
+}
+
+/// Encode `frame` as PNG (fdeflate's fast level, adaptive filters) and write it atomically.
+pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
+    let path = dir.join(frame_name(frame.index));
+    let tmp = dir.join(format!(".{}.tmp", frame_name(frame.index)));
+    let result = (|| {
+        let file = File::create(&tmp).map_err(|source| OutputError::Write {
+            path: tmp.clone(),
+            source,
+        })?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Adaptive)
+            .write_image(
+                &frame.rgba,
+                frame.width,
+                frame.height,
+                image::ExtendedColorType::Rgba8,
+            )
+            .map_err(|e| match e {
+                image::ImageError::IoError(source) => OutputError::Write {
+                    path: path.clone(),
+                    source,
+                },
+                e => OutputError::Encode {
+                    path: path.clone(),
+                    message: e.to_string(),
+                },
+            })?;
+        let file = w.into_inner().map_err(|e| OutputError::Write {
+            path: path.clone(),
+            source: e.into_error(),
+        })?;
+        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+        drop(file);
+        fs::rename(&tmp, &path).map_err(|source| OutputError::Write {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(bytes)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+struct Done {
+    encode: Duration,
+    bytes: u64,
+}
+
+pub struct PngSequence {
+    dir: PathBuf,
+    queue: Option<SyncSender<Frame>>,
+    results: Receiver<Result<Done, OutputError>>,
+    buffers: Receiver<Vec<u8>>,
+    workers: Vec<JoinHandle<()>>,
+    in_flight: u64,
+    stats: SinkStats,
+}
+
+impl PngSequence {
+    /// Start `workers` encoder threads writing into `dir` (checked writable first).
+    pub fn new(dir: &Path, workers: usize) -> Result<PngSequence, OutputError> {
+        prepare_folder(dir)?;
+        let workers = workers.max(1);
+        // Two frames per worker in the queue: enough to keep every worker busy while the render
+        // thread draws, bounded so a slow disk cannot make memory grow.
+        let (queue, jobs) = mpsc::sync_channel::<Frame>(2 * workers);
+        let jobs = Arc::new(Mutex::new(jobs));
+        let (result_tx, results) = mpsc::channel();
+        let (buffer_tx, buffers) = mpsc::channel();
+        let handles = (0..workers)
+            .map(|i| {
+                let jobs = Arc::clone(&jobs);
+                let result_tx: Sender<_> = result_tx.clone();
+                let buffer_tx: Sender<Vec<u8>> = buffer_tx.clone();
+                let dir = dir.to_path_buf();
+                std::thread::Builder::new()
+                    .name(format!("png-{i}"))
+                    .spawn(move || {
+                        loop {
+                            let job = jobs.lock().map(|rx| rx.recv());
+                            let Ok(Ok(frame)) = job else { break };
+                            let t0 = Instant::now();
+                            let r = write_png(&dir, &frame).map(|bytes| Done {
+                                encode: t0.elapsed(),
+                                bytes,
+                            });
+                            let _ = buffer_tx.send(frame.rgba);
+                            if result_tx.send(r).is_err() {
+                                break;
+                            }
+                        }
+                    })
+                    .expect("spawning a PNG worker thread")
+            })
+            .collect();
+        Ok(PngSequence {
+            dir: dir.to_path_buf(),
+            queue: Some(queue),
+            results,
+            buffers,
+            workers: handles,
+            in_flight: 0,
+            stats: SinkStats {
+                workers,
+                ..Default::default()
+            },
+        })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn collect(&mut self, r: Result<Done, OutputError>) -> Result<(), OutputError> {
+        self.in_flight -= 1;
+        let done = r?;
+        self.stats.frames += 1;
+        self.stats.encode += done.encode;
+        self.stats.bytes += done.bytes;
+        Ok(())
+    }
+
+    fn drain_ready(&mut self) -> Result<(), OutputError> {
+        loop {
+            match self.results.try_recv() {
+                Ok(r) => self.collect(r)?,
+                Err(TryRecvError::Empty) => return Ok(()),
+                Err(TryRecvError::Disconnected) => {
+                    return if self.in_flight == 0 {
+                        Ok(())
+                    } else {
+                        Err(OutputError::PoolGone)
+                    };
+                }
+            }
+        }
+    }
+}
+
+impl FrameSink for PngSequence {
+    fn buffer(&mut self) -> Vec<u8> {
+        self.buffers.try_recv().unwrap_or_default()
+    }
+
+    fn write(&mut self, frame: Frame) -> Result<(), OutputError> {
+        // Report a failed frame as soon as it is known, not at the end of a long run.
+        self.drain_ready()?;
+        let queue = self.queue.as_ref().ok_or(OutputError::PoolGone)?;
+        queue.send(frame).map_err(|_| OutputError::PoolGone)?;
+        self.in_flight += 1;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<SinkStats, OutputError> {
+        self.queue = None; // workers exit once the queue is drained
+        let mut first_error = None;
+        while self.in_flight > 0 {
+            let r = self.results.recv().map_err(|_| OutputError::PoolGone);
+            let r = r.and_then(|r| self.collect(r));
+            if let Err(e) = r {
+                first_error.get_or_insert(e);
+            }
+        }
+        for h in self.workers.drain(..) {
+            let _ = h.join();
+        }
+        first_error.map_or(Ok(self.stats), Err)
+    }
+}
+
+impl Drop for PngSequence {
+    fn drop(&mut self) {
+        self.queue = None;
+        for h in self.workers.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(index: u64) -> Frame {
+        let (w, h) = (37, 21);
+        let rgba = (0..w * h * 4)
+            .map(|i| (i * 7 + index as u32) as u8)
+            .collect();
+        Frame {
+            index,
+            time: 0.0,
+            width: w,
+            height: h,
+            rgba,
+        }
+    }
+
+    #[test]
+    fn writes_decodable_frames_and_no_temporaries() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = PngSequence::new(dir.path(), 2).unwrap();
+        for i in 0..10 {
+            sink.write(frame(i)).unwrap();
+        }
+        let stats = sink.finish().unwrap();
+        assert_eq!(stats.frames, 10);
+        let names: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names.len(), 10, "{names:?}");
+        let img = image::open(dir.path().join("frame_00003.png"))
+            .unwrap()
+            .to_rgba8();
+        assert_eq!(img.as_raw(), &frame(3).rgba);
+    }
+
+    #[test]
+    fn unwritable_folder_is_refused_up_front() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a-file");
+        fs::write(&file, b"x").unwrap();
+        let e = PngSequence::new(&file.join("sub"), 1).err().unwrap();
+        assert!(matches!(e, OutputError::Folder { .. }), "{e}");
+        assert!(e.to_string().contains("--out"), "{e}");
+    }
+
+    #[test]
+    fn a_failed_write_is_an_error_not_a_partial_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = PngSequence::new(dir.path(), 1).unwrap();
+        // A folder where the frame should go makes the rename fail.
+        fs::create_dir(dir.path().join(frame_name(1))).unwrap();
+        sink.write(frame(0)).unwrap();
+        sink.write(frame(1)).unwrap();
+        let e = sink.finish().unwrap_err();
+        assert!(matches!(e, OutputError::Write { .. }), "{e}");
+        assert!(dir.path().join(frame_name(0)).is_file());
+        assert!(!dir.path().join(format!(".{}.tmp", frame_name(1))).exists());
+    }
+}

@@ -1,0 +1,150 @@
+//! Headless GL rendering of [`DrawData`]: knows cameras and primitives, nothing of physics.
+
+pub mod camera;
+pub mod context;
+pub mod points;
+pub mod shader;
+pub mod target;
+
+use std::time::{Duration, Instant};
+
+pub use camera::Camera;
+pub use context::{ContextInfo, DeviceChoice, GlContext};
+
+use crate::draw::DrawData;
+
+/// The Debian packages that provide EGL and Mesa's software rasteriser.
+pub const EGL_PACKAGES: &str = "libegl1 libegl-mesa0 libgl1-mesa-dri";
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error(
+        "no usable EGL/OpenGL 3.1 device ({0}); install the Debian packages {EGL_PACKAGES} (apt-get install {EGL_PACKAGES}) and check with `splash info`"
+    )]
+    NoDevice(String),
+    #[error("{file}: shader {stage} failed:\n{log}")]
+    Shader {
+        file: String,
+        stage: &'static str,
+        log: String,
+    },
+    #[error("OpenGL error: {0}")]
+    Gl(String),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// Turn pending GL errors into an error naming what was being done.
+pub fn check_gl(what: &str) -> Result<(), RenderError> {
+    let mut codes = Vec::new();
+    loop {
+        let e = unsafe { gl::GetError() };
+        if e == gl::NO_ERROR || codes.len() > 8 {
+            break;
+        }
+        codes.push(format!("0x{e:04X}"));
+    }
+    if codes.is_empty() {
+        Ok(())
+    } else {
+        Err(RenderError::Gl(format!(
+            "{} while {what}",
+            codes.join(", ")
+        )))
+    }
+}
+
+/// Time spent and work done by the renderer.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RenderStats {
+    pub draw: Duration,
+    pub readback: Duration,
+    pub frames_drawn: u64,
+    pub frames_read: u64,
+    pub draw_calls: u64,
+}
+
+pub struct Renderer {
+    // Pipelines and target hold GL names: dropped before the context (field order).
+    points: points::Points,
+    target: target::Target,
+    context: GlContext,
+    pub stats: RenderStats,
+}
+
+impl Renderer {
+    pub fn new(
+        device: DeviceChoice,
+        width: u32,
+        height: u32,
+        samples: u32,
+    ) -> Result<Renderer, RenderError> {
+        let context = GlContext::new(device)?;
+        // Core profiles always have point sprites; a compatibility context needs them enabled.
+        unsafe {
+            let mut mask = 0;
+            gl::GetIntegerv(gl::CONTEXT_PROFILE_MASK, &mut mask);
+            gl::GetError();
+            if mask as u32 & gl::CONTEXT_CORE_PROFILE_BIT == 0 {
+                const POINT_SPRITE: u32 = 0x8861;
+                gl::Enable(POINT_SPRITE);
+                gl::GetError();
+            }
+            gl::Enable(gl::PROGRAM_POINT_SIZE);
+        }
+        let target = target::Target::new(width, height, samples)?;
+        let points = points::Points::new()?;
+        check_gl("setting up the renderer")?;
+        Ok(Renderer {
+            points,
+            target,
+            context,
+            stats: RenderStats::default(),
+        })
+    }
+
+    pub fn info(&self) -> &ContextInfo {
+        &self.context.info
+    }
+
+    /// MSAA samples per pixel in use.
+    pub fn samples(&self) -> u32 {
+        self.target.samples
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.target.width, self.target.height)
+    }
+
+    /// Draw one frame and wait for it, so the next call reads a finished image.
+    pub fn draw(
+        &mut self,
+        data: &DrawData,
+        camera: &Camera,
+        background: [f32; 3],
+    ) -> Result<(), RenderError> {
+        let t0 = Instant::now();
+        self.target.bind();
+        unsafe {
+            gl::ClearColor(background[0], background[1], background[2], 1.0);
+            gl::ClearDepth(1.0);
+            gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
+        }
+        self.stats.draw_calls += self.points.draw(&data.points, camera, self.target.height);
+        self.target.resolve();
+        unsafe { gl::Finish() };
+        check_gl("drawing a frame")?;
+        self.stats.draw += t0.elapsed();
+        self.stats.frames_drawn += 1;
+        Ok(())
+    }
+
+    /// Read the last drawn frame as RGBA8, top row first.
+    pub fn read(&mut self, out: &mut Vec<u8>) -> Result<(), RenderError> {
+        let t0 = Instant::now();
+        self.target.read(out)?;
+        self.stats.readback += t0.elapsed();
+        self.stats.frames_read += 1;
+        Ok(())
+    }
+}

@@ -1,0 +1,185 @@
+//! The off-screen render target: a framebuffer object with colour and depth, multisampled and
+//! resolved into a single-sample colour buffer that is read back.
+
+use gl::types::{GLint, GLuint};
+
+use super::{RenderError, check_gl};
+
+pub struct Target {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel actually in use (the request clamped to `GL_MAX_SAMPLES`).
+    pub samples: u32,
+    /// Where drawing goes: the multisampled FBO, or the resolve FBO itself without MSAA.
+    draw_fbo: GLuint,
+    resolve_fbo: GLuint,
+    renderbuffers: Vec<GLuint>,
+}
+
+impl Target {
+    pub fn new(width: u32, height: u32, samples: u32) -> Result<Target, RenderError> {
+        unsafe {
+            let mut max_samples: GLint = 1;
+            gl::GetIntegerv(gl::MAX_SAMPLES, &mut max_samples);
+            let samples = samples.clamp(1, max_samples.max(1) as u32);
+            let mut max_size: GLint = 0;
+            gl::GetIntegerv(gl::MAX_RENDERBUFFER_SIZE, &mut max_size);
+            if width > max_size as u32 || height > max_size as u32 {
+                return Err(RenderError::Config(format!(
+                    "frame {width}×{height} exceeds the driver's largest render buffer ({max_size}×{max_size}); choose a smaller --width/--height"
+                )));
+            }
+            let mut t = Target {
+                width,
+                height,
+                samples,
+                draw_fbo: 0,
+                resolve_fbo: 0,
+                renderbuffers: Vec::new(),
+            };
+            let (w, h) = (width as i32, height as i32);
+            gl::GenFramebuffers(1, &mut t.resolve_fbo);
+            gl::BindFramebuffer(gl::FRAMEBUFFER, t.resolve_fbo);
+            let colour = t.renderbuffer(1, gl::RGBA8, w, h);
+            gl::FramebufferRenderbuffer(
+                gl::FRAMEBUFFER,
+                gl::COLOR_ATTACHMENT0,
+                gl::RENDERBUFFER,
+                colour,
+            );
+            if samples > 1 {
+                complete("resolve")?;
+                gl::GenFramebuffers(1, &mut t.draw_fbo);
+                gl::BindFramebuffer(gl::FRAMEBUFFER, t.draw_fbo);
+                let colour = t.renderbuffer(samples, gl::RGBA8, w, h);
+                gl::FramebufferRenderbuffer(
+                    gl::FRAMEBUFFER,
+                    gl::COLOR_ATTACHMENT0,
+                    gl::RENDERBUFFER,
+                    colour,
+                );
+            } else {
+                t.draw_fbo = t.resolve_fbo;
+            }
+            let depth = t.renderbuffer(samples, gl::DEPTH_COMPONENT24, w, h);
+            gl::FramebufferRenderbuffer(
+                gl::FRAMEBUFFER,
+                gl::DEPTH_ATTACHMENT,
+                gl::RENDERBUFFER,
+                depth,
+            );
+            complete("draw")?;
+            check_gl("creating the framebuffer")?;
+            Ok(t)
+        }
+    }
+
+    unsafe fn renderbuffer(&mut self, samples: u32, format: u32, w: i32, h: i32) -> GLuint {
+        unsafe {
+            let mut rb = 0;
+            gl::GenRenderbuffers(1, &mut rb);
+            gl::BindRenderbuffer(gl::RENDERBUFFER, rb);
+            if samples > 1 {
+                gl::RenderbufferStorageMultisample(gl::RENDERBUFFER, samples as i32, format, w, h);
+            } else {
+                gl::RenderbufferStorage(gl::RENDERBUFFER, format, w, h);
+            }
+            self.renderbuffers.push(rb);
+            rb
+        }
+    }
+
+    /// Make this target the destination of draw calls.
+    pub fn bind(&self) {
+        unsafe {
+            gl::BindFramebuffer(gl::FRAMEBUFFER, self.draw_fbo);
+            gl::Viewport(0, 0, self.width as i32, self.height as i32);
+        }
+    }
+
+    /// Resolve the samples into the single-sample buffer (a no-op without MSAA).
+    pub fn resolve(&self) {
+        if self.draw_fbo == self.resolve_fbo {
+            return;
+        }
+        let (w, h) = (self.width as i32, self.height as i32);
+        unsafe {
+            gl::BindFramebuffer(gl::READ_FRAMEBUFFER, self.draw_fbo);
+            gl::BindFramebuffer(gl::DRAW_FRAMEBUFFER, self.resolve_fbo);
+            gl::BlitFramebuffer(0, 0, w, h, 0, 0, w, h, gl::COLOR_BUFFER_BIT, gl::NEAREST);
+        }
+    }
+
+    /// Read the resolved colour into `out` as RGBA8, top row first.
+    pub fn read(&self, out: &mut Vec<u8>) -> Result<(), RenderError> {
+        let row = self.width as usize * 4;
+        out.resize(row * self.height as usize, 0);
+        unsafe {
+            gl::BindFramebuffer(gl::READ_FRAMEBUFFER, self.resolve_fbo);
+            gl::PixelStorei(gl::PACK_ALIGNMENT, 1);
+            gl::ReadPixels(
+                0,
+                0,
+                self.width as i32,
+                self.height as i32,
+                gl::RGBA,
+                gl::UNSIGNED_BYTE,
+                out.as_mut_ptr() as *mut _,
+            );
+        }
+        check_gl("reading the frame back")?;
+        flip_rows(out, row);
+        Ok(())
+    }
+}
+
+impl Drop for Target {
+    fn drop(&mut self) {
+        unsafe {
+            gl::BindFramebuffer(gl::FRAMEBUFFER, 0);
+            if self.draw_fbo != self.resolve_fbo {
+                gl::DeleteFramebuffers(1, &self.draw_fbo);
+            }
+            gl::DeleteFramebuffers(1, &self.resolve_fbo);
+            gl::DeleteRenderbuffers(self.renderbuffers.len() as i32, self.renderbuffers.as_ptr());
+        }
+    }
+}
+
+unsafe fn complete(which: &str) -> Result<(), RenderError> {
+    let status = unsafe { gl::CheckFramebufferStatus(gl::FRAMEBUFFER) };
+    if status != gl::FRAMEBUFFER_COMPLETE {
+        return Err(RenderError::Gl(format!(
+            "the {which} framebuffer is incomplete (status 0x{status:04X})"
+        )));
+    }
+    Ok(())
+}
+
+/// GL returns rows bottom-up; images are stored top-down.
+pub fn flip_rows(pixels: &mut [u8], row: usize) {
+    let rows = pixels.len() / row;
+    let (top, bottom) = pixels.split_at_mut(rows / 2 * row);
+    let bottom_start = bottom.len() - rows / 2 * row;
+    for (a, b) in top
+        .chunks_exact_mut(row)
+        .zip(bottom[bottom_start..].chunks_exact_mut(row).rev())
+    {
+        a.swap_with_slice(b);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::flip_rows;
+
+    #[test]
+    fn flips_odd_and_even_heights() {
+        let mut even = vec![1, 1, 2, 2, 3, 3, 4, 4];
+        flip_rows(&mut even, 2);
+        assert_eq!(even, [4, 4, 3, 3, 2, 2, 1, 1]);
+        let mut odd = vec![1, 2, 3];
+        flip_rows(&mut odd, 1);
+        assert_eq!(odd, [3, 2, 1]);
+    }
+}

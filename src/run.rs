@@ -1,0 +1,183 @@
+//! The render loop: simulate, draw, read back and hand frames to a sink, with timing.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use crate::draw::DrawData;
+use crate::output::{Frame, FrameSink, OutputError, SinkStats};
+use crate::render::{Camera, ContextInfo, DeviceChoice, RenderError, RenderStats, Renderer};
+use crate::scene::Scene;
+use crate::sim::{self, Counters, SimError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub device: DeviceChoice,
+    /// Show a progress bar (only drawn when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// What a run did and how long each stage took.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub scene: String,
+    pub frames: u64,
+    pub width: u32,
+    pub height: u32,
+    pub samples: u32,
+    pub wall: Duration,
+    pub simulate: Duration,
+    pub render: RenderStats,
+    pub sink: SinkStats,
+    pub counters: Counters,
+    pub info: ContextInfo,
+    pub simulated_seconds: f64,
+}
+
+impl RunReport {
+    pub fn fps(&self) -> f64 {
+        self.frames as f64 / self.wall.as_secs_f64().max(1e-9)
+    }
+
+    /// One line for the end of a run.
+    pub fn summary(&self) -> String {
+        format!(
+            "{}: {} frames {}×{} in {:.2} s ({:.1} frames/s), {:.2} s simulated, {} particles at the end",
+            self.scene,
+            self.frames,
+            self.width,
+            self.height,
+            self.wall.as_secs_f64(),
+            self.fps(),
+            self.simulated_seconds,
+            self.counters.particles
+        )
+    }
+
+    /// Per-frame cost of each stage. Encoding runs on `workers` threads beside the render thread,
+    /// so the wall time per frame approaches the slowest stage, not the sum.
+    pub fn stage_table(&self) -> String {
+        let per = |d: Duration, n: u64| 1e3 * d.as_secs_f64() / n.max(1) as f64;
+        let f = self.frames;
+        let mut s = String::new();
+        s += &format!(
+            "renderer: {} | {}\n",
+            self.info.gl_renderer, self.info.device
+        );
+        s += &format!(
+            "stage       ms/frame  (frames: {f}, MSAA {}x, {} PNG workers)\n",
+            self.samples, self.sink.workers
+        );
+        s += &format!("simulate    {:8.3}\n", per(self.simulate, f));
+        s += &format!(
+            "draw        {:8.3}\n",
+            per(self.render.draw, self.render.frames_drawn)
+        );
+        s += &format!(
+            "readback    {:8.3}\n",
+            per(self.render.readback, self.render.frames_read)
+        );
+        s += &format!(
+            "encode      {:8.3}  (CPU time per frame on one worker; {:.1} MB written)\n",
+            per(self.sink.encode, self.sink.frames),
+            self.sink.bytes as f64 / 1e6
+        );
+        s += &format!(
+            "wall        {:8.3}  ({:.1} frames/s end to end)\n",
+            per(self.wall, f),
+            self.fps()
+        );
+        s += &format!(
+            "work: {} steps, {} particle updates, {} frames drawn, {} read back, {} draw calls",
+            self.counters.steps,
+            self.counters.particle_steps,
+            self.render.frames_drawn,
+            self.render.frames_read,
+            self.render.draw_calls
+        );
+        s
+    }
+}
+
+/// Render `scene` into `sink`. Frame `i` shows the state at `t = i · steps_per_frame · dt`.
+pub fn render(
+    scene: &Scene,
+    opts: &RunOptions,
+    sink: &mut dyn FrameSink,
+) -> Result<RunReport, RunError> {
+    let start = Instant::now();
+    let out = &scene.output;
+    let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
+    let camera = Camera::new(&scene.camera, out.width, out.height);
+    let mut simulation = sim::build(scene);
+    let mut draw = DrawData::default();
+    let frames = out.frames as u64;
+
+    let bar = if opts.progress && std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(frames);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(scene.name.clone());
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let mut simulate = Duration::ZERO;
+    let mut written = 0u64;
+    for index in 0..frames {
+        if index > 0 {
+            let t0 = Instant::now();
+            for _ in 0..out.steps_per_frame {
+                simulation.step()?;
+            }
+            simulate += t0.elapsed();
+        }
+        if sink.wants(index) {
+            draw.clear();
+            simulation.draw(&mut draw);
+            renderer.draw(&draw, &camera, out.background)?;
+            let mut rgba = sink.buffer();
+            renderer.read(&mut rgba)?;
+            sink.write(Frame {
+                index,
+                time: simulation.time(),
+                width: out.width,
+                height: out.height,
+                rgba,
+            })?;
+            written += 1;
+        }
+        bar.inc(1);
+    }
+    let sink_stats = sink.finish()?;
+    bar.finish_and_clear();
+    Ok(RunReport {
+        scene: scene.name.clone(),
+        frames: written,
+        width: out.width,
+        height: out.height,
+        samples: renderer.samples(),
+        wall: start.elapsed(),
+        simulate,
+        render: renderer.stats,
+        sink: sink_stats,
+        counters: simulation.counters(),
+        info: renderer.info().clone(),
+        simulated_seconds: simulation.time(),
+    })
+}

@@ -1,0 +1,266 @@
+//! The two-layer fountain of the thesis (chapter 4), on top of the particle system.
+
+use glam::DVec3;
+
+use super::particles::{Particle, ParticleSystem};
+use super::rng::SimRng;
+use super::{Counters, SimError, Simulation};
+use crate::draw::{DrawData, PointSprite};
+use crate::scene;
+
+pub struct Fountain {
+    cfg: scene::Fountain,
+    system: ParticleSystem,
+    rng: SimRng,
+    steps: u64,
+    split: BatchSplit,
+    /// Particles born into each layer so far.
+    pub born_per_layer: Vec<u64>,
+}
+
+impl Fountain {
+    pub fn new(cfg: &scene::Fountain) -> Self {
+        let shares: Vec<u64> = cfg.layers.iter().map(|l| l.share as u64).collect();
+        Self {
+            system: ParticleSystem::new(DVec3::new(0.0, -cfg.gravity, 0.0), cfg.floor),
+            rng: SimRng::new(cfg.seed),
+            steps: 0,
+            split: BatchSplit::new(cfg.batch_size as u64, &shares),
+            born_per_layer: vec![0; cfg.layers.len()],
+            cfg: cfg.clone(),
+        }
+    }
+
+    pub fn particles(&self) -> &ParticleSystem {
+        &self.system
+    }
+
+    fn emit_batch(&mut self) {
+        let counts = self.split.next_batch();
+        for (i, &n) in counts.iter().enumerate() {
+            let layer = &self.cfg.layers[i];
+            for _ in 0..n {
+                // Draw order is fixed (azimuth, speed, elevation) so a seed means one fountain.
+                let azimuth = std::f64::consts::TAU * self.rng.unit();
+                let speed = self.rng.vary(layer.speed, layer.speed_variance);
+                let elevation = self
+                    .rng
+                    .vary(layer.elevation_deg, layer.elevation_variance_deg)
+                    .to_radians();
+                let (se, ce) = elevation.sin_cos();
+                let (sa, ca) = azimuth.sin_cos();
+                let vel = speed * DVec3::new(ce * ca, se, ce * sa);
+                self.system
+                    .spawn(Particle::new(DVec3::ZERO, vel, self.cfg.point_size));
+            }
+            self.born_per_layer[i] += n;
+        }
+    }
+}
+
+impl Simulation for Fountain {
+    fn step(&mut self) -> Result<(), SimError> {
+        if self.steps % self.cfg.batch_every as u64 == 0 {
+            self.emit_batch();
+        }
+        self.system.step(self.cfg.dt);
+        self.steps += 1;
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.steps as f64 * self.cfg.dt
+    }
+
+    fn draw(&self, out: &mut DrawData) {
+        let colour = self.cfg.colour;
+        out.points
+            .extend(self.system.particles().iter().map(|p| PointSprite {
+                pos: p.pos.as_vec3().to_array(),
+                size: p.size,
+                colour,
+            }));
+    }
+
+    fn counters(&self) -> Counters {
+        Counters {
+            steps: self.steps,
+            particles: self.system.len() as u64,
+            particle_steps: self.system.steps_done,
+            born: self.system.born,
+            died: self.system.died,
+        }
+    }
+}
+
+/// Splits every batch of `n` particles between layers in proportion to integer shares, exactly:
+/// each batch has exactly `n`, and after any number of batches each layer's total is within one
+/// particle of its exact share (after 3 batches of 80 at 2 : 1, exactly 160 : 80). A Bresenham
+/// accumulator per layer carries the fractions from batch to batch instead of rounding them away.
+#[derive(Debug, Clone)]
+pub struct BatchSplit {
+    n: u64,
+    shares: Vec<u64>,
+    total: i64,
+    acc: Vec<i64>,
+}
+
+impl BatchSplit {
+    pub fn new(n: u64, shares: &[u64]) -> Self {
+        Self {
+            n,
+            shares: shares.to_vec(),
+            total: shares.iter().sum::<u64>() as i64,
+            acc: vec![0; shares.len()],
+        }
+    }
+
+    pub fn next_batch(&mut self) -> Vec<u64> {
+        let mut counts = vec![0u64; self.shares.len()];
+        let mut given = 0u64;
+        for (i, &s) in self.shares.iter().enumerate() {
+            self.acc[i] += (self.n * s) as i64;
+            if self.acc[i] > 0 {
+                let c = self.acc[i] / self.total;
+                counts[i] = c as u64;
+                self.acc[i] -= c * self.total;
+                given += c as u64;
+            }
+        }
+        // Hand the rest to the layers owed the most (ties to the lower index).
+        for _ in given..self.n {
+            let i = (0..self.acc.len())
+                .filter(|&i| self.shares[i] > 0)
+                .max_by(|&a, &b| self.acc[a].cmp(&self.acc[b]).then(b.cmp(&a)))
+                .expect("validated: total share > 0");
+            counts[i] += 1;
+            self.acc[i] -= self.total;
+        }
+        counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_split_is_exact() {
+        let mut s = BatchSplit::new(80, &[2, 1]);
+        let mut totals = [0u64; 2];
+        for b in 1..=300u64 {
+            let c = s.next_batch();
+            assert_eq!(c.iter().sum::<u64>(), 80);
+            assert!((53..=54).contains(&c[0]), "{c:?}");
+            totals[0] += c[0];
+            totals[1] += c[1];
+            if b % 3 == 0 {
+                assert_eq!(totals, [160 * b / 3, 80 * b / 3]);
+            }
+        }
+    }
+
+    #[test]
+    fn any_split_stays_within_one_of_exact() {
+        for (n, shares) in [
+            (7u64, vec![3u64, 0, 5, 1]),
+            (1, vec![1, 1, 1]),
+            (100, vec![1]),
+        ] {
+            let total: u64 = shares.iter().sum();
+            let mut s = BatchSplit::new(n, &shares);
+            let mut born = vec![0u64; shares.len()];
+            for b in 1..=500u64 {
+                let c = s.next_batch();
+                assert_eq!(c.iter().sum::<u64>(), n);
+                for i in 0..shares.len() {
+                    born[i] += c[i];
+                    let exact = (b * n * shares[i]) as f64 / total as f64;
+                    assert!(
+                        (born[i] as f64 - exact).abs() <= 1.0,
+                        "{shares:?} {b} {born:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    fn thesis() -> scene::Fountain {
+        scene::Fountain::default()
+    }
+
+    #[test]
+    fn batches_of_80_every_4_steps() {
+        let mut f = Fountain::new(&thesis());
+        for step in 0..40u64 {
+            f.step().unwrap();
+            let batches = step / 4 + 1;
+            assert_eq!(f.counters().born, 80 * batches);
+        }
+        assert_eq!(f.born_per_layer.iter().sum::<u64>(), 800);
+    }
+
+    #[test]
+    fn every_particle_follows_its_parabola() {
+        let cfg = thesis();
+        let mut f = Fountain::new(&cfg);
+        f.step().unwrap();
+        let v0: Vec<DVec3> = f.particles().particles().iter().map(|p| p.vel).collect();
+        for _ in 0..49 {
+            f.step().unwrap();
+        }
+        // The first 80 particles are still the oldest and in birth order (retain keeps order).
+        let t = f.time();
+        let g = DVec3::new(0.0, -cfg.gravity, 0.0);
+        for (p, v) in f.particles().particles().iter().zip(&v0) {
+            let exact = *v * t + 0.5 * g * t * t;
+            assert!((p.pos - exact).length() < 1e-13, "{:?} vs {exact:?}", p.pos);
+        }
+    }
+
+    #[test]
+    fn population_levels_off_at_births_times_flight_time() {
+        let cfg = thesis();
+        let mut f = Fountain::new(&cfg);
+        let mut counts = Vec::new();
+        for _ in 0..600 {
+            f.step().unwrap();
+            counts.push(f.counters().particles as f64);
+        }
+        // Steady state: births per second × mean flight time 2·v·sin(el)/g per layer.
+        let rate = cfg.batch_size as f64 / (cfg.batch_every as f64 * cfg.dt);
+        let total_share: f64 = cfg.layers.iter().map(|l| l.share as f64).sum();
+        let expected: f64 = cfg
+            .layers
+            .iter()
+            .map(|l| {
+                let flight = 2.0 * l.speed * l.elevation_deg.to_radians().sin() / cfg.gravity;
+                rate * l.share as f64 / total_share * flight
+            })
+            .sum();
+        let late = &counts[300..];
+        let mean = late.iter().sum::<f64>() / late.len() as f64;
+        let spread = late.iter().fold(0.0f64, |m, c| m.max((c - mean).abs()));
+        // Variances of speed/angle shift the mean flight time by well under 2 %; the count
+        // within a batch period swings by one batch (80).
+        assert!(
+            (mean - expected).abs() / expected < 0.02,
+            "{mean} vs {expected}"
+        );
+        assert!(spread <= 80.0, "spread {spread}");
+        assert!(counts[20] < mean * 0.5, "still growing early on");
+    }
+
+    #[test]
+    fn same_seed_same_particles_other_seed_differs() {
+        let run = |seed| {
+            let mut cfg = thesis();
+            cfg.seed = seed;
+            let mut f = Fountain::new(&cfg);
+            (0..100).for_each(|_| f.step().unwrap());
+            f.particles().particles().to_vec()
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+}
