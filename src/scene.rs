@@ -31,11 +31,8 @@ pub enum SceneError {
         key: String,
         problem: String,
     },
-    #[error("cannot read scene file {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot read scene file {path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
     #[error(
         "unknown scene `{0}`: not a built-in scene (run `splash scenes` to list them) and no such .toml file"
     )]
@@ -222,9 +219,9 @@ impl Scene {
         if !path.exists() {
             return Err(SceneError::Unknown(spec.to_string()));
         }
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
             path: spec.to_string(),
-            source,
+            cause,
         })?;
         let stem = path
             .file_stem()
@@ -424,7 +421,10 @@ mod tests {
                 "[camera]\neye = [0,0,0]\nlook_at = [0,0,0]\n[fountain]\n",
                 "camera.look_at",
             ),
-            ("[camera]\nup = [0,0,-1]\n[fountain]\n", "camera.up"),
+            (
+                "[camera]\neye = [0,0,4]\nup = [0,0,-1]\n[fountain]\n",
+                "camera.up",
+            ),
             (
                 "[fountain]\n[[fountain.layers]]\nspeed = 1\nspeed_variance = 2\n",
                 "fountain.layers[0].speed_variance",

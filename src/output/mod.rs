@@ -20,16 +20,16 @@ pub struct Frame {
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error(
-        "cannot use output folder {path}: {source}; choose another --out or fix its permissions"
+        "cannot use output folder {path}: {cause}; choose another --out or fix its permissions"
     )]
     Folder {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("cannot write {path}: {source} (frames written before it are complete)")]
+    #[error("cannot write {path}: {cause} (frames written before it are complete)")]
     Write {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("PNG encoding of {path} failed: {message}")]
     Encode { path: PathBuf, message: String },

@@ -26,9 +26,9 @@ pub fn frame_name(index: u64) -> String {
 
 /// Check that `dir` exists or can be created, and that a file can be written and renamed in it.
 pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
-    let err = |source| OutputError::Folder {
+    let err = |cause| OutputError::Folder {
         path: dir.to_path_buf(),
-        source,
+        cause,
     };
     fs::create_dir_all(dir).map_err(err)?;
     let probe = dir.join(format!(".splash-probe-{}", std::process::id()));
@@ -49,9 +49,9 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
     let path = dir.join(frame_name(frame.index));
     let tmp = dir.join(format!(".{}.tmp", frame_name(frame.index)));
     let result = (|| {
-        let file = File::create(&tmp).map_err(|source| OutputError::Write {
+        let file = File::create(&tmp).map_err(|cause| OutputError::Write {
             path: tmp.clone(),
-            source,
+            cause,
         })?;
         let mut w = BufWriter::with_capacity(1 << 20, file);
         PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Adaptive)
@@ -62,9 +62,9 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
                 image::ExtendedColorType::Rgba8,
             )
             .map_err(|e| match e {
-                image::ImageError::IoError(source) => OutputError::Write {
+                image::ImageError::IoError(cause) => OutputError::Write {
                     path: path.clone(),
-                    source,
+                    cause,
                 },
                 e => OutputError::Encode {
                     path: path.clone(),
@@ -73,13 +73,13 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
             })?;
         let file = w.into_inner().map_err(|e| OutputError::Write {
             path: path.clone(),
-            source: e.into_error(),
+            cause: e.into_error(),
         })?;
         let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
         drop(file);
-        fs::rename(&tmp, &path).map_err(|source| OutputError::Write {
+        fs::rename(&tmp, &path).map_err(|cause| OutputError::Write {
             path: path.clone(),
-            source,
+            cause,
         })?;
         Ok(bytes)
     })();

@@ -106,7 +106,7 @@ enum Backend {
         _display: Display,
     },
     Surfaceless {
-        egl: khronos_egl::DynamicInstance<khronos_egl::EGL1_5>,
+        egl: Box<khronos_egl::DynamicInstance<khronos_egl::EGL1_5>>,
         display: khronos_egl::Display,
         context: khronos_egl::Context,
     },
@@ -195,7 +195,7 @@ impl GlContext {
             DeviceChoice::Surfaceless => Vec::new(),
         };
         if order.is_empty() && choice != DeviceChoice::Surfaceless && choice != DeviceChoice::Auto {
-            return Err(RenderError::NoDevice(format!(
+            return Err(RenderError::NoMatch(format!(
                 "no EGL device matches `--device {choice}` (devices found: {})",
                 if listed.is_empty() {
                     "none".to_string()
@@ -350,7 +350,7 @@ impl GlContext {
                     };
                     return Ok((
                         Backend::Surfaceless {
-                            egl,
+                            egl: Box::new(egl),
                             display,
                             context,
                         },

@@ -60,7 +60,7 @@ impl Fountain {
 
 impl Simulation for Fountain {
     fn step(&mut self) -> Result<(), SimError> {
-        if self.steps % self.cfg.batch_every as u64 == 0 {
+        if self.steps.is_multiple_of(self.cfg.batch_every as u64) {
             self.emit_batch();
         }
         self.system.step(self.cfg.dt);
@@ -205,13 +205,19 @@ mod tests {
         let cfg = thesis();
         let mut f = Fountain::new(&cfg);
         f.step().unwrap();
-        let v0: Vec<DVec3> = f.particles().particles().iter().map(|p| p.vel).collect();
+        let g = DVec3::new(0.0, -cfg.gravity, 0.0);
+        // Launch velocities: one step of gravity ago.
+        let v0: Vec<DVec3> = f
+            .particles()
+            .particles()
+            .iter()
+            .map(|p| p.vel - g * cfg.dt)
+            .collect();
         for _ in 0..49 {
             f.step().unwrap();
         }
         // The first 80 particles are still the oldest and in birth order (retain keeps order).
         let t = f.time();
-        let g = DVec3::new(0.0, -cfg.gravity, 0.0);
         for (p, v) in f.particles().particles().iter().zip(&v0) {
             let exact = *v * t + 0.5 * g * t * t;
             assert!((p.pos - exact).length() < 1e-13, "{:?} vs {exact:?}", p.pos);

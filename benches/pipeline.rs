@@ -1,0 +1,134 @@
+//! Pipeline benchmark: end-to-end frames per second of the fountain at 1280×720, and each stage
+//! measured on its own in the same run, so their rates can be compared as ratios.
+//!
+//!   cargo bench --bench pipeline            (SPLASH_BENCH_FRAMES=N to change the 300 frames)
+
+use std::time::{Duration, Instant};
+
+use splash::draw::DrawData;
+use splash::output::png::{PngSequence, write_png};
+use splash::output::{Frame, MemorySink};
+use splash::run::{self, RunOptions, RunReport};
+use splash::scene::Scene;
+use splash::sim;
+
+fn scene(samples: u32, frames: u32) -> Scene {
+    let mut s = Scene::load("fountain").unwrap();
+    s.output.width = 1280;
+    s.output.height = 720;
+    s.output.frames = frames;
+    s.output.samples = samples;
+    s
+}
+
+fn best_of<T>(n: usize, mut f: impl FnMut() -> (Duration, T)) -> (Duration, T) {
+    let mut best = f();
+    for _ in 1..n {
+        let r = f();
+        if r.0 < best.0 {
+            best = r;
+        }
+    }
+    best
+}
+
+fn end_to_end(samples: u32, frames: u32) -> RunReport {
+    best_of(3, || {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let mut sink = PngSequence::new(dir.path(), jobs).unwrap();
+        let r = run::render(&scene(samples, frames), &RunOptions::default(), &mut sink).unwrap();
+        (r.wall, r)
+    })
+    .1
+}
+
+fn main() {
+    // `cargo bench` passes --bench; nothing here takes arguments.
+    let frames: u32 = std::env::var("SPLASH_BENCH_FRAMES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+
+    println!("== end to end: splash render fountain, 1280×720, {frames} frames (best of 3) ==");
+    let plain = end_to_end(1, frames);
+    println!("{}\n", plain.stage_table());
+    let msaa = end_to_end(4, frames);
+    println!("-- same with 4x MSAA --\n{}\n", msaa.stage_table());
+
+    println!("== stages alone ==");
+    // Simulation only: the fountain's frames without any rendering.
+    let s = scene(1, frames);
+    let (sim_time, steps) = best_of(3, || {
+        let mut sim = sim::build(&s);
+        let mut draw = DrawData::default();
+        let t0 = Instant::now();
+        for _ in 0..frames * s.output.steps_per_frame {
+            sim.step().unwrap();
+        }
+        draw.clear();
+        sim.draw(&mut draw);
+        (t0.elapsed(), sim.counters().steps)
+    });
+    println!(
+        "simulate    {:8.3} ms/frame  ({:.0} steps/s)",
+        1e3 * sim_time.as_secs_f64() / frames as f64,
+        steps as f64 / sim_time.as_secs_f64()
+    );
+
+    // Rendering and readback without encoding, into memory (keeping nothing).
+    let mut keep_last = MemorySink {
+        keep: vec![frames as u64 - 1],
+        frames: Vec::new(),
+    };
+    let r = run::render(&s, &RunOptions::default(), &mut keep_last).unwrap();
+    let frame: Frame = keep_last.frames.pop().unwrap();
+    println!(
+        "(the in-memory run reads back only its last frame: {} drawn, {} read)",
+        r.render.frames_drawn, r.render.frames_read
+    );
+
+    // PNG encoding of a real fountain frame on one thread.
+    let dir = tempfile::tempdir().unwrap();
+    let n = 40;
+    let (enc, bytes) = best_of(3, || {
+        let t0 = Instant::now();
+        let mut bytes = 0;
+        for i in 0..n {
+            let mut f = frame.clone();
+            f.index = i;
+            bytes = write_png(dir.path(), &f).unwrap();
+        }
+        (t0.elapsed(), bytes)
+    });
+    let enc_ms = 1e3 * enc.as_secs_f64() / n as f64;
+    println!(
+        "encode      {enc_ms:8.3} ms/frame on one thread ({:.0} KB per frame, fdeflate fast level)",
+        bytes as f64 / 1e3
+    );
+    // The stages overlap: the render thread simulates, draws and reads back while the workers
+    // encode, so the end-to-end rate should approach the slower of the two, not their sum.
+    let per = |d: Duration, n: u64| 1e3 * d.as_secs_f64() / n.max(1) as f64;
+    let render_thread = per(plain.simulate, plain.frames)
+        + per(plain.render.draw, plain.frames)
+        + per(plain.render.readback, plain.frames);
+    let encode_pool = per(plain.sink.encode, plain.frames) / plain.sink.workers as f64;
+    let bound = render_thread.max(encode_pool);
+    let sum = render_thread + per(plain.sink.encode, plain.frames);
+    println!(
+        "\nrender thread {render_thread:.3} ms/frame, encoder pool {encode_pool:.3} ms/frame ({} workers)",
+        plain.sink.workers
+    );
+    println!(
+        "end to end {:.3} ms/frame = {:.2}x the slowest stage ({bound:.3} ms), {:.2}x the serial sum ({sum:.3} ms)",
+        per(plain.wall, plain.frames),
+        per(plain.wall, plain.frames) / bound,
+        per(plain.wall, plain.frames) / sum
+    );
+    println!(
+        "4x MSAA costs {:.2}x the plain end-to-end time ({:.1} vs {:.1} frames/s)",
+        plain.fps() / msaa.fps(),
+        msaa.fps(),
+        plain.fps()
+    );
+}

@@ -1,0 +1,332 @@
+//! End-to-end tests of the `splash` binary: each command, each flag, and the error paths.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use predicates::str::contains;
+
+fn splash() -> Command {
+    let mut c = Command::cargo_bin("splash").unwrap();
+    c.env_remove("SPLASH_DEVICE");
+    c
+}
+
+fn one_line_error(output: &std::process::Output) -> String {
+    let err = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one error line: {err}");
+    assert!(err.starts_with("splash: error: "), "{err}");
+    err
+}
+
+#[test]
+fn scenes_lists_the_builtins() {
+    splash()
+        .arg("scenes")
+        .assert()
+        .success()
+        .stdout(contains("fountain"));
+}
+
+#[test]
+fn render_writes_numbered_pngs_of_the_requested_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("new/sub");
+    splash()
+        .args([
+            "render", "fountain", "--frames", "4", "--width", "64", "--height", "48",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(contains("4 frames 64×48").and(contains("frames/s")));
+    let mut names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "frame_00000.png",
+            "frame_00001.png",
+            "frame_00002.png",
+            "frame_00003.png"
+        ]
+    );
+    let img = image::open(out.join("frame_00003.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 48));
+}
+
+#[test]
+fn stats_prints_the_stage_breakdown_and_quiet_prints_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    splash()
+        .args([
+            "render", "fountain", "--frames", "3", "--width", "32", "--height", "32", "--stats",
+            "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path())
+        .assert()
+        .success()
+        .stderr(
+            contains("simulate")
+                .and(contains("draw"))
+                .and(contains("readback"))
+                .and(contains("encode"))
+                .and(contains("frames/s").count(1)),
+        );
+    splash()
+        .args([
+            "render", "fountain", "--frames", "2", "--width", "16", "--height", "16", "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path())
+        .assert()
+        .success()
+        .stderr("");
+}
+
+#[test]
+fn a_scene_file_path_works_and_seed_overrides_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("mine.toml");
+    std::fs::write(
+        &scene,
+        "[output]\nwidth = 40\nheight = 30\nframes = 12\n[fountain]\n",
+    )
+    .unwrap();
+    let render = |seed: &str, out: &str| {
+        splash()
+            .arg("render")
+            .arg(&scene)
+            .args(["--seed", seed, "-q", "--out"])
+            .arg(dir.path().join(out))
+            .assert()
+            .success();
+        std::fs::read(dir.path().join(out).join("frame_00011.png")).unwrap()
+    };
+    let a = render("5", "a");
+    assert_eq!(a, render("5", "b"));
+    assert_ne!(a, render("6", "c"));
+}
+
+#[test]
+fn unknown_scene_key_names_file_key_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("bad.toml");
+    std::fs::write(&scene, "[fountain]\ndt = 0.01\nbatch_sise = 80\n").unwrap();
+    let out = splash()
+        .arg("render")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.path().join("o"))
+        .assert()
+        .failure()
+        .code(1)
+        .get_output()
+        .clone();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("batch_sise") && err.contains("line 3"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        !dir.path().join("o").exists(),
+        "nothing is written for a bad scene"
+    );
+}
+
+#[test]
+fn bad_flag_values_are_refused_with_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = splash()
+        .args(["render", "fountain", "--width", "0", "--out"])
+        .arg(dir.path())
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    assert!(one_line_error(&out).contains("output.width"));
+    splash()
+        .args(["render", "fountain", "--width=-3", "--out"])
+        .arg(dir.path())
+        .assert()
+        .failure()
+        .stderr(contains("--width"));
+}
+
+#[test]
+fn unknown_scene_says_how_to_list_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = splash()
+        .args(["render", "fontain", "--out"])
+        .arg(dir.path())
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    assert!(one_line_error(&out).contains("splash scenes"));
+}
+
+#[test]
+fn unwritable_output_folder_fails_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("not-a-folder");
+    std::fs::write(&file, b"x").unwrap();
+    let out = splash()
+        .args(["render", "fountain", "--out"])
+        .arg(file.join("frames"))
+        // A device that cannot exist: had the folder check come after GL setup, this would
+        // fail with the device error instead.
+        .args(["--device", "99"])
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    let err = one_line_error(&out);
+    assert!(
+        err.contains("output folder") && err.contains("--out"),
+        "{err}"
+    );
+}
+
+#[test]
+fn info_prints_the_gl_implementation() {
+    splash().arg("info").assert().success().stdout(
+        contains("EGL vendor")
+            .and(contains("GL renderer"))
+            .and(contains("GLSL version"))
+            .and(contains("chosen device")),
+    );
+}
+
+#[test]
+fn devices_can_be_forced_by_flag_or_environment() {
+    splash()
+        .args(["info", "--device", "software"])
+        .assert()
+        .success()
+        .stdout(contains("software"));
+    splash()
+        .arg("info")
+        .env("SPLASH_DEVICE", "surfaceless")
+        .assert()
+        .success()
+        .stdout(contains("surfaceless"));
+    let out = splash()
+        .args(["info", "--device", "42"])
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    assert!(one_line_error(&out).contains("splash info"));
+    splash()
+        .arg("info")
+        .env("SPLASH_DEVICE", "tpu")
+        .assert()
+        .failure()
+        .stderr(contains("SPLASH_DEVICE"));
+}
+
+#[test]
+fn no_egl_vendor_gives_one_line_naming_the_packages() {
+    // glvnd with no vendor library behaves like a machine without Mesa's EGL.
+    let out = splash()
+        .arg("info")
+        .env(
+            "__EGL_VENDOR_LIBRARY_FILENAMES",
+            "/nonexistent/egl_vendor.json",
+        )
+        .env("__EGL_VENDOR_LIBRARY_DIRS", "/nonexistent")
+        .assert()
+        .failure()
+        .code(1)
+        .get_output()
+        .clone();
+    let err = one_line_error(&out);
+    assert!(
+        err.contains("libegl1 libegl-mesa0 libgl1-mesa-dri"),
+        "{err}"
+    );
+}
+
+#[test]
+fn compare_exit_codes() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.png");
+    let b = dir.path().join("b.png");
+    let c = dir.path().join("c.png");
+    image::RgbaImage::from_pixel(20, 10, image::Rgba([10, 20, 30, 255]))
+        .save(&a)
+        .unwrap();
+    image::RgbaImage::from_pixel(20, 10, image::Rgba([13, 20, 30, 255]))
+        .save(&b)
+        .unwrap();
+    image::RgbaImage::from_pixel(20, 10, image::Rgba([90, 20, 30, 255]))
+        .save(&c)
+        .unwrap();
+    splash()
+        .arg("compare")
+        .args([&a, &b])
+        .assert()
+        .code(0)
+        .stdout(contains("PASS"));
+    let diff = dir.path().join("d.png");
+    splash()
+        .arg("compare")
+        .args([&a, &c])
+        .arg("--diff")
+        .arg(&diff)
+        .assert()
+        .code(1)
+        .stdout(contains("FAIL").and(contains("200 of 200")));
+    assert!(diff.is_file());
+    splash()
+        .arg("compare")
+        .args([&a, &c])
+        .args(["--threshold", "100"])
+        .assert()
+        .code(0);
+    splash()
+        .arg("compare")
+        .args([&a, &b])
+        .args(["--threshold", "1", "--max-fraction", "0.5"])
+        .assert()
+        .code(1);
+    splash()
+        .arg("compare")
+        .arg(&a)
+        .arg(dir.path().join("missing.png"))
+        .assert()
+        .code(2)
+        .stderr(contains("missing.png"));
+}
+
+#[test]
+fn help_documents_every_render_flag() {
+    let help = splash()
+        .args(["render", "--help"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let help = String::from_utf8(help).unwrap();
+    for flag in [
+        "--out",
+        "--frames",
+        "--width",
+        "--height",
+        "--seed",
+        "--samples",
+        "--device",
+        "--jobs",
+        "--stats",
+        "--quiet",
+    ] {
+        assert!(help.contains(flag), "{flag} missing from:\n{help}");
+    }
+}
