@@ -132,7 +132,11 @@ impl Renderer {
             gl::ClearDepth(1.0);
             gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
         }
-        self.stats.draw_calls += self.points.draw(&data.points, camera, self.target.height);
+        self.stats.draw_calls += self.points.draw(
+            &data.points,
+            camera,
+            (self.target.width, self.target.height),
+        );
         self.target.resolve();
         unsafe { gl::Finish() };
         check_gl("drawing a frame")?;

@@ -16,6 +16,7 @@ pub struct Points {
     vbo: GLuint,
     u_mvp: GLint,
     u_point_scale: GLint,
+    u_viewport: GLint,
 }
 
 impl Points {
@@ -23,6 +24,7 @@ impl Points {
         let program = Program::new(shader_source!("points.vert"), shader_source!("points.frag"))?;
         let u_mvp = program.uniform("u_mvp")?;
         let u_point_scale = program.uniform("u_point_scale")?;
+        let u_viewport = program.uniform("u_viewport")?;
         let attrs = [
             ("a_pos", 3, offset_of!(PointSprite, pos)),
             ("a_size", 1, offset_of!(PointSprite, size)),
@@ -54,19 +56,21 @@ impl Points {
             vbo,
             u_mvp,
             u_point_scale,
+            u_viewport,
         })
     }
 
     /// Draw `points` in order, alpha-blended, depth-tested against what is already drawn but not
     /// writing depth (translucent sprites must not hide each other by draw order).
-    pub fn draw(&self, points: &[PointSprite], camera: &Camera, viewport_height: u32) -> u64 {
+    pub fn draw(&self, points: &[PointSprite], camera: &Camera, viewport: (u32, u32)) -> u64 {
         if points.is_empty() {
             return 0;
         }
         unsafe {
             gl::UseProgram(self.program.id);
             gl::UniformMatrix4fv(self.u_mvp, 1, gl::FALSE, camera.mvp().as_ref().as_ptr());
-            gl::Uniform1f(self.u_point_scale, camera.point_scale(viewport_height));
+            gl::Uniform1f(self.u_point_scale, camera.point_scale(viewport.1));
+            gl::Uniform2f(self.u_viewport, viewport.0 as f32, viewport.1 as f32);
             gl::BindVertexArray(self.vao);
             gl::BindBuffer(gl::ARRAY_BUFFER, self.vbo);
             // Re-specifying the whole store each frame lets the driver orphan the old one

@@ -1,0 +1,174 @@
+//! Renderer tests against geometry we can predict: where a point lands, how large a sprite is,
+//! what the background is, that rows come out top first, and that shader errors name their file.
+
+use std::sync::Mutex;
+
+use splash::draw::{DrawData, PointSprite};
+use splash::render::shader::{Program, Source};
+use splash::render::{Camera, DeviceChoice, GlContext, RenderError, Renderer};
+use splash::scene;
+
+static GL: Mutex<()> = Mutex::new(());
+
+const W: u32 = 200;
+const H: u32 = 160;
+const BG: [f32; 3] = [0.0, 0.0, 0.0];
+
+fn camera() -> (scene::Camera, Camera) {
+    let s = scene::Camera {
+        eye: [0.0, 0.0, 4.0],
+        look_at: [0.0, 0.0, 0.0],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 45.0,
+        near: 0.1,
+        far: 100.0,
+    };
+    let c = Camera::new(&s, W, H);
+    (s, c)
+}
+
+fn white(pos: [f32; 3], size: f32) -> PointSprite {
+    PointSprite {
+        pos,
+        size,
+        colour: [1.0, 1.0, 1.0, 1.0],
+    }
+}
+
+fn draw(points: Vec<PointSprite>, samples: u32) -> Vec<u8> {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = Renderer::new(DeviceChoice::Auto, W, H, samples).unwrap();
+    let (_, cam) = camera();
+    r.draw(&DrawData { points }, &cam, BG).unwrap();
+    let mut px = Vec::new();
+    r.read(&mut px).unwrap();
+    px
+}
+
+/// Coverage-weighted centroid (x, y) in pixel coordinates (pixel i spans [i, i+1)), top row 0,
+/// and the horizontal extent in pixels of everything brighter than the background.
+fn centroid_and_width(px: &[u8]) -> ((f64, f64), u32) {
+    let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+    let (mut min_x, mut max_x) = (u32::MAX, 0);
+    for y in 0..H {
+        for x in 0..W {
+            let v = px[((y * W + x) * 4) as usize] as f64;
+            if v > 0.0 {
+                sx += v * (x as f64 + 0.5);
+                sy += v * (y as f64 + 0.5);
+                sw += v;
+                min_x = min_x.min(x);
+                max_x = max_x.max(x);
+            }
+        }
+    }
+    assert!(sw > 0.0, "nothing was drawn");
+    ((sx / sw, sy / sw), max_x + 1 - min_x)
+}
+
+#[test]
+fn background_is_the_exact_clear_colour() {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = Renderer::new(DeviceChoice::Auto, 17, 9, 4).unwrap();
+    let (_, cam) = camera();
+    r.draw(&DrawData::default(), &cam, [0.2, 0.4, 0.6]).unwrap();
+    let mut px = Vec::new();
+    r.read(&mut px).unwrap();
+    assert_eq!(px.len(), 17 * 9 * 4);
+    assert!(
+        px.chunks(4).all(|p| p == [51, 102, 153, 255]),
+        "{:?}",
+        &px[..8]
+    );
+    assert_eq!(r.stats.draw_calls, 0, "an empty frame issues no draw call");
+}
+
+#[test]
+fn a_point_at_look_at_lands_in_the_centre() {
+    for samples in [1, 4] {
+        let px = draw(vec![white([0.0, 0.0, 0.0], 0.2)], samples);
+        let ((x, y), _) = centroid_and_width(&px);
+        eprintln!("samples {samples}: centroid {x} {y}");
+        // The sprite is symmetric about its centre, which projects to the frame centre.
+        assert!((x - W as f64 / 2.0).abs() < 0.3, "samples {samples}: x {x}");
+        assert!((y - H as f64 / 2.0).abs() < 0.3, "samples {samples}: y {y}");
+    }
+}
+
+#[test]
+fn up_in_the_world_is_up_in_the_image() {
+    let (s, cam) = camera();
+    let p = [0.0, 0.5, 0.0];
+    let px = draw(vec![white(p, 0.2)], 1);
+    let ((x, y), _) = centroid_and_width(&px);
+    // Where the projection puts it, in image rows counted from the top.
+    let clip = cam.mvp() * glam::Vec3::from(p).extend(1.0);
+    let expected_y = (1.0 - clip.y / clip.w) as f64 * 0.5 * H as f64;
+    assert!(expected_y < H as f64 / 2.0 - 10.0);
+    assert!((y - expected_y).abs() < 0.5, "{y} vs {expected_y}");
+    assert!((x - W as f64 / 2.0).abs() < 0.5);
+    let _ = s;
+}
+
+#[test]
+fn sprites_shrink_with_distance_as_perspective_predicts() {
+    let (s, cam) = camera();
+    let eye = glam::Vec3::from(s.eye);
+    let size = 0.3;
+    let mut widths = Vec::new();
+    for z in [0.0f32, -4.0] {
+        let px = draw(vec![white([0.0, 0.0, z], size)], 1);
+        let (_, width) = centroid_and_width(&px);
+        let depth = eye.z - z;
+        let predicted = size * cam.point_scale(H) / depth;
+        // The disc fades to zero at its rim, so its visible width is up to 2 px short.
+        assert!(
+            width as f32 <= predicted + 1.0 && width as f32 >= predicted - 3.0,
+            "depth {depth}: {width} px vs predicted {predicted}"
+        );
+        widths.push(width as f32);
+    }
+    assert!(widths[1] < widths[0] * 0.6, "{widths:?}");
+}
+
+#[test]
+fn translucent_sprites_blend_over_the_background() {
+    let mut p = white([0.0, 0.0, 0.0], 0.3);
+    p.colour = [1.0, 1.0, 1.0, 0.5];
+    let px = draw(vec![p], 1);
+    let c = ((H / 2 * W + W / 2) * 4) as usize;
+    // Centre of the disc: alpha 0.5 of white over black (the highlight adds nothing there).
+    assert!((125..=130).contains(&px[c]), "{:?}", &px[c..c + 4]);
+    assert_eq!(px[c + 3], 255, "the frame stays opaque");
+}
+
+#[test]
+fn shader_errors_name_the_file_and_carry_the_driver_log() {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _ctx = GlContext::new(DeviceChoice::Auto).unwrap();
+    let vs = Source {
+        file: "shaders/ok.vert",
+        text: "#version 140\nin vec3 p;\nvoid main() { gl_Position = vec4(p, 1.0); }\n",
+    };
+    let broken = Source {
+        file: "shaders/broken.frag",
+        text: "#version 140\nout vec4 c;\nvoid main() { c = undefined_thing; }\n",
+    };
+    let err = Program::new(vs, broken).err().expect("must not compile");
+    let msg = err.to_string();
+    assert!(matches!(err, RenderError::Shader { .. }));
+    assert!(
+        msg.contains("shaders/broken.frag") && msg.contains("undefined_thing"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn context_is_gl_3_1_or_newer() {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let ctx = GlContext::new(DeviceChoice::Auto).unwrap();
+    let v = &ctx.info.gl_version;
+    let major: u32 = v.split('.').next().unwrap().parse().unwrap();
+    assert!(major >= 3, "{v}");
+    assert!(!ctx.info.gl_renderer.is_empty());
+}
