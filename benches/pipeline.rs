@@ -36,7 +36,7 @@ fn end_to_end(samples: u32, frames: u32) -> RunReport {
     best_of(3, || {
         let dir = tempfile::tempdir().unwrap();
         let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
-        let mut sink = PngSequence::new(dir.path(), jobs).unwrap();
+        let mut sink = PngSequence::new(dir.path(), jobs, 1280 * 720 * 4).unwrap();
         let r = run::render(&scene(samples, frames), &RunOptions::default(), &mut sink).unwrap();
         (r.wall, r)
     })

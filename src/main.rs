@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 use splash::compare::{self, Tolerance};
-use splash::output::png::PngSequence;
+use splash::output::png::{self, PngSequence};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::run::{self, RunOptions};
 use splash::scene::{self, Scene};
@@ -143,7 +143,16 @@ fn render(args: RenderArgs) -> Result<()> {
         bail!("--jobs must be at least 1");
     }
     // The folder is checked before any simulation or GL work.
-    let mut sink = PngSequence::new(&args.out, jobs)?;
+    let frame_bytes = scene.output.width as usize * scene.output.height as usize * 4;
+    let mut sink = PngSequence::new(&args.out, jobs, frame_bytes)?;
+    let stale = png::stale_frames(&args.out, scene.output.frames as u64);
+    if stale > 0 {
+        eprintln!(
+            "splash: warning: {} holds {stale} frame file(s) numbered {} or above from an earlier run; they are not part of this one",
+            args.out.display(),
+            scene.output.frames
+        );
+    }
     let opts = RunOptions {
         device,
         progress: !args.quiet,

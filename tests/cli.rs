@@ -82,7 +82,7 @@ fn stats_prints_the_stage_breakdown_and_quiet_prints_nothing() {
             "render", "fountain", "--frames", "2", "--width", "16", "--height", "16", "-q",
         ])
         .arg("--out")
-        .arg(dir.path())
+        .arg(dir.path().join("quiet"))
         .assert()
         .success()
         .stderr("");
@@ -329,4 +329,28 @@ fn help_documents_every_render_flag() {
     ] {
         assert!(help.contains(flag), "{flag} missing from:\n{help}");
     }
+}
+
+#[test]
+fn leftover_frames_from_a_longer_run_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |frames: &str| {
+        splash()
+            .args([
+                "render", "fountain", "--width", "16", "--height", "16", "--frames", frames,
+            ])
+            .arg("--out")
+            .arg(dir.path())
+            .assert()
+            .success()
+            .get_output()
+            .stderr
+            .clone()
+    };
+    assert!(!String::from_utf8_lossy(&run("5")).contains("warning"));
+    let err = String::from_utf8_lossy(&run("3")).into_owned();
+    assert!(
+        err.contains("warning") && err.contains("2 frame file(s) numbered 3"),
+        "{err}"
+    );
 }

@@ -1,8 +1,9 @@
 //! Golden-image tests: built-in scenes rendered small on Mesa llvmpipe and compared with the
 //! images in `golden/` under `compare::Tolerance`. On failure the actual and a diff image are
 //! written under `target/golden-failures/` and the numbers printed.
-//! `SPLASH_BLESS=1 cargo test --release --test golden` rewrites the goldens (on purpose only:
-//! say why in the commit and quote the old-vs-new numbers this test prints).
+//! `SPLASH_BLESS=1 cargo test --release --test golden -- --nocapture` rewrites the goldens that no
+//! longer match (on purpose only: say why in the commit and quote the old-vs-new numbers it
+//! prints).
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -61,12 +62,20 @@ fn check_goldens(dir: &str, frames: &[(u64, RgbaImage)]) {
         let name = format!("frame_{index:05}.png");
         let path = golden.join(&name);
         if bless {
+            // Only goldens that no longer match (or are missing) are rewritten, so a bless
+            // never churns files over invisible low-bit noise.
             if path.exists() {
                 let old = compare::load(&path).unwrap();
                 match compare::compare(&old, actual, tol) {
-                    Ok(c) => eprintln!("bless {dir}/{name}: old vs new {c}"),
-                    Err(e) => eprintln!("bless {dir}/{name}: {e}"),
+                    Ok(c) if c.passed() => {
+                        eprintln!("bless {dir}/{name}: kept, still matches: {c}");
+                        continue;
+                    }
+                    Ok(c) => eprintln!("bless {dir}/{name}: rewritten, old vs new {c}"),
+                    Err(e) => eprintln!("bless {dir}/{name}: rewritten, {e}"),
                 }
+            } else {
+                eprintln!("bless {dir}/{name}: new");
             }
             std::fs::create_dir_all(&golden).unwrap();
             actual.save(&path).unwrap();
@@ -157,7 +166,7 @@ fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
             .build()
             .unwrap();
         let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
-        let mut sink = PngSequence::new(dir.path(), encoders).unwrap();
+        let mut sink = PngSequence::new(dir.path(), encoders, 96 * 96 * 4).unwrap();
         let report = pool
             .install(|| run::render(scene, &RunOptions::default(), &mut sink))
             .unwrap();

@@ -19,6 +19,9 @@ use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 
 use super::{Frame, FrameSink, OutputError, SinkStats};
 
+/// Most bytes of frames waiting in the encoder queue.
+const QUEUE_BYTES: usize = 512 << 20;
+
 /// `frame_00000.png`: ffmpeg reads the sequence with `-i frame_%05d.png`.
 pub fn frame_name(index: u64) -> String {
     format!("frame_{index:05}.png")
@@ -42,6 +45,25 @@ pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
         })?;
     fs::remove_file(&probe2).map_err(err)?;
     Ok(())
+}
+
+/// How many `frame_NNNNN.png` files in `dir` have `NNNNN >= frames`: left from an earlier, longer
+/// run, they would be mistaken for part of this one.
+pub fn stale_frames(dir: &Path, frames: u64) -> usize {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            name.strip_prefix("frame_")?
+                .strip_suffix(".png")?
+                .parse::<u64>()
+                .ok()
+        })
+        .filter(|&n| n >= frames)
+        .count()
 }
 
 /// Encode `frame` as PNG (fdeflate's fast level, adaptive filters) and write it atomically.
@@ -105,13 +127,16 @@ pub struct PngSequence {
 }
 
 impl PngSequence {
-    /// Start `workers` encoder threads writing into `dir` (checked writable first).
-    pub fn new(dir: &Path, workers: usize) -> Result<PngSequence, OutputError> {
+    /// Start `workers` encoder threads writing frames of `frame_bytes` each into `dir` (checked
+    /// writable first).
+    pub fn new(dir: &Path, workers: usize, frame_bytes: usize) -> Result<PngSequence, OutputError> {
         prepare_folder(dir)?;
         let workers = workers.max(1);
-        // Two frames per worker in the queue: enough to keep every worker busy while the render
-        // thread draws, bounded so a slow disk cannot make memory grow.
-        let (queue, jobs) = mpsc::sync_channel::<Frame>(2 * workers);
+        // Two frames per worker in the queue keep every worker busy while the render thread
+        // draws; the bound (and a byte budget for huge frames) keeps memory flat however slow
+        // the disk.
+        let capacity = (QUEUE_BYTES / frame_bytes.max(1)).clamp(1, 2 * workers);
+        let (queue, jobs) = mpsc::sync_channel::<Frame>(capacity);
         let jobs = Arc::new(Mutex::new(jobs));
         let (result_tx, results) = mpsc::channel();
         let (buffer_tx, buffers) = mpsc::channel();
@@ -246,7 +271,7 @@ mod tests {
     #[test]
     fn writes_decodable_frames_and_no_temporaries() {
         let dir = tempfile::tempdir().unwrap();
-        let mut sink = PngSequence::new(dir.path(), 2).unwrap();
+        let mut sink = PngSequence::new(dir.path(), 2, 37 * 21 * 4).unwrap();
         for i in 0..10 {
             sink.write(frame(i)).unwrap();
         }
@@ -264,11 +289,22 @@ mod tests {
     }
 
     #[test]
+    fn stale_frames_from_a_longer_run_are_counted() {
+        let dir = tempfile::tempdir().unwrap();
+        for i in [0, 1, 5, 9] {
+            fs::write(dir.path().join(frame_name(i)), b"x").unwrap();
+        }
+        fs::write(dir.path().join("frame_notes.png"), b"x").unwrap();
+        assert_eq!(stale_frames(dir.path(), 5), 2);
+        assert_eq!(stale_frames(dir.path(), 10), 0);
+    }
+
+    #[test]
     fn unwritable_folder_is_refused_up_front() {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("a-file");
         fs::write(&file, b"x").unwrap();
-        let e = PngSequence::new(&file.join("sub"), 1).err().unwrap();
+        let e = PngSequence::new(&file.join("sub"), 1, 16).err().unwrap();
         assert!(matches!(e, OutputError::Folder { .. }), "{e}");
         assert!(e.to_string().contains("--out"), "{e}");
     }
@@ -276,7 +312,7 @@ mod tests {
     #[test]
     fn a_failed_write_is_an_error_not_a_partial_file() {
         let dir = tempfile::tempdir().unwrap();
-        let mut sink = PngSequence::new(dir.path(), 1).unwrap();
+        let mut sink = PngSequence::new(dir.path(), 1, 37 * 21 * 4).unwrap();
         // A folder where the frame should go makes the rename fail.
         fs::create_dir(dir.path().join(frame_name(1))).unwrap();
         sink.write(frame(0)).unwrap();
