@@ -60,7 +60,7 @@ fn main() {
     // Simulation only: the fountain's frames without any rendering.
     let s = scene(1, frames);
     let (sim_time, steps) = best_of(3, || {
-        let mut sim = sim::build(&s);
+        let mut sim = sim::build(&s).unwrap();
         let mut draw = DrawData::default();
         let t0 = Instant::now();
         for _ in 0..frames * s.output.steps_per_frame {

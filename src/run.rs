@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use crate::draw::DrawData;
 use crate::output::{Frame, FrameSink, OutputError, SinkStats};
 use crate::render::{Camera, ContextInfo, DeviceChoice, RenderError, RenderStats, Renderer};
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 use crate::sim::{self, Counters, SimError};
 
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +17,8 @@ pub enum RunError {
     Sim(#[from] SimError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    #[error(transparent)]
+    Scene(#[from] SceneError),
 }
 
 #[derive(Debug, Clone, Default)]
@@ -115,10 +117,16 @@ pub fn render(
     sink: &mut dyn FrameSink,
 ) -> Result<RunReport, RunError> {
     let start = Instant::now();
+    // Cheap, and it means no caller can hand the loop an unchecked scene.
+    scene.validate(&format!("scene `{}`", scene.name))?;
     let out = &scene.output;
     let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
     let camera = Camera::new(&scene.camera, out.width, out.height);
-    let mut simulation = sim::build(scene);
+    let mut simulation = sim::build(scene).ok_or_else(|| SceneError::Invalid {
+        origin: format!("scene `{}`", scene.name),
+        key: "fountain".into(),
+        problem: "is missing: a scene needs at least one simulation table".into(),
+    })?;
     let mut draw = DrawData::default();
     let frames = out.frames as u64;
 

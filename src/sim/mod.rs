@@ -40,10 +40,9 @@ pub trait Simulation: Send {
     fn counters(&self) -> Counters;
 }
 
-/// The simulations a scene names, and nothing else.
-pub fn build(scene: &Scene) -> Box<dyn Simulation> {
-    match &scene.fountain {
-        Some(f) => Box::new(fountain::Fountain::new(f)),
-        None => unreachable!("Scene::validate requires a simulation table"),
-    }
+/// The simulations a scene names, and nothing else. `None` when it names none (which
+/// `Scene::validate` refuses).
+pub fn build(scene: &Scene) -> Option<Box<dyn Simulation>> {
+    let f = scene.fountain.as_ref()?;
+    Some(Box::new(fountain::Fountain::new(f)))
 }
