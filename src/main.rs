@@ -129,8 +129,8 @@ fn render(args: RenderArgs) -> Result<()> {
     o.width = args.width.unwrap_or(o.width);
     o.height = args.height.unwrap_or(o.height);
     o.samples = args.samples.unwrap_or(o.samples);
-    if let (Some(seed), Some(f)) = (args.seed, scene.fountain.as_mut()) {
-        f.seed = seed;
+    if let Some(seed) = args.seed {
+        scene.set_seed(seed);
     }
     // Flags go through the same checks as the file.
     scene.validate("command-line flags")?;

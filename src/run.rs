@@ -122,11 +122,7 @@ pub fn render(
     let out = &scene.output;
     let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
     let camera = Camera::new(&scene.camera, out.width, out.height);
-    let mut simulation = sim::build(scene).ok_or_else(|| SceneError::Invalid {
-        origin: format!("scene `{}`", scene.name),
-        key: "fountain".into(),
-        problem: "is missing: a scene needs at least one simulation table".into(),
-    })?;
+    let mut simulation = sim::build(scene)?;
     let mut draw = DrawData::default();
     let frames = out.frames as u64;
 
@@ -153,6 +149,7 @@ pub fn render(
             for _ in 0..out.steps_per_frame {
                 simulation.step()?;
             }
+            simulation.end_frame()?;
             simulate += t0.elapsed();
         }
         if sink.wants(index) {

@@ -76,7 +76,7 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
             cause,
         })?;
         let mut w = BufWriter::with_capacity(1 << 20, file);
-        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Adaptive)
+        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Paeth)
             .write_image(
                 &frame.rgba,
                 frame.width,

@@ -1,14 +1,14 @@
 //! Headless GL rendering of [`DrawData`]: knows cameras and primitives, nothing of physics.
 
-pub mod camera;
 pub mod context;
 pub mod points;
 pub mod shader;
+pub mod surface;
 pub mod target;
 
 use std::time::{Duration, Instant};
 
-pub use camera::Camera;
+pub use crate::camera::Camera;
 pub use context::{ContextInfo, DeviceChoice, GlContext};
 
 use crate::draw::DrawData;
@@ -69,6 +69,8 @@ pub struct RenderStats {
 pub struct Renderer {
     // Pipelines and target hold GL names: dropped before the context (field order).
     points: points::Points,
+    /// Built on the first frame that has a surface: a scene without one never compiles it.
+    surface: Option<surface::Surface>,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -99,6 +101,7 @@ impl Renderer {
         check_gl("setting up the renderer")?;
         Ok(Renderer {
             points,
+            surface: None,
             target,
             context,
             stats: RenderStats::default(),
@@ -131,6 +134,13 @@ impl Renderer {
             gl::ClearColor(background[0], background[1], background[2], 1.0);
             gl::ClearDepth(1.0);
             gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
+        }
+        if let Some(s) = &data.surface {
+            if self.surface.is_none() {
+                self.surface = Some(surface::Surface::new()?);
+            }
+            let pipeline = self.surface.as_mut().expect("just built");
+            self.stats.draw_calls += pipeline.draw(s, camera, camera.eye)?;
         }
         self.stats.draw_calls += self.points.draw(
             &data.points,

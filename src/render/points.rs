@@ -5,8 +5,8 @@ use std::mem::{offset_of, size_of};
 use gl::types::{GLint, GLuint};
 
 use super::RenderError;
-use super::camera::Camera;
 use super::shader::Program;
+use crate::camera::Camera;
 use crate::draw::PointSprite;
 use crate::shader_source;
 

@@ -89,6 +89,7 @@ impl Simulation for Fountain {
             particle_steps: self.system.steps_done,
             born: self.system.born,
             died: self.system.died,
+            ..Default::default()
         }
     }
 }

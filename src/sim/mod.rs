@@ -1,11 +1,13 @@
 //! The simulations. Plain Rust, no GL, no files: deterministic for a scene and its seed.
 
 pub mod fountain;
+pub mod heightfield;
 pub mod particles;
 pub mod rng;
+pub mod waves;
 
 use crate::draw::DrawData;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -28,6 +30,12 @@ pub struct Counters {
     pub particle_steps: u64,
     pub born: u64,
     pub died: u64,
+    /// Surface cell updates done so far (substeps × cells).
+    pub cells_updated: u64,
+    /// Cells touched by stroke and splash brushes.
+    pub brush_cells: u64,
+    /// Rain drops that reached the water.
+    pub drops_hit: u64,
 }
 
 pub trait Simulation: Send {
@@ -38,11 +46,27 @@ pub trait Simulation: Send {
     /// Append this state's primitives to `out`.
     fn draw(&self, out: &mut DrawData);
     fn counters(&self) -> Counters;
+    /// Checks once per output frame (blow-up guards); an error stops the run before the frame
+    /// is drawn.
+    fn end_frame(&mut self) -> Result<(), SimError> {
+        Ok(())
+    }
+    /// For a surface: (energy, volume).
+    fn surface_metrics(&self) -> Option<(f64, f64)> {
+        None
+    }
 }
 
-/// The simulations a scene names, and nothing else. `None` when it names none (which
-/// `Scene::validate` refuses).
-pub fn build(scene: &Scene) -> Option<Box<dyn Simulation>> {
-    let f = scene.fountain.as_ref()?;
-    Some(Box::new(fountain::Fountain::new(f)))
+/// The simulation a scene names, and nothing else.
+pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
+    match (&scene.fountain, &scene.surface) {
+        (Some(f), _) => Ok(Box::new(fountain::Fountain::new(f))),
+        (None, Some(_)) => Ok(Box::new(waves::Waves::new(scene)?)),
+        (None, None) => Err(SceneError::Invalid {
+            origin: format!("scene `{}`", scene.name),
+            key: "fountain".into(),
+            problem: "is missing: a scene needs one simulation table ([fountain] or [surface])"
+                .into(),
+        }),
+    }
 }

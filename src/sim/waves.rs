@@ -1,0 +1,421 @@
+//! The wave scenes: a height field stirred by scripted strokes and rain (thesis ch. 5).
+//!
+//! Each step: apply the strokes' brushes for the stretch the pointer covers in this step, move
+//! the rain and let drops that reached the water splash, then update the surface. Only what the
+//! scene names exists: no particle system without `[rain]`, no stroke work without strokes.
+
+use glam::DVec3;
+
+use super::heightfield::HeightField;
+use super::particles::{Particle, ParticleSystem};
+use super::rng::SimRng;
+use super::{Counters, SimError, Simulation};
+use crate::camera::Camera;
+use crate::draw::{DrawData, PointSprite, SurfaceDraw};
+use crate::scene::{self, Scene, SceneError};
+
+/// Energy may grow by this factor between two checks without input before the run is stopped
+/// (undamped leapfrog energy is constant to round-off; an instability grows exponentially).
+const ENERGY_GROWTH_LIMIT: f64 = 1.5;
+
+pub struct Waves {
+    field: HeightField,
+    cfg: scene::Surface,
+    dt: f64,
+    steps: u64,
+    strokes: Vec<StrokePath>,
+    rain: Option<Rain>,
+    /// Energy at the last check, or after the last input.
+    energy_ref: f64,
+    input_since_check: bool,
+    brush_cells: u64,
+    drops_hit: u64,
+}
+
+impl Waves {
+    pub fn new(scene: &Scene) -> Result<Waves, SceneError> {
+        let cfg = scene.surface.clone().expect("Waves needs a [surface]");
+        let field = HeightField::new(&cfg);
+        let camera = Camera::new(&scene.camera, scene.output.width, scene.output.height);
+        let strokes = cfg
+            .strokes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| StrokePath::new(i, s, &camera, scene, &field))
+            .collect::<Result<Vec<_>, _>>()?;
+        let rain = scene.rain.as_ref().map(|r| Rain::new(r, &field));
+        let energy_ref = field.energy();
+        Ok(Waves {
+            field,
+            dt: cfg.dt,
+            cfg,
+            steps: 0,
+            strokes,
+            rain,
+            energy_ref,
+            input_since_check: false,
+            brush_cells: 0,
+            drops_hit: 0,
+        })
+    }
+
+    pub fn field(&self) -> &HeightField {
+        &self.field
+    }
+
+    /// Drops in the air, if the scene has rain.
+    pub fn rain_particles(&self) -> Option<&ParticleSystem> {
+        self.rain.as_ref().map(|r| &r.system)
+    }
+
+    fn apply_strokes(&mut self) {
+        let (t0, t1) = (self.time(), self.time() + self.dt);
+        for stroke in &mut self.strokes {
+            let Some(cells) = stroke.cells_between(t0, t1) else {
+                continue;
+            };
+            for (row, col) in cells {
+                self.brush_cells +=
+                    self.field
+                        .apply_brush(row as f64, col as f64, stroke.strength, stroke.radius);
+            }
+            self.input_since_check = true;
+        }
+    }
+}
+
+impl Simulation for Waves {
+    fn step(&mut self) -> Result<(), SimError> {
+        if !self.strokes.is_empty() {
+            self.apply_strokes();
+        }
+        if let Some(rain) = &mut self.rain {
+            let splashes = rain.step(self.dt, &self.field);
+            for s in &splashes {
+                self.brush_cells += self
+                    .field
+                    .apply_brush(s.row, s.col, s.strength, rain.radius);
+            }
+            self.drops_hit += splashes.len() as u64;
+            self.input_since_check |= !splashes.is_empty();
+        }
+        self.field.step();
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// The blow-up guard, once per output frame: heights must stay finite and, without input,
+    /// the energy must not grow.
+    fn end_frame(&mut self) -> Result<(), SimError> {
+        let e = self.field.energy();
+        let fix = format!(
+            "lower surface.dt (Courant number c·dt/h is {:.3}; the limit is 0.7071), \
+             surface.wave_speed or the stroke/rain strengths",
+            self.field.courant()
+        );
+        // A NaN or infinite height or velocity makes the energy NaN or infinite too.
+        if !e.is_finite() {
+            return Err(SimError::BlowUp {
+                time: self.time(),
+                what: format!("a height became NaN or infinite by step {}", self.steps),
+                fix,
+            });
+        }
+        if self.input_since_check {
+            self.energy_ref = self.energy_ref.max(e.abs());
+            self.input_since_check = false;
+        } else if e.abs() > ENERGY_GROWTH_LIMIT * self.energy_ref + 1e-30 {
+            return Err(SimError::BlowUp {
+                time: self.time(),
+                what: format!(
+                    "the surface energy grew from {:.3e} to {:.3e} without input by step {}",
+                    self.energy_ref, e, self.steps
+                ),
+                fix,
+            });
+        } else {
+            // Damping lowers the reference, so a later growth is measured from where it starts.
+            self.energy_ref = e.abs();
+        }
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+
+    fn draw(&self, out: &mut DrawData) {
+        let f = &self.field;
+        let s = out.surface.get_or_insert_with(SurfaceDraw::default);
+        s.cols = f.cols as u32;
+        s.rows = f.rows as u32;
+        s.cell_size = f.h as f32;
+        s.origin = [f.origin[0] as f32, f.origin[1] as f32];
+        s.heights.clear();
+        s.heights.extend_from_slice(f.heights());
+        s.colour = self.cfg.colour;
+        s.sky_colour = self.cfg.sky_colour;
+        s.light_dir = self.cfg.light_dir;
+        s.shininess = self.cfg.shininess;
+        if let Some(rain) = &self.rain {
+            let colour = rain.colour;
+            out.points
+                .extend(rain.system.particles().iter().map(|p| PointSprite {
+                    pos: p.pos.as_vec3().to_array(),
+                    size: p.size,
+                    colour,
+                }));
+        }
+    }
+
+    fn counters(&self) -> Counters {
+        let rain = self.rain.as_ref().map(|r| &r.system);
+        Counters {
+            steps: self.steps,
+            particles: rain.map_or(0, |r| r.len() as u64),
+            particle_steps: rain.map_or(0, |r| r.steps_done),
+            born: rain.map_or(0, |r| r.born),
+            died: rain.map_or(0, |r| r.died),
+            cells_updated: self.field.cells_updated,
+            brush_cells: self.brush_cells,
+            drops_hit: self.drops_hit,
+        }
+    }
+
+    fn surface_metrics(&self) -> Option<(f64, f64)> {
+        Some((self.field.energy(), self.field.volume()))
+    }
+}
+
+/// A stroke's polyline, parametrised by screen arc length (the pointer moves at constant
+/// speed on the screen, as a hand drags a mouse).
+struct StrokePath {
+    /// Screen points in pixels.
+    pixels: Vec<[f64; 2]>,
+    /// Cumulative arc length at each point, pixels.
+    arc: Vec<f64>,
+    start: f64,
+    duration: f64,
+    strength: f64,
+    radius: f64,
+    camera: Camera,
+    size: [f64; 2],
+    origin: [f64; 2],
+    h: f64,
+    /// The cell the pointer was over at the end of the previous step.
+    last: Option<(i64, i64)>,
+}
+
+impl StrokePath {
+    fn new(
+        index: usize,
+        s: &scene::Stroke,
+        camera: &Camera,
+        scene: &Scene,
+        field: &HeightField,
+    ) -> Result<StrokePath, SceneError> {
+        let size = [scene.output.width as f64, scene.output.height as f64];
+        for (j, p) in s.points.iter().enumerate() {
+            if camera.screen_to_plane(*p, 0.0).is_none() {
+                return Err(SceneError::Invalid {
+                    origin: format!("scene `{}`", scene.name),
+                    key: format!("surface.strokes[{index}].points[{j}]"),
+                    problem: format!(
+                        "{p:?} is above the horizon: its ray never meets the water plane; pick a point lower on the screen or move the camera"
+                    ),
+                });
+            }
+        }
+        let pixels: Vec<[f64; 2]> = s
+            .points
+            .iter()
+            .map(|p| [p[0] * size[0], p[1] * size[1]])
+            .collect();
+        let mut arc = vec![0.0];
+        for w in pixels.windows(2) {
+            let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+            arc.push(arc.last().unwrap() + d);
+        }
+        Ok(StrokePath {
+            pixels,
+            arc,
+            start: s.start,
+            duration: s.duration,
+            strength: s.strength,
+            radius: s.radius,
+            camera: *camera,
+            size,
+            origin: field.origin,
+            h: field.h,
+            last: None,
+        })
+    }
+
+    /// The pointer's screen position (normalised) at time t.
+    fn screen_at(&self, t: f64) -> [f64; 2] {
+        let total = *self.arc.last().unwrap();
+        let f = if self.duration > 0.0 {
+            ((t - self.start) / self.duration).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let s = f * total;
+        let k = self
+            .arc
+            .partition_point(|&a| a < s)
+            .clamp(1, self.pixels.len().max(2) - 1);
+        let p = if self.pixels.len() == 1 {
+            self.pixels[0]
+        } else {
+            let (a, b) = (self.pixels[k - 1], self.pixels[k]);
+            let len = self.arc[k] - self.arc[k - 1];
+            let w = if len > 0.0 {
+                (s - self.arc[k - 1]) / len
+            } else {
+                1.0
+            };
+            [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
+        };
+        [p[0] / self.size[0], p[1] / self.size[1]]
+    }
+
+    /// The cell (row, col) under the pointer at time t; it may lie off the grid.
+    fn cell_at(&self, t: f64) -> (i64, i64) {
+        let p = self
+            .camera
+            .screen_to_plane(self.screen_at(t), 0.0)
+            .expect("validated: every stroke point meets the plane, so every point between does");
+        let col = ((p.x as f64 - self.origin[0]) / self.h).floor() as i64;
+        let row = ((p.z as f64 - self.origin[1]) / self.h).floor() as i64;
+        (row, col)
+    }
+
+    /// Cells the pointer enters during (t0, t1], joined by a line so a fast drag skips none.
+    /// `None` when the stroke is not active then.
+    fn cells_between(&mut self, t0: f64, t1: f64) -> Option<Vec<(i64, i64)>> {
+        let end = self.start + self.duration;
+        if t1 < self.start || t0 > end || (self.last.is_some() && t0 >= end) {
+            return None;
+        }
+        let to = self.cell_at(t1.min(end));
+        let (from, include_first) = match self.last {
+            Some(c) => (c, false),
+            None => (self.cell_at(t0.max(self.start)), true),
+        };
+        self.last = Some(to);
+        let mut cells = line_cells(from, to);
+        if !include_first {
+            cells.remove(0);
+        }
+        Some(cells)
+    }
+}
+
+/// Cells on the 8-connected line from `a` to `b` (Bresenham), both ends included.
+pub fn line_cells(a: (i64, i64), b: (i64, i64)) -> Vec<(i64, i64)> {
+    let (mut r, mut c) = a;
+    let (dr, dc) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
+    let (sr, sc) = ((b.0 - a.0).signum(), (b.1 - a.1).signum());
+    let mut err = dr + dc;
+    let mut out = Vec::with_capacity((dr - dc + 1) as usize);
+    loop {
+        out.push((r, c));
+        if (r, c) == b {
+            return out;
+        }
+        let e2 = 2 * err;
+        if e2 >= dc {
+            err += dc;
+            r += sr;
+        }
+        if e2 <= dr {
+            err += dr;
+            c += sc;
+        }
+    }
+}
+
+struct Splash {
+    row: f64,
+    col: f64,
+    strength: f64,
+}
+
+struct Rain {
+    system: ParticleSystem,
+    rng: SimRng,
+    rate: f64,
+    /// Drops owed from fractional rates of earlier steps.
+    carry: f64,
+    area: [f64; 4],
+    height: f64,
+    velocity: DVec3,
+    variance: f64,
+    size: f32,
+    colour: [f32; 4],
+    /// Peak brush impulse per (m/s of impact speed).
+    impulse_per_speed: f64,
+    radius: f64,
+}
+
+impl Rain {
+    fn new(r: &scene::Rain, field: &HeightField) -> Rain {
+        let ext = [field.cols as f64 * field.h, field.rows as f64 * field.h];
+        let area = r.area.unwrap_or([
+            field.origin[0],
+            field.origin[1],
+            field.origin[0] + ext[0],
+            field.origin[1] + ext[1],
+        ]);
+        let volume = std::f64::consts::PI / 6.0 * (r.size as f64).powi(3);
+        Rain {
+            // Drops that miss the grid fall on until well below any wave, then die.
+            system: ParticleSystem::new(DVec3::new(0.0, -r.gravity, 0.0), -1.0 - r.height.abs()),
+            rng: SimRng::new(r.seed),
+            rate: r.rate,
+            carry: 0.0,
+            area,
+            height: r.height,
+            velocity: DVec3::from(r.velocity),
+            variance: r.speed_variance,
+            size: r.size,
+            colour: r.colour,
+            impulse_per_speed: r.impact * volume / (field.h * field.h * r.radius),
+            radius: r.radius,
+        }
+    }
+
+    fn step(&mut self, dt: f64, field: &HeightField) -> Vec<Splash> {
+        self.carry += self.rate * dt;
+        let n = self.carry.floor();
+        self.carry -= n;
+        for _ in 0..n as u64 {
+            let x = self.area[0] + (self.area[2] - self.area[0]) * self.rng.unit();
+            let z = self.area[1] + (self.area[3] - self.area[1]) * self.rng.unit();
+            let v = self.velocity
+                + self.variance
+                    * DVec3::new(self.rng.signed(), self.rng.signed(), self.rng.signed());
+            self.system
+                .spawn(Particle::new(DVec3::new(x, self.height, z), v, self.size));
+        }
+        self.system.step(dt);
+        let mut splashes = Vec::new();
+        let k = self.impulse_per_speed;
+        self.system.retain(|p| {
+            let Some((row, col)) = field.cell_at(p.pos.x, p.pos.z) else {
+                return true;
+            };
+            if p.pos.y > field.height(row, col) as f64 {
+                return true;
+            }
+            let (r, c) = field.to_cells(p.pos.x, p.pos.z);
+            splashes.push(Splash {
+                row: r,
+                col: c,
+                strength: k * p.vel.y.abs(),
+            });
+            false
+        });
+        splashes
+    }
+}
