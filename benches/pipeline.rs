@@ -13,7 +13,11 @@ use splash::scene::Scene;
 use splash::sim;
 
 fn scene(samples: u32, frames: u32) -> Scene {
-    let mut s = Scene::load("fountain").unwrap();
+    named("fountain", samples, frames)
+}
+
+fn named(name: &str, samples: u32, frames: u32) -> Scene {
+    let mut s = Scene::load(name).unwrap();
     s.output.width = 1280;
     s.output.height = 720;
     s.output.frames = frames;
@@ -33,11 +37,15 @@ fn best_of<T>(n: usize, mut f: impl FnMut() -> (Duration, T)) -> (Duration, T) {
 }
 
 fn end_to_end(samples: u32, frames: u32) -> RunReport {
+    run_best(&scene(samples, frames))
+}
+
+fn run_best(scene: &Scene) -> RunReport {
     best_of(3, || {
         let dir = tempfile::tempdir().unwrap();
         let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
         let mut sink = PngSequence::new(dir.path(), jobs, 1280 * 720 * 4).unwrap();
-        let r = run::render(&scene(samples, frames), &RunOptions::default(), &mut sink).unwrap();
+        let r = run::render(scene, &RunOptions::default(), &mut sink).unwrap();
         (r.wall, r)
     })
     .1
@@ -56,7 +64,11 @@ fn main() {
     let msaa = end_to_end(4, frames);
     println!("-- same with 4x MSAA --\n{}\n", msaa.stage_table());
 
-    println!("== stages alone ==");
+    println!("== end to end: splash render waves-rain, 1280×720, {frames} frames (best of 3) ==");
+    let rain = run_best(&named("waves-rain", 1, frames));
+    println!("{}\n", rain.stage_table());
+
+    println!("== stages alone (fountain) ==");
     // Simulation only: the fountain's frames without any rendering.
     let s = scene(1, frames);
     let (sim_time, steps) = best_of(3, || {

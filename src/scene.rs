@@ -269,7 +269,7 @@ impl Default for Surface {
             max_substeps: 16,
             damping: 0.0,
             damping_per_step: None,
-            initial: Initial::Flat,
+            initial: Initial::default(),
             strokes: Vec::new(),
             colour: [0.05, 0.25, 0.45],
             sky_colour: [0.65, 0.78, 0.92],
@@ -306,12 +306,11 @@ impl Surface {
 }
 
 /// The initial surface, chosen by `shape` (the thesis chose them with keys 1..n).
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Initial {
-    /// Calm water.
-    #[default]
-    Flat,
+    /// Calm water. (A struct variant, so serde refuses keys given with it.)
+    Flat {},
     /// One Gaussian bump `amplitude·exp(−r²/(2·width²))`.
     Bump {
         /// Height of the bump, m.
@@ -345,10 +344,15 @@ pub enum Initial {
     },
 }
 
+impl Default for Initial {
+    fn default() -> Self {
+        Initial::Flat {}
+    }
+}
+
 fn default_seed() -> u64 {
     1
 }
-
 
 /// A scripted mouse drag: the pointer moves along `points` at constant screen speed from
 /// `start` for `duration` seconds, disturbing every cell it passes.
@@ -643,7 +647,7 @@ fn validate_surface(v: &mut Validator, s: &Surface) {
 
 fn validate_initial(v: &mut Validator, init: &Initial, s: &Surface) {
     match init {
-        Initial::Flat => {}
+        Initial::Flat {} => {}
         Initial::Bump {
             amplitude,
             centre,
@@ -884,6 +888,97 @@ mod tests {
         let s = parse("[fountain]\n").unwrap();
         assert_eq!(s.output, Output::default());
         assert_eq!(s.fountain.unwrap(), Fountain::default());
+    }
+
+    #[test]
+    fn unstable_courant_number_is_refused_with_the_largest_stable_dt() {
+        // c·dt/h = 0.5·0.0142/0.01 = 0.71 > 1/√2.
+        let e = parse("[surface]\ncell_size = 0.01\nwave_speed = 0.5\ndt = 0.0142\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("surface.dt") && e.contains("0.7100"), "{e}");
+        assert!(e.contains("dt ≤ 0.014142"), "{e}");
+        // Just under the limit is accepted.
+        parse("[surface]\ncell_size = 0.01\nwave_speed = 0.5\ndt = 0.01414\n").unwrap();
+    }
+
+    #[test]
+    fn auto_substeps_split_an_unstable_step() {
+        let s = parse(
+            "[surface]\ncell_size = 0.01\nwave_speed = 2.0\ndt = 0.01\nauto_substeps = true\n",
+        )
+        .unwrap();
+        let surf = s.surface.unwrap();
+        assert_eq!(surf.substeps(), 4, "r = 2 needs 4 substeps to reach 0.5");
+        let e = parse(
+            "[surface]\ncell_size = 0.01\nwave_speed = 20.0\ndt = 0.01\nauto_substeps = true\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("surface.max_substeps"), "{e}");
+    }
+
+    #[test]
+    fn surface_tables_are_checked() {
+        let cases = [
+            (
+                "[surface]\ndamping = 0.1\ndamping_per_step = 0.99\n",
+                "surface.damping_per_step",
+            ),
+            (
+                "[surface]\ndamping_per_step = 1.5\n",
+                "surface.damping_per_step",
+            ),
+            ("[surface]\ncols = 1\n", "surface.cols"),
+            (
+                "[surface]\n[surface.initial]\nshape = \"bump\"\namplitude = 0.1\nwidth = 0\n",
+                "surface.initial.width",
+            ),
+            (
+                "[surface]\n[surface.initial]\nshape = \"standing\"\namplitude = 0.1\nm = 300\nn = 1\n",
+                "surface.initial.m",
+            ),
+            (
+                "[surface]\n[surface.initial]\nshape = \"plane\"\namplitude = 0.1\nwavelength = 0.001\n",
+                "surface.initial.wavelength",
+            ),
+            (
+                "[surface]\n[[surface.strokes]]\npoints = []\n",
+                "surface.strokes[0].points",
+            ),
+            (
+                "[surface]\n[[surface.strokes]]\npoints = [[0.5, 0.5]]\nduration = 0\n",
+                "surface.strokes[0].duration",
+            ),
+            ("[rain]\n[fountain]\n", "rain"),
+            ("[surface]\n[rain]\narea = [1, 1, 0, 2]\n", "rain.area"),
+            ("[surface]\n[fountain]\n", "surface"),
+        ];
+        for (text, key) in cases {
+            match parse(text) {
+                Err(SceneError::Invalid { key: k, .. }) => assert_eq!(k, key, "{text}"),
+                other => panic!("{text}: expected invalid {key}, got {other:?}"),
+            }
+        }
+        let e = parse("[surface]\n[surface.initial]\nshape = \"wobbly\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("wobbly") && e.contains("bump"), "{e}");
+        let e = parse("[surface]\n[surface.initial]\nshape = \"flat\"\namplitude = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("amplitude"), "{e}");
+    }
+
+    #[test]
+    fn seed_reaches_every_generator() {
+        let mut s = parse("[surface]\n[surface.initial]\nshape = \"drops\"\ncount = 2\namplitude = 0.01\nwidth = 0.02\n[rain]\n").unwrap();
+        s.set_seed(77);
+        assert_eq!(s.rain.as_ref().unwrap().seed, 77);
+        assert!(matches!(
+            s.surface.unwrap().initial,
+            Initial::Drops { seed: 77, .. }
+        ));
     }
 
     #[test]

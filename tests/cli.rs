@@ -354,3 +354,54 @@ fn leftover_frames_from_a_longer_run_are_warned_about() {
         "{err}"
     );
 }
+
+#[test]
+fn an_unstable_wave_scene_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("fast.toml");
+    std::fs::write(
+        &scene,
+        "[surface]\ncell_size = 0.01\nwave_speed = 1.0\ndt = 0.01\n",
+    )
+    .unwrap();
+    let out = splash()
+        .arg("render")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.path().join("o"))
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    let err = one_line_error(&out);
+    assert!(
+        err.contains("surface.dt") && err.contains("dt ≤ 0.007071"),
+        "{err}"
+    );
+    assert!(!dir.path().join("o").exists());
+}
+
+#[test]
+fn every_builtin_scene_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in [
+        "fountain",
+        "waves-drop",
+        "waves-standing",
+        "waves-strokes",
+        "waves-rain",
+    ] {
+        splash()
+            .args([
+                "render", name, "--frames", "3", "--width", "48", "--height", "32", "-q",
+            ])
+            .arg("--out")
+            .arg(dir.path().join(name))
+            .assert()
+            .success();
+        assert!(
+            dir.path().join(name).join("frame_00002.png").is_file(),
+            "{name}"
+        );
+    }
+}

@@ -39,7 +39,15 @@ fn draw(points: Vec<PointSprite>, samples: u32) -> Vec<u8> {
     let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
     let mut r = Renderer::new(DeviceChoice::Auto, W, H, samples).unwrap();
     let (_, cam) = camera();
-    r.draw(&DrawData { points, surface: None }, &cam, BG).unwrap();
+    r.draw(
+        &DrawData {
+            points,
+            surface: None,
+        },
+        &cam,
+        BG,
+    )
+    .unwrap();
     let mut px = Vec::new();
     r.read(&mut px).unwrap();
     px

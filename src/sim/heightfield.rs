@@ -171,7 +171,7 @@ impl HeightField {
             }
         };
         match *init {
-            Initial::Flat => {}
+            Initial::Flat {} => {}
             Initial::Bump {
                 amplitude,
                 centre,
@@ -430,4 +430,278 @@ fn update_row(
         mid[e],
         &mut out[e],
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: f64 = 0.01;
+    const C: f64 = 0.5;
+
+    fn field(cols: usize, rows: usize, r: f64, d: f64) -> HeightField {
+        HeightField::with_parameters(cols, rows, H, C, r * H / C, d)
+    }
+
+    fn mode(f: &HeightField, m: u32, n: u32) -> Vec<f32> {
+        let mut u = vec![0.0; f.cols * f.rows];
+        for i in 0..f.rows {
+            for j in 0..f.cols {
+                u[i * f.cols + j] =
+                    (standing_mode(m, f.cols, j) * standing_mode(n, f.rows, i)) as f32;
+            }
+        }
+        u
+    }
+
+    /// Amplitude of `u` along the mode, and the relative size of what is not in the mode.
+    fn project(u: &[f32], phi: &[f32]) -> (f64, f64) {
+        let pp: f64 = phi.iter().map(|&p| (p as f64).powi(2)).sum();
+        let a = u
+            .iter()
+            .zip(phi)
+            .map(|(&u, &p)| u as f64 * p as f64)
+            .sum::<f64>()
+            / pp;
+        let rest: f64 = u
+            .iter()
+            .zip(phi)
+            .map(|(&u, &p)| (u as f64 - a * p as f64).powi(2))
+            .sum();
+        (a, (rest / pp).sqrt())
+    }
+
+    #[test]
+    fn standing_mode_period_matches_the_dispersion_relation() {
+        let (cols, rows, m, n, r) = (64, 48, 3, 2, 0.5);
+        let mut f = field(cols, rows, r, 1.0);
+        let phi = mode(&f, m, n);
+        f.set_state(&phi, None);
+        let dt = f.dt;
+        let (kx, kz) = (
+            std::f64::consts::PI * m as f64 / (cols as f64 * H),
+            std::f64::consts::PI * n as f64 / (rows as f64 * H),
+        );
+        let period = std::f64::consts::TAU / discrete_omega(kx, kz, C, H, dt);
+        let mut crossings = Vec::new();
+        let (mut prev, mut worst_leak) = (1.0f64, 0.0f64);
+        for step in 1..=1500 {
+            f.step();
+            let (a, leak) = project(f.heights(), &phi);
+            worst_leak = worst_leak.max(leak);
+            if prev.signum() != a.signum() {
+                // Linear interpolation: a sinusoid is straight at its zero crossings.
+                crossings.push((step as f64 - 1.0 + prev / (prev - a)) * dt);
+            }
+            prev = a;
+        }
+        let half_periods = crossings.len() - 1;
+        let measured = 2.0 * (crossings[half_periods] - crossings[0]) / half_periods as f64;
+        let error = (measured / period - 1.0).abs();
+        eprintln!(
+            "standing mode: period {measured:.6} s, predicted {period:.6} s, error {error:.2e}, leak {worst_leak:.2e}"
+        );
+        assert!(half_periods >= 40, "{half_periods}");
+        assert!(
+            error < 1e-3,
+            "period {measured} s vs {period} s: relative error {error:.2e}"
+        );
+        // The grid stays in the mode: what leaks into other modes is f32 round-off.
+        assert!(worst_leak < 1e-5, "leak {worst_leak:e}");
+    }
+
+    fn random_bumps(f: &mut HeightField, seed: u64) {
+        f.set_initial(&Initial::Drops {
+            count: 6,
+            amplitude: 0.02,
+            width: 3.0 * H,
+            seed,
+        });
+    }
+
+    #[test]
+    fn undamped_energy_is_conserved_over_10000_steps() {
+        let mut f = field(48, 40, 0.5, 1.0);
+        random_bumps(&mut f, 3);
+        let e0 = f.energy();
+        let mut worst = 0.0f64;
+        for _ in 0..10_000 {
+            f.step();
+            worst = worst.max((f.energy() / e0 - 1.0).abs());
+        }
+        eprintln!("energy over 10000 steps: worst relative change {worst:.2e}");
+        // Exactly conserved by the leapfrog; what is left is f32 round-off (no drift).
+        assert!(worst < 1e-4, "relative energy change {worst:e}");
+        assert!(e0 > 0.0);
+    }
+
+    #[test]
+    fn damped_amplitude_decays_by_sqrt_d_per_step() {
+        let d = 0.999;
+        let mut f = field(32, 32, 0.5, d);
+        let phi = mode(&f, 2, 1);
+        f.set_state(&phi, None);
+        // x_n = C·ρⁿ·cos(ωn + φ) gives x_n² − x_{n−1}·x_{n+1} = C²·ρ²ⁿ·sin²ω: its ratio over
+        // many steps measures ρ² without finding peaks.
+        let mut a = Vec::new();
+        for _ in 0..1200 {
+            f.step();
+            a.push(project(f.heights(), &phi).0);
+        }
+        let q = |n: usize| a[n] * a[n] - a[n - 1] * a[n + 1];
+        let rho2 = (q(1100) / q(100)).powf(1.0 / 1000.0);
+        eprintln!(
+            "damping: ρ² = {rho2:.8} per step, d = {d}, error {:.2e}",
+            rho2 / d - 1.0
+        );
+        assert!((rho2 / d - 1.0).abs() < 1e-5, "ρ² = {rho2}, d = {d}");
+    }
+
+    /// The checkerboard (Nyquist) mode is the first to go unstable.
+    fn checkerboard(f: &HeightField) -> Vec<f32> {
+        mode(f, f.cols as u32 - 1, f.rows as u32 - 1)
+    }
+
+    fn stays_bounded(r: f64, steps: usize) -> bool {
+        let mut f = field(40, 40, r, 1.0);
+        let shapes: Vec<Vec<f32>> = vec![
+            checkerboard(&f),
+            {
+                random_bumps(&mut f, 9);
+                f.heights().to_vec()
+            },
+            {
+                f.set_initial(&Initial::Plane {
+                    amplitude: 0.01,
+                    wavelength: 2.0 * H,
+                    direction_deg: 45.0,
+                });
+                f.heights().to_vec()
+            },
+        ];
+        shapes.iter().all(|u| {
+            f.set_state(u, None);
+            let start = u.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            (0..steps).for_each(|_| f.step());
+            let end = f.max_abs_height();
+            end.is_finite() && end <= 10.0 * start
+        })
+    }
+
+    #[test]
+    fn just_under_the_courant_limit_stays_bounded_and_just_over_blows_up() {
+        assert!(stays_bounded(0.70, 5000));
+        assert!(stays_bounded(0.5, 5000));
+        // What the scene validation refuses really does blow up.
+        assert!(!stays_bounded(0.71, 5000));
+    }
+
+    #[test]
+    fn the_wave_update_conserves_volume_to_round_off() {
+        let mut f = field(50, 30, 0.5, 0.99);
+        random_bumps(&mut f, 4);
+        let v0 = f.volume();
+        for _ in 0..2000 {
+            f.step();
+        }
+        let scale: f64 = f.heights().iter().map(|&u| u.abs() as f64).sum::<f64>() * H * H;
+        assert!(
+            (f.volume() - v0).abs() < 1e-5 * v0.abs().max(scale),
+            "{} vs {v0}",
+            f.volume()
+        );
+    }
+
+    #[test]
+    fn the_brush_conserves_volume_and_spreads_over_cells() {
+        let mut f = field(40, 40, 0.5, 1.0);
+        // Centre, edge and corner: clipped footprints are renormalised to zero sum too.
+        for (r, c) in [(20.0, 20.0), (0.0, 17.3), (39.0, 39.0)] {
+            f.apply_brush(r, c, 0.1, 4.0 * H);
+        }
+        let v = f.velocities();
+        let sum: f64 = v.iter().map(|&x| x as f64).sum();
+        let abs: f64 = v.iter().map(|&x| x.abs() as f64).sum();
+        assert!(sum.abs() < 1e-6 * abs, "Σv = {sum}, Σ|v| = {abs}");
+        // Peak is the requested strength, and it is no single-cell spike.
+        let centre = v[20 * 40 + 20];
+        assert!((centre + 0.1).abs() < 1e-6, "{centre}");
+        let neighbour = v[20 * 40 + 21];
+        assert!(
+            neighbour < 0.0 && neighbour.abs() > 0.5 * centre.abs(),
+            "{neighbour}"
+        );
+        for _ in 0..500 {
+            f.step();
+        }
+        assert!(
+            f.volume().abs() < 1e-6 * abs * H * H * 100.0,
+            "volume {}",
+            f.volume()
+        );
+    }
+
+    #[test]
+    fn a_gaussian_ring_moves_at_the_predicted_phase_speed() {
+        let n = 320;
+        let mut f = field(n, n, 0.5, 1.0);
+        let sigma = 4.0 * H;
+        f.set_initial(&Initial::Bump {
+            amplitude: 0.01,
+            centre: [0.0, 0.0],
+            width: sigma,
+        });
+        // The ring's radial profile peaks at wave number k ≈ 1/σ; along an axis its phase
+        // speed on the grid is (2/(k·c·dt))·asin(r·sin(k·h/2)).
+        let k = 1.0 / sigma;
+        let predicted = discrete_omega(k, 0.0, C, H, f.dt) / k;
+        let peak_radius = |f: &HeightField| {
+            let row = &f.heights()[(n / 2) * n..(n / 2 + 1) * n];
+            let (j, _) = row[n / 2..n - 2]
+                .iter()
+                .enumerate()
+                .skip(3)
+                .fold((0, f32::MIN), |b, (j, &u)| if u > b.1 { (j, u) } else { b });
+            let j = j + n / 2;
+            // Parabola through the top three samples for a sub-cell position.
+            let (a, b, c) = (row[j - 1] as f64, row[j] as f64, row[j + 1] as f64);
+            let x = j as f64 + 0.5 * (a - c) / (a - 2.0 * b + c);
+            (x + 0.5 - n as f64 / 2.0) * H
+        };
+        let dt = f.dt;
+        let steps = |t: f64| (t / dt).round() as usize;
+        (0..steps(1.2)).for_each(|_| f.step());
+        let r1 = peak_radius(&f);
+        (0..steps(2.0) - steps(1.2)).for_each(|_| f.step());
+        let r2 = peak_radius(&f);
+        let measured = (r2 - r1) / 0.8;
+        let error = measured / predicted - 1.0;
+        eprintln!(
+            "ring: {measured:.5} m/s, predicted {predicted:.5} m/s ({:.5} c), error {error:+.2e}",
+            predicted / C
+        );
+        assert!(
+            error.abs() < 0.01,
+            "ring speed {measured} vs {predicted} m/s ({error:+.4})"
+        );
+    }
+
+    #[test]
+    fn parallel_and_serial_updates_are_bit_identical() {
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            // Large enough for the parallel path.
+            let mut f = field(640, 512, 0.5, 0.99);
+            random_bumps(&mut f, 5);
+            pool.install(|| {
+                (0..20).for_each(|_| f.step());
+                (f.heights().to_vec(), f.energy(), f.volume())
+            })
+        };
+        const { assert!(640 * 512 >= PARALLEL_MIN_CELLS) };
+        assert!(run(1) == run(2));
+    }
 }

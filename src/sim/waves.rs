@@ -1,7 +1,7 @@
 //! The wave scenes: a height field stirred by scripted strokes and rain (thesis ch. 5).
 //!
-//! Each step: apply the strokes' brushes for the stretch the pointer covers in this step, move
-//! the rain and let drops that reached the water splash, then update the surface. Only what the
+//! Each step: apply the strokes' brushes for the stretch the pointer covers in this step, update
+//! the surface, then move the rain and let drops that reached the water splash. Only what the
 //! scene names exists: no particle system without `[rain]`, no stroke work without strokes.
 
 use glam::DVec3;
@@ -89,6 +89,9 @@ impl Simulation for Waves {
         if !self.strokes.is_empty() {
             self.apply_strokes();
         }
+        self.field.step();
+        // Drops move after the surface, so at the end of a step (when frames are drawn) no
+        // live drop is below the water; their splashes act from the next step on.
         if let Some(rain) = &mut self.rain {
             let splashes = rain.step(self.dt, &self.field);
             for s in &splashes {
@@ -99,7 +102,6 @@ impl Simulation for Waves {
             self.drops_hit += splashes.len() as u64;
             self.input_since_check |= !splashes.is_empty();
         }
-        self.field.step();
         self.steps += 1;
         Ok(())
     }
@@ -417,5 +419,175 @@ impl Rain {
             false
         });
         splashes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Initial;
+
+    fn scene(text: &str) -> Scene {
+        Scene::from_toml(text, "test.toml", "test").unwrap()
+    }
+
+    const BASE: &str = "[output]\nwidth = 320\nheight = 180\n[camera]\neye = [0.0, 1.55, 2.25]\nlook_at = [0.0, -0.25, -0.15]\n[surface]\ncols = 96\nrows = 96\ncell_size = 0.02\n";
+
+    #[test]
+    fn bresenham_lines_are_8_connected_and_complete() {
+        for (a, b) in [
+            ((0, 0), (7, 3)),
+            ((5, 5), (-2, 9)),
+            ((3, 3), (3, 3)),
+            ((0, 0), (0, -6)),
+        ] {
+            let cells = line_cells(a, b);
+            assert_eq!(cells[0], a);
+            assert_eq!(*cells.last().unwrap(), b);
+            for w in cells.windows(2) {
+                let (dr, dc) = ((w[1].0 - w[0].0).abs(), (w[1].1 - w[0].1).abs());
+                assert!(dr <= 1 && dc <= 1 && dr + dc > 0, "{a:?}→{b:?}: {w:?}");
+            }
+            let len = (b.0 - a.0).abs().max((b.1 - a.1).abs()) as usize + 1;
+            assert_eq!(cells.len(), len);
+        }
+    }
+
+    #[test]
+    fn a_scene_without_rain_or_strokes_runs_neither() {
+        let mut w = Waves::new(&scene(BASE)).unwrap();
+        for _ in 0..20 {
+            w.step().unwrap();
+        }
+        assert!(
+            w.rain_particles().is_none(),
+            "no particle system without [rain]"
+        );
+        let c = w.counters();
+        assert_eq!((c.brush_cells, c.particles, c.particle_steps), (0, 0, 0));
+        assert_eq!(c.cells_updated, 20 * 96 * 96);
+    }
+
+    #[test]
+    fn a_fast_drag_disturbs_every_cell_on_its_path() {
+        // One step long: the pointer crosses the screen between two samples.
+        let text = format!(
+            "{BASE}[[surface.strokes]]\npoints = [[0.35, 0.6], [0.65, 0.6]]\nstart = 0.0\nduration = 0.01\nstrength = 0.1\nradius = 0.06\n"
+        );
+        let s = scene(&text);
+        let mut w = Waves::new(&s).unwrap();
+        w.apply_strokes();
+        let cam = Camera::new(&s.camera, 320, 180);
+        let f = w.field();
+        let (a, b) = (
+            cam.screen_to_plane([0.35, 0.6], 0.0).unwrap(),
+            cam.screen_to_plane([0.65, 0.6], 0.0).unwrap(),
+        );
+        // Every cell on the segment between the two projected points has been pushed down.
+        for k in 0..=100 {
+            let p = a + (b - a) * (k as f32 / 100.0);
+            let (row, col) = f.cell_at(p.x as f64, p.z as f64).unwrap();
+            let v = f.velocities()[row * f.cols + col];
+            assert!(v < -0.05, "cell ({row}, {col}) at {p} has v = {v}");
+        }
+        // …and the disturbance sums to zero.
+        let sum: f64 = f.velocities().iter().map(|&v| v as f64).sum();
+        let abs: f64 = f.velocities().iter().map(|&v| v.abs() as f64).sum();
+        assert!(sum.abs() < 1e-5 * abs, "{sum} / {abs}");
+    }
+
+    #[test]
+    fn strokes_and_rain_conserve_volume() {
+        let text = format!(
+            "{BASE}[[surface.strokes]]\npoints = [[0.3, 0.5], [0.6, 0.7], [0.4, 0.8]]\nstart = 0.05\nduration = 0.5\n[rain]\nrate = 200.0\nheight = 0.3\n"
+        );
+        let mut w = Waves::new(&scene(&text)).unwrap();
+        let v0 = w.field().volume();
+        for _ in 0..150 {
+            w.step().unwrap();
+        }
+        let c = w.counters();
+        assert!(c.drops_hit > 20 && c.brush_cells > 1000, "{c:?}");
+        let f = w.field();
+        let displaced: f64 = f.heights().iter().map(|&u| u.abs() as f64).sum::<f64>() * f.h * f.h;
+        let error = (f.volume() - v0).abs() / displaced;
+        assert!(
+            error < 1e-4,
+            "volume changed by {error:e} of the displaced volume"
+        );
+        assert!(f.energy() > 0.0);
+    }
+
+    #[test]
+    fn rain_drops_die_at_the_water_and_splash() {
+        let text =
+            format!("{BASE}[rain]\nrate = 500.0\nheight = 0.2\nvelocity = [0.0, -1.0, 0.0]\n");
+        let mut w = Waves::new(&scene(&text)).unwrap();
+        for _ in 0..60 {
+            w.step().unwrap();
+            let f = w.field();
+            for p in w.rain_particles().unwrap().particles() {
+                if let Some((r, c)) = f.cell_at(p.pos.x, p.pos.z) {
+                    assert!(
+                        p.pos.y > f.height(r, c) as f64,
+                        "a drop below the water lives on"
+                    );
+                }
+            }
+        }
+        let c = w.counters();
+        assert_eq!(c.born, c.died + c.particles);
+        assert!(c.drops_hit > 100 && c.drops_hit <= c.died, "{c:?}");
+    }
+
+    #[test]
+    fn a_stroke_above_the_horizon_is_refused_with_its_key() {
+        let text = format!("{BASE}[[surface.strokes]]\npoints = [[0.5, 0.5], [0.5, -3.0]]\n");
+        match Waves::new(&scene(&text)) {
+            Err(SceneError::Invalid { key, problem, .. }) => {
+                assert_eq!(key, "surface.strokes[0].points[1]");
+                assert!(problem.contains("horizon"), "{problem}");
+            }
+            other => panic!("{:?}", other.err()),
+        }
+    }
+
+    #[test]
+    fn a_blow_up_stops_the_run_with_the_step_and_the_fix() {
+        // Bypass validation (as a scene built in code could): r = 0.9 is unstable.
+        let mut s = scene(BASE);
+        let surface = s.surface.as_mut().unwrap();
+        surface.dt = 0.9 * surface.cell_size / surface.wave_speed;
+        surface.initial = Initial::Drops {
+            count: 3,
+            amplitude: 0.01,
+            width: 0.05,
+            seed: 2,
+        };
+        let mut w = Waves::new(&s).unwrap();
+        let err = (0..500)
+            .find_map(|_| {
+                (0..2).for_each(|_| w.step().unwrap());
+                w.end_frame().err()
+            })
+            .expect("the instability must be caught");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("step") && msg.contains("surface.dt") && msg.contains("0.900"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn a_stable_run_never_trips_the_guard() {
+        let text = format!(
+            "{BASE}[surface.initial]\nshape = \"drops\"\ncount = 5\namplitude = 0.02\nwidth = 0.04\n[[surface.strokes]]\npoints = [[0.3, 0.5], [0.7, 0.6]]\n"
+        );
+        let mut w = Waves::new(&scene(&text)).unwrap();
+        for _ in 0..400 {
+            w.step().unwrap();
+            w.step().unwrap();
+            w.end_frame().unwrap();
+        }
     }
 }
