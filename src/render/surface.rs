@@ -1,13 +1,13 @@
 //! The height-field pipeline. Each frame the heights go into an R32F texture and their
-//! central-difference slopes into an RG32F texture, one texel per cell; a coarse mesh (its index
+//! central-difference slopes into an RG16F texture, one texel per cell; a coarse mesh (its index
 //! buffer built once per grid) is displaced by the heights in the vertex shader, and the fragment
 //! shader lights every pixel with the normal from the bilinearly sampled slopes.
 //!
 //! Shaped by what llvmpipe pays (1280×720, 256² grid, measured): about 0.37 µs per triangle —
 //! the full grid as 130k triangles took 48 ms a frame, a 64² mesh 3 ms, a 32² mesh under 1 ms —
-//! and about 0.9 ms per float channel fetched per pixel, so the slopes are computed once per
-//! cell here (0.1 ms) rather than from four height fetches per pixel, and the fragment shader
-//! fetches two channels, not four. A wave a few cells long shows
+//! and about 0.9 ms per float texture fetch per pixel, so the slopes are computed once per cell
+//! here (0.1 ms) rather than from four height fetches per pixel; half floats (11-bit mantissa,
+//! ample for a normal) sample faster than f32 there (waves-rain 98 → 103 frames/s, best of 3). A wave a few cells long shows
 //! in the normals, not in the silhouette, so the coarse mesh loses nothing visible.
 
 use gl::types::{GLint, GLuint};
@@ -26,7 +26,7 @@ pub struct Surface {
     program: Program,
     vao: GLuint,
     ebo: GLuint,
-    /// Heights (R32F) for the vertex shader, slopes (RG32F) for the fragment shader.
+    /// Heights (R32F) for the vertex shader, slopes (RG16F) for the fragment shader.
     textures: [GLuint; 2],
     mesh: (u32, u32),
     /// (∂u/∂x, ∂u/∂z) per cell.
@@ -118,7 +118,7 @@ impl Surface {
             gl::BindVertexArray(0);
             for (texture, format, layout) in [
                 (self.textures[0], gl::R32F, gl::RED),
-                (self.textures[1], gl::RG32F, gl::RG),
+                (self.textures[1], gl::RG16F, gl::RG),
             ] {
                 gl::BindTexture(gl::TEXTURE_2D, texture);
                 gl::TexImage2D(
