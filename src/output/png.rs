@@ -66,7 +66,10 @@ pub fn stale_frames(dir: &Path, frames: u64) -> usize {
         .count()
 }
 
-/// Encode `frame` as PNG (fdeflate's fast level, adaptive filters) and write it atomically.
+/// Encode `frame` as PNG and write it atomically. fdeflate's fast level with the Sub filter:
+/// measured on a 720p waves-rain / fountain / waves-drop frame, Sub encodes in 2.99 / 0.88 /
+/// 0.39 ms against Paeth's 3.57 / 1.38 / 0.82 ms (adaptive: 4.2 / 1.9 ms) for files 5–11 %
+/// larger, and encoding is a fifth of a render's CPU time.
 pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
     let path = dir.join(frame_name(frame.index));
     let tmp = dir.join(format!(".{}.tmp", frame_name(frame.index)));
@@ -76,7 +79,7 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
             cause,
         })?;
         let mut w = BufWriter::with_capacity(1 << 20, file);
-        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Paeth)
+        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Sub)
             .write_image(
                 &frame.rgba,
                 frame.width,
