@@ -69,12 +69,7 @@ fn main() {
                     black_box(f.energy());
                 })
             });
-            let tm = pool.install(|| {
-                time_it(Duration::from_millis(200), || {
-                    black_box(f.max_abs_height());
-                })
-            });
-            diagnostics.push((n, threads, te, tm));
+            diagnostics.push((n, threads, te));
             println!(
                 "{:>5}² {threads:>7} {:>12.1} {gbs:>10.2} {copy:>12.2} {:>6.0}%",
                 n,
@@ -83,12 +78,8 @@ fn main() {
             );
         }
     }
-    println!("\nper-frame diagnostics (blow-up guard): energy and max |u|");
-    for (n, threads, te, tm) in diagnostics {
-        println!(
-            "{n:>5}² {threads:>2} threads: energy {:8.3} ms, max|u| {:8.3} ms",
-            1e3 * te,
-            1e3 * tm
-        );
+    println!("\nper-frame blow-up guard (the conserved energy, f64)");
+    for (n, threads, te) in diagnostics {
+        println!("{n:>5}² {threads:>2} threads: {:8.3} ms", 1e3 * te);
     }
 }

@@ -282,21 +282,17 @@ impl HeightField {
         let (cols, rows) = (self.cols, self.rows);
         let kappa = self.c * self.c / (self.h * self.h);
         let (u, p, v) = (&self.u, &self.u_prev, &self.v);
+        fn row(x: &[f32], i: usize, cols: usize) -> &[f32] {
+            &x[i * cols..(i + 1) * cols]
+        }
         let row_energy = |i: usize| {
-            let mut kinetic = 0.0f64;
-            let mut potential = 0.0f64;
-            for j in 0..cols {
-                let a = i * cols + j;
-                kinetic += (v[a] as f64).powi(2);
-                let mut edge = |b: usize| {
-                    potential += (u[a] as f64 - u[b] as f64) * (p[a] as f64 - p[b] as f64);
-                };
-                if j + 1 < cols {
-                    edge(a + 1);
-                }
-                if i + 1 < rows {
-                    edge(a + cols);
-                }
+            let row = |x, i| row(x, i, cols);
+            let (ui, pi) = (row(u, i), row(p, i));
+            let kinetic = sum_of_products(row(v, i), &[], row(v, i), &[]);
+            let mut potential =
+                sum_of_products(&ui[..cols - 1], &ui[1..], &pi[..cols - 1], &pi[1..]);
+            if i + 1 < rows {
+                potential += sum_of_products(ui, row(u, i + 1), pi, row(p, i + 1));
             }
             0.5 * kinetic + 0.5 * kappa * potential
         };
@@ -362,6 +358,38 @@ impl HeightField {
         }
         touched
     }
+}
+
+/// `Σ (a − b)·(c − d)` in f64, with `b` or `d` empty meaning zero. Eight independent partial
+/// sums in a fixed order: vectorisable, and the same result on every run and thread count.
+fn sum_of_products(a: &[f32], b: &[f32], c: &[f32], d: &[f32]) -> f64 {
+    let at = |x: &[f32], k: usize| x.get(k).copied().unwrap_or(0.0) as f64;
+    let n = a.len();
+    let mut acc = [0.0f64; 8];
+    let full = n / 8 * 8;
+    if b.is_empty() && d.is_empty() {
+        for (x, y) in a[..full].chunks_exact(8).zip(c[..full].chunks_exact(8)) {
+            for k in 0..8 {
+                acc[k] += x[k] as f64 * y[k] as f64;
+            }
+        }
+    } else {
+        for (((x, y), z), w) in a[..full]
+            .chunks_exact(8)
+            .zip(b[..full].chunks_exact(8))
+            .zip(c[..full].chunks_exact(8))
+            .zip(d[..full].chunks_exact(8))
+        {
+            for k in 0..8 {
+                acc[k] += (x[k] as f64 - y[k] as f64) * (z[k] as f64 - w[k] as f64);
+            }
+        }
+    }
+    let mut total = acc.iter().sum::<f64>();
+    for k in full..n {
+        total += (at(a, k) - at(b, k)) * (at(c, k) - at(d, k));
+    }
+    total
 }
 
 /// The clamped-edge eigenvector `cos(π m (j + ½)/n)`.
