@@ -134,6 +134,9 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     // Flags go through the same checks as the file.
     scene.validate("command-line flags")?;
+    for w in scene.warnings() {
+        eprintln!("splash: warning: {w}");
+    }
 
     let device = DeviceChoice::resolve(args.device)?;
     let jobs = args

@@ -37,6 +37,21 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         "height-field water: rain drops (fountain particles) falling on calm water",
         include_str!("../scenes/waves-rain.toml"),
     ),
+    (
+        "sph-falling-square",
+        "2D SPH: a square block of fluid falling in a closed box (thesis ch. 6)",
+        include_str!("../scenes/sph-falling-square.toml"),
+    ),
+    (
+        "sph-dam-break",
+        "2D SPH: a square water column collapsing along a tank (Martin & Moyce)",
+        include_str!("../scenes/sph-dam-break.toml"),
+    ),
+    (
+        "sph-emitter",
+        "2D SPH: an empty box filled by an emitter (thesis ch. 6)",
+        include_str!("../scenes/sph-emitter.toml"),
+    ),
 ];
 
 /// Largest frame edge we accept: far above any video format, well below what would make a
@@ -75,6 +90,8 @@ pub struct Scene {
     pub surface: Option<Surface>,
     /// Rain drops falling onto the `[surface]`.
     pub rain: Option<Rain>,
+    /// 2D smoothed-particle hydrodynamics in the x–y plane.
+    pub sph: Option<Sph>,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -429,6 +446,199 @@ impl Default for Rain {
     }
 }
 
+/// How the SPH fluid meets the box walls.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallRule {
+    /// Layers of boundary particles behind each wall that take part in density and pressure
+    /// (Akinci et al. 2012, with Adami et al. 2012 pressures): no sticking, leaking or piling up.
+    Particles,
+    /// The thesis's first rule: mirror the wall-normal velocity (elastic).
+    Reflect,
+    /// The thesis's second rule: stop a particle that reaches a wall.
+    NoSlip,
+    /// The thesis's third rule: zero only the wall-normal velocity.
+    Slip,
+}
+
+/// The equation of state.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum StateEquation {
+    /// The thesis's `p = k·(ρ − ρ0)`, with k = c0² (c0 the speed of sound).
+    Linear,
+    /// Tait: `p = B·((ρ/ρ0)^γ − 1)`, `B = c0²·ρ0/γ`.
+    Tait,
+}
+
+/// The kernel densities are summed with.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityKernel {
+    /// The spiky kernel, the same one the pressure gradient uses: consistent, and measured
+    /// here to settle a resting tank (kinetic energy decays) where poly6 keeps it jittering.
+    Spiky,
+    /// Müller's poly6, as in the thesis.
+    Poly6,
+}
+
+/// What the particle colour shows.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColourBy {
+    Speed,
+    Density,
+    Pressure,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sph {
+    /// Seed (the emitter's jitter).
+    pub seed: u64,
+    /// The closed box [x_min, y_min, x_max, y_max], m.
+    pub domain: [f64; 4],
+    /// Fluid blocks [x_min, y_min, x_max, y_max] filled with particles at `spacing`, m.
+    pub blocks: Vec<[f64; 4]>,
+    /// Particle spacing, m.
+    pub spacing: f64,
+    /// Kernel support radius h in spacings.
+    pub support: f64,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f64,
+    pub state: StateEquation,
+    pub density_kernel: DensityKernel,
+    /// Speed of sound c0, m/s; 0 = 10 × the largest expected speed (√(2·g·H) of the highest
+    /// fluid, or the emitter's speed).
+    pub sound_speed: f64,
+    /// Tait exponent γ.
+    pub gamma: f64,
+    /// Kinematic viscosity ν, m²/s (μ = ν·ρ0 in the viscosity term).
+    pub viscosity: f64,
+    /// Gravitational acceleration along −y, m/s².
+    pub gravity: f64,
+    pub walls: WallRule,
+    /// Time advanced per step, s (a frame is `output.steps_per_frame` steps); each step is made
+    /// of CFL-limited substeps.
+    pub dt: f64,
+    /// CFL number λ in `dt ≤ λ·h/(c0 + v_max)`.
+    pub cfl: f64,
+    /// A fixed substep instead of the adaptive one, s (checked against the same limits).
+    pub fixed_dt: Option<f64>,
+    /// Most substeps one step may take before the run stops as stuck.
+    pub max_substeps: u32,
+    /// An emitter adding particles over time.
+    pub emitter: Option<Emitter>,
+    pub colour_by: ColourBy,
+    /// Values mapped to the ends of the colour map; default per quantity (speed 0..√(2gH),
+    /// density ρ0·(1 ± 2 %), pressure 0..ρ0·g·H).
+    pub colour_range: Option<[f64; 2]>,
+    /// Sprite diameter, m; default 1.5 × spacing.
+    pub point_size: Option<f32>,
+}
+
+impl Default for Sph {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            domain: [0.0, 0.0, 1.0, 1.0],
+            blocks: Vec::new(),
+            spacing: 0.02,
+            support: 2.0,
+            rest_density: 1000.0,
+            state: StateEquation::Tait,
+            density_kernel: DensityKernel::Spiky,
+            sound_speed: 0.0,
+            gamma: 7.0,
+            viscosity: 0.002,
+            gravity: 9.81,
+            walls: WallRule::Particles,
+            dt: 0.01,
+            cfl: 0.4,
+            fixed_dt: None,
+            max_substeps: 10_000,
+            emitter: None,
+            colour_by: ColourBy::Speed,
+            colour_range: None,
+            point_size: None,
+        }
+    }
+}
+
+impl Sph {
+    /// Height of the highest fluid above the floor (blocks' tops, or the emitter), m.
+    pub fn fluid_height(&self) -> f64 {
+        let floor = self.domain[1];
+        let blocks = self.blocks.iter().map(|b| b[3] - floor).fold(0.0, f64::max);
+        let emitter = self.emitter.as_ref().map_or(0.0, |e| e.position[1] - floor);
+        blocks.max(emitter).max(self.spacing)
+    }
+
+    /// The largest speed expected: free fall from the highest fluid, or the emitter's speed.
+    pub fn expected_max_speed(&self) -> f64 {
+        let fall = (2.0 * self.gravity.abs() * self.fluid_height()).sqrt();
+        let emit = self.emitter.as_ref().map_or(0.0, |e| e.speed + fall);
+        fall.max(emit)
+    }
+
+    /// The speed of sound in use, m/s.
+    pub fn sound_speed(&self) -> f64 {
+        if self.sound_speed > 0.0 {
+            self.sound_speed
+        } else {
+            (10.0 * self.expected_max_speed()).max(1e-3)
+        }
+    }
+
+    /// The substep limit at the expected maximum speed: CFL, viscous and force terms, s.
+    pub fn dt_limit(&self) -> f64 {
+        let h = self.support * self.spacing;
+        let cfl = self.cfl * h / (self.sound_speed() + self.expected_max_speed());
+        let viscous = if self.viscosity > 0.0 {
+            0.125 * h * h / self.viscosity
+        } else {
+            f64::INFINITY
+        };
+        let force = if self.gravity != 0.0 {
+            0.25 * (h / self.gravity.abs()).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        cfl.min(viscous).min(force)
+    }
+}
+
+/// Particles emitted one at a time from a nozzle.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Emitter {
+    /// Nozzle position [x, y], m.
+    pub position: [f64; 2],
+    /// Direction, degrees from +x towards +y.
+    pub direction_deg: f64,
+    /// Exit speed, m/s.
+    pub speed: f64,
+    /// Particles per second.
+    pub rate: f64,
+    /// Stop emitting at this many particles in the scene.
+    pub max_particles: u32,
+    /// Start time, s.
+    pub start: f64,
+}
+
+impl Default for Emitter {
+    fn default() -> Self {
+        Self {
+            position: [0.1, 0.8],
+            direction_deg: -30.0,
+            speed: 1.5,
+            rate: 100.0,
+            max_particles: 1000,
+            start: 0.0,
+        }
+    }
+}
+
 impl Scene {
     /// Parse and validate a scene document. `origin` names it in errors (a path or `built-in x`).
     pub fn from_toml(text: &str, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
@@ -510,16 +720,17 @@ impl Scene {
             );
         }
 
-        match (&self.fountain, &self.surface) {
-            (Some(f), None) => validate_fountain(&mut v, f),
-            (None, Some(s)) => validate_surface(&mut v, s),
-            (Some(_), Some(_)) => v.fail(
-                "surface",
-                "cannot be combined with [fountain]: a scene runs one simulation",
-            ),
-            (None, None) => v.fail(
+        match (&self.fountain, &self.surface, &self.sph) {
+            (Some(f), None, None) => validate_fountain(&mut v, f),
+            (None, Some(s), None) => validate_surface(&mut v, s),
+            (None, None, Some(s)) => validate_sph(&mut v, s),
+            (None, None, None) => v.fail(
                 "fountain",
-                "is missing: a scene needs one simulation table ([fountain] or [surface])",
+                "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])",
+            ),
+            (_, _, _) => v.fail(
+                if self.sph.is_some() { "sph" } else { "surface" },
+                "cannot be combined with another simulation table: a scene runs one simulation",
             ),
         }
         if let Some(r) = &self.rain {
@@ -539,10 +750,27 @@ impl Scene {
         if let Some(r) = &mut self.rain {
             r.seed = seed;
         }
+        if let Some(s) = &mut self.sph {
+            s.seed = seed;
+        }
         if let Some(Initial::Drops { seed: s, .. }) = self.surface.as_mut().map(|s| &mut s.initial)
         {
             *s = seed;
         }
+    }
+
+    /// Non-fatal advice: settings that work but sit close to a limit.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if let Some((s, fixed)) = self.sph.as_ref().and_then(|s| s.fixed_dt.map(|f| (s, f))) {
+            let limit = s.dt_limit();
+            if fixed > limit {
+                w.push(format!(
+                    "sph.fixed_dt = {fixed} s is above the stability limit {limit:.3e} s; the run may blow up (the guard will stop it)"
+                ));
+            }
+        }
+        w
     }
 
     /// Seconds of simulated time between two output frames.
@@ -552,10 +780,137 @@ impl Scene {
 
     /// The physics step of the scene's simulation, seconds.
     pub fn dt(&self) -> f64 {
-        match (&self.fountain, &self.surface) {
-            (Some(f), _) => f.dt,
-            (None, Some(s)) => s.dt,
-            (None, None) => 0.0,
+        match (&self.fountain, &self.surface, &self.sph) {
+            (Some(f), _, _) => f.dt,
+            (None, Some(s), _) => s.dt,
+            (None, None, Some(s)) => s.dt,
+            (None, None, None) => 0.0,
+        }
+    }
+}
+
+/// Most particles a scene may hold.
+pub const MAX_PARTICLES: u64 = 5_000_000;
+
+fn validate_sph(v: &mut Validator, s: &Sph) {
+    let d = s.domain;
+    for (i, x) in d.iter().enumerate() {
+        v.finite(&format!("sph.domain[{i}]"), *x);
+    }
+    if !(d[2] > d[0] && d[3] > d[1]) {
+        v.fail(
+            "sph.domain",
+            "must be [x_min, y_min, x_max, y_max] with max > min",
+        );
+    }
+    v.positive("sph.spacing", s.spacing);
+    if !(s.support >= 1.0 && s.support <= 6.0) {
+        v.fail(
+            "sph.support",
+            &format!("must be in 1..=6 spacings (got {}); 2 is usual", s.support),
+        );
+    }
+    v.positive("sph.rest_density", s.rest_density);
+    v.non_negative("sph.sound_speed", s.sound_speed);
+    if !(s.gamma >= 1.0 && s.gamma <= 10.0) {
+        v.fail("sph.gamma", &format!("must be in 1..=10 (got {})", s.gamma));
+    }
+    v.non_negative("sph.viscosity", s.viscosity);
+    v.finite("sph.gravity", s.gravity);
+    v.positive("sph.dt", s.dt);
+    if !(s.cfl > 0.0 && s.cfl <= 1.0) {
+        v.fail(
+            "sph.cfl",
+            &format!("must be in (0, 1] (got {}); 0.4 is usual", s.cfl),
+        );
+    }
+    v.range_u32("sph.max_substeps", s.max_substeps, 1, 10_000_000);
+    if let Some(r) = s.colour_range {
+        v.finite("sph.colour_range[0]", r[0]);
+        v.finite("sph.colour_range[1]", r[1]);
+        if r[1] <= r[0] {
+            v.fail("sph.colour_range", "must be [low, high] with high > low");
+        }
+    }
+    if let Some(p) = s.point_size {
+        v.positive("sph.point_size", p as f64);
+    }
+    if s.blocks.is_empty() && s.emitter.is_none() {
+        v.fail(
+            "sph.blocks",
+            "is empty and there is no [sph.emitter]: the scene has no fluid",
+        );
+    }
+    if v.error.is_some() {
+        return;
+    }
+    let mut count = 0u64;
+    for (i, b) in s.blocks.iter().enumerate() {
+        for (c, x) in b.iter().enumerate() {
+            v.finite(&format!("sph.blocks[{i}][{c}]"), *x);
+        }
+        if !(b[2] > b[0] && b[3] > b[1]) {
+            v.fail(
+                &format!("sph.blocks[{i}]"),
+                "must be [x_min, y_min, x_max, y_max] with max > min",
+            );
+        }
+        if b[0] < d[0] || b[1] < d[1] || b[2] > d[2] || b[3] > d[3] {
+            v.fail(&format!("sph.blocks[{i}]"), "must lie inside sph.domain");
+        }
+        let nx = ((b[2] - b[0]) / s.spacing).round().max(0.0);
+        let ny = ((b[3] - b[1]) / s.spacing).round().max(0.0);
+        count += (nx * ny) as u64;
+    }
+    if let Some(e) = &s.emitter {
+        v.finite("sph.emitter.position[0]", e.position[0]);
+        v.finite("sph.emitter.position[1]", e.position[1]);
+        let p = e.position;
+        if !(p[0] > d[0] && p[0] < d[2] && p[1] > d[1] && p[1] < d[3]) {
+            v.fail("sph.emitter.position", "must lie inside sph.domain");
+        }
+        v.finite("sph.emitter.direction_deg", e.direction_deg);
+        v.positive("sph.emitter.speed", e.speed);
+        v.positive("sph.emitter.rate", e.rate);
+        v.non_negative("sph.emitter.start", e.start);
+        // Particles born closer than about a spacing apart overlap and explode.
+        let max_rate = e.speed / (0.8 * s.spacing);
+        if e.rate > max_rate {
+            v.fail(
+                "sph.emitter.rate",
+                &format!(
+                    "is {} particles/s, but at speed {} m/s particles would be born closer than 0.8 spacings apart; use rate ≤ {max_rate:.1} or a higher speed",
+                    e.rate, e.speed
+                ),
+            );
+        }
+        count += e.max_particles as u64;
+    }
+    if count > MAX_PARTICLES {
+        v.fail(
+            "sph.spacing",
+            &format!("gives {count} particles, more than {MAX_PARTICLES}; use a larger spacing"),
+        );
+    }
+    if count == 0 {
+        v.fail(
+            "sph.blocks",
+            "hold no particle at this spacing: make them larger or the spacing smaller",
+        );
+    }
+    if let Some(fixed) = s.fixed_dt {
+        v.positive("sph.fixed_dt", fixed);
+        let limit = s.dt_limit();
+        if fixed > 2.0 * limit {
+            v.fail(
+                "sph.fixed_dt",
+                &format!(
+                    "is {fixed} s, more than twice the stability limit {limit:.3e} s (CFL {} with c0 = {:.2} m/s and h = {} m, viscous and force limits); lower it, or remove it to let the step adapt",
+                    s.cfl,
+                    s.sound_speed(),
+                    s.support * s.spacing
+                ),
+            );
         }
     }
 }

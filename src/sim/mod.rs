@@ -4,6 +4,7 @@ pub mod fountain;
 pub mod heightfield;
 pub mod particles;
 pub mod rng;
+pub mod sph;
 pub mod waves;
 
 use crate::draw::DrawData;
@@ -36,6 +37,10 @@ pub struct Counters {
     pub brush_cells: u64,
     /// Rain drops that reached the water.
     pub drops_hit: u64,
+    /// SPH substeps taken (adaptive, within steps).
+    pub substeps: u64,
+    /// Neighbour-grid builds.
+    pub neighbour_searches: u64,
 }
 
 pub trait Simulation: Send {
@@ -51,22 +56,29 @@ pub trait Simulation: Send {
     fn end_frame(&mut self) -> Result<(), SimError> {
         Ok(())
     }
-    /// For a surface: (energy, volume).
-    fn surface_metrics(&self) -> Option<(f64, f64)> {
+    /// Scene-specific per-frame diagnostics for `--metrics` (beside frame, time, particles).
+    fn metrics(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+    /// Write the particles as CSV (`x,y,vx,vy,density,pressure`); `None` if the simulation
+    /// has no such particles.
+    fn export_csv(&self, _w: &mut dyn std::io::Write) -> Option<std::io::Result<()>> {
         None
     }
 }
 
 /// The simulation a scene names, and nothing else.
 pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
-    match (&scene.fountain, &scene.surface) {
-        (Some(f), _) => Ok(Box::new(fountain::Fountain::new(f))),
-        (None, Some(_)) => Ok(Box::new(waves::Waves::new(scene)?)),
-        (None, None) => Err(SceneError::Invalid {
+    match (&scene.fountain, &scene.surface, &scene.sph) {
+        (Some(f), _, _) => Ok(Box::new(fountain::Fountain::new(f))),
+        (None, Some(_), _) => Ok(Box::new(waves::Waves::new(scene)?)),
+        (None, None, Some(s)) => Ok(Box::new(sph::SphSim::new(s))),
+        (None, None, None) => Err(SceneError::Invalid {
             origin: format!("scene `{}`", scene.name),
             key: "fountain".into(),
-            problem: "is missing: a scene needs one simulation table ([fountain] or [surface])"
-                .into(),
+            problem:
+                "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])"
+                    .into(),
         }),
     }
 }

@@ -181,11 +181,15 @@ impl Simulation for Waves {
             cells_updated: self.field.cells_updated,
             brush_cells: self.brush_cells,
             drops_hit: self.drops_hit,
+            ..Default::default()
         }
     }
 
-    fn surface_metrics(&self) -> Option<(f64, f64)> {
-        Some((self.field.energy(), self.field.volume()))
+    fn metrics(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("energy", self.field.energy()),
+            ("volume", self.field.volume()),
+        ]
     }
 }
 

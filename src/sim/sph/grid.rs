@@ -1,0 +1,167 @@
+//! Neighbour search on a uniform grid of cell size h, rebuilt every step.
+//!
+//! A counting sort puts the particles in cell order (stable, so ties keep index order); the
+//! solver then reorders its arrays by that permutation, so each cell's particles are contiguous
+//! in memory and a particle's neighbours lie in three short runs (one per stencil row). Any
+//! particle within h of p is in p's cell or one of its 8 neighbours, so the 3×3 stencil is
+//! complete; the cell order fixes the order in which neighbours are summed, which makes every
+//! sum the same on every run and thread count.
+
+use glam::DVec2;
+
+#[derive(Debug, Clone)]
+pub struct Grid {
+    pub cell: f64,
+    origin: DVec2,
+    pub nx: usize,
+    pub ny: usize,
+    /// `cell_start[c]..cell_start[c + 1]` are the sorted positions of cell c's particles.
+    cell_start: Vec<u32>,
+    /// `order[k]` is the original index of the k-th particle in cell order.
+    pub order: Vec<u32>,
+    cell_of: Vec<u32>,
+}
+
+impl Grid {
+    /// A grid covering `[min, max]`; positions outside it are counted in the nearest edge cell.
+    pub fn new(cell: f64, min: DVec2, max: DVec2) -> Grid {
+        let nx = (((max.x - min.x) / cell).ceil() as usize).max(1);
+        let ny = (((max.y - min.y) / cell).ceil() as usize).max(1);
+        Grid {
+            cell,
+            origin: min,
+            nx,
+            ny,
+            cell_start: vec![0; nx * ny + 1],
+            order: Vec::new(),
+            cell_of: Vec::new(),
+        }
+    }
+
+    #[inline]
+    fn coords(&self, p: DVec2) -> (usize, usize) {
+        let q = (p - self.origin) / self.cell;
+        let cx = (q.x.floor().max(0.0) as usize).min(self.nx - 1);
+        let cy = (q.y.floor().max(0.0) as usize).min(self.ny - 1);
+        (cx, cy)
+    }
+
+    /// Sort `pos` into cells: fills `order` and the cell ranges.
+    pub fn build(&mut self, pos: &[DVec2]) {
+        let cells = self.nx * self.ny;
+        self.cell_start.clear();
+        self.cell_start.resize(cells + 1, 0);
+        self.cell_of.clear();
+        for &p in pos {
+            let (cx, cy) = self.coords(p);
+            let c = cy * self.nx + cx;
+            self.cell_of.push(c as u32);
+            self.cell_start[c + 1] += 1;
+        }
+        for c in 0..cells {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.order.clear();
+        self.order.resize(pos.len(), 0);
+        let mut next: Vec<u32> = self.cell_start[..cells].to_vec();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut next[c as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+    }
+
+    /// Call `f(k)` for every particle k (a position in cell order) in the 3×3 cells around
+    /// `p`, in a fixed order. The caller checks the distance.
+    #[inline]
+    pub fn for_each_candidate(&self, p: DVec2, mut f: impl FnMut(usize)) {
+        let (cx, cy) = self.coords(p);
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
+        for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
+            // Cells x0..=x1 of one row are contiguous in cell order: one run.
+            let start = self.cell_start[y * self.nx + x0] as usize;
+            let end = self.cell_start[y * self.nx + x1 + 1] as usize;
+            for k in start..end {
+                f(k);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::rng::SimRng;
+
+    fn neighbours_by_grid(
+        grid: &Grid,
+        sorted: &[DVec2],
+        orig: &[u32],
+        p: DVec2,
+        h: f64,
+    ) -> Vec<u32> {
+        let mut v = Vec::new();
+        grid.for_each_candidate(p, |k| {
+            if (sorted[k] - p).length_squared() < h * h {
+                v.push(orig[k]);
+            }
+        });
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn grid_neighbours_equal_brute_force() {
+        let h = 0.1;
+        let (min, max) = (DVec2::new(-0.5, 0.0), DVec2::new(0.7, 0.43));
+        let mut rng = SimRng::new(11);
+        for trial in 0..20 {
+            let n = 50 + 40 * trial;
+            let mut pos: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    DVec2::new(
+                        min.x + (max.x - min.x) * rng.unit(),
+                        min.y + (max.y - min.y) * rng.unit(),
+                    )
+                })
+                .collect();
+            // Exactly on cell edges, on the domain border and its corners, and just outside.
+            for k in 0..10 {
+                pos.push(DVec2::new(min.x + k as f64 * h, min.y + (k % 4) as f64 * h));
+            }
+            pos.extend([
+                min,
+                max,
+                DVec2::new(min.x, max.y),
+                DVec2::new(max.x + 0.01, min.y - 0.02),
+            ]);
+            let mut grid = Grid::new(h, min, max);
+            grid.build(&pos);
+            let sorted: Vec<DVec2> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+            for (i, &p) in pos.iter().enumerate() {
+                let mut brute: Vec<u32> = (0..pos.len() as u32)
+                    .filter(|&j| (pos[j as usize] - p).length_squared() < h * h)
+                    .collect();
+                brute.sort();
+                assert_eq!(
+                    neighbours_by_grid(&grid, &sorted, &grid.order, p, h),
+                    brute,
+                    "trial {trial}, particle {i} at {p}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_sort_is_a_stable_permutation() {
+        let pos = vec![
+            DVec2::new(0.35, 0.05),
+            DVec2::new(0.05, 0.05),
+            DVec2::new(0.36, 0.06),
+            DVec2::new(0.05, 0.25),
+        ];
+        let mut g = Grid::new(0.1, DVec2::ZERO, DVec2::new(1.0, 1.0));
+        g.build(&pos);
+        assert_eq!(g.order, vec![1, 0, 2, 3]);
+    }
+}

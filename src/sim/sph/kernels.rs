@@ -1,0 +1,147 @@
+//! SPH smoothing kernels with their **2D** normalisations (Müller et al. 2003), support radius h.
+//!
+//! The thesis printed the 3D constants (315/(64πh⁹), 45/(πh⁶)) for its 2D simulation; in 2D they
+//! are 4/(πh⁸) for poly6, 10/(πh⁵) for spiky (gradient 30/(πh⁵)) and, for the viscosity
+//! Laplacian, the 2D-code convention 40/(πh⁵)·(h − r) (see `../shared/reference/sph.md`). The
+//! tests integrate each kernel over the plane and compare each gradient with a finite difference.
+
+use std::f64::consts::PI;
+
+use glam::DVec2;
+
+/// The three kernels of one support radius, with their constants precomputed.
+#[derive(Debug, Clone, Copy)]
+pub struct Kernels {
+    pub h: f64,
+    pub h2: f64,
+    poly6: f64,
+    spiky: f64,
+    spiky_grad: f64,
+    visc_lap: f64,
+}
+
+impl Kernels {
+    pub fn new(h: f64) -> Kernels {
+        Kernels {
+            h,
+            h2: h * h,
+            poly6: 4.0 / (PI * h.powi(8)),
+            spiky: 10.0 / (PI * h.powi(5)),
+            spiky_grad: -30.0 / (PI * h.powi(5)),
+            visc_lap: 40.0 / (PI * h.powi(5)),
+        }
+    }
+
+    /// Poly6 `4/(πh⁸)·(h² − r²)³`, from r²: the density kernel.
+    #[inline]
+    pub fn poly6(&self, r2: f64) -> f64 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let d = self.h2 - r2;
+        self.poly6 * d * d * d
+    }
+
+    /// Spiky `10/(πh⁵)·(h − r)³`: its gradient drives pressure, and by default it also sums
+    /// density, so both use one kernel.
+    #[inline]
+    pub fn spiky(&self, r: f64) -> f64 {
+        if r >= self.h {
+            return 0.0;
+        }
+        let x = self.h - r;
+        self.spiky * x * x * x
+    }
+
+    /// ∇ spiky at `d = x_i − x_j` with `r = |d|`: `−30/(πh⁵)·(h − r)²·d/r`. Points from i towards
+    /// j, so `−∇W` pushes i away from j; zero at r = 0 (no direction).
+    #[inline]
+    pub fn spiky_grad(&self, d: DVec2, r: f64) -> DVec2 {
+        if r >= self.h || r <= 1e-12 * self.h {
+            return DVec2::ZERO;
+        }
+        let x = self.h - r;
+        d * (self.spiky_grad * x * x / r)
+    }
+
+    /// Müller's viscosity kernel Laplacian (2D-code convention): `40/(πh⁵)·(h − r)`.
+    #[inline]
+    pub fn visc_laplacian(&self, r: f64) -> f64 {
+        if r >= self.h {
+            return 0.0;
+        }
+        self.visc_lap * (self.h - r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∫ f(r) dA over the disc of radius h, by the midpoint rule in r (2πr dr).
+    fn integrate(h: f64, f: impl Fn(f64) -> f64) -> f64 {
+        let n = 200_000;
+        let dr = h / n as f64;
+        (0..n)
+            .map(|k| {
+                let r = (k as f64 + 0.5) * dr;
+                f(r) * 2.0 * PI * r * dr
+            })
+            .sum()
+    }
+
+    #[test]
+    fn kernels_integrate_to_one_over_the_plane() {
+        for h in [0.01, 0.1, 1.0] {
+            let k = Kernels::new(h);
+            let poly6 = integrate(h, |r| k.poly6(r * r));
+            let spiky = integrate(h, |r| k.spiky(r));
+            assert!((poly6 - 1.0).abs() < 1e-8, "poly6 {poly6}");
+            assert!((spiky - 1.0).abs() < 1e-8, "spiky {spiky}");
+            // The 3D constant the thesis printed is far off in 2D.
+            let thesis = integrate(h, |r| {
+                315.0 / (64.0 * PI * h.powi(9)) * (h * h - r * r).powi(3)
+            });
+            assert!((thesis - 1.0).abs() > 0.5 || h == 1.0, "{thesis}");
+        }
+    }
+
+    #[test]
+    fn spiky_gradient_matches_a_finite_difference() {
+        let k = Kernels::new(0.1);
+        for (x, y) in [(0.03, 0.01), (-0.05, 0.07), (0.0, -0.02), (0.09, 0.001)] {
+            let p = DVec2::new(x, y);
+            let e = 1e-7;
+            let w = |q: DVec2| k.spiky(q.length());
+            let fd = DVec2::new(
+                (w(p + DVec2::X * e) - w(p - DVec2::X * e)) / (2.0 * e),
+                (w(p + DVec2::Y * e) - w(p - DVec2::Y * e)) / (2.0 * e),
+            );
+            let g = k.spiky_grad(p, p.length());
+            assert!(
+                (g - fd).length() < 1e-6 * fd.length().max(1.0),
+                "{g} vs {fd}"
+            );
+        }
+    }
+
+    #[test]
+    fn poly6_derivative_matches_a_finite_difference() {
+        let k = Kernels::new(0.1);
+        for r in [0.01, 0.05, 0.09] {
+            let e = 1e-7;
+            let fd = (k.poly6((r + e) * (r + e)) - k.poly6((r - e) * (r - e))) / (2.0 * e);
+            let exact = -24.0 * r * (0.01 - r * r).powi(2) / (PI * 0.1f64.powi(8));
+            assert!((fd - exact).abs() < 1e-6 * exact.abs(), "{fd} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn viscosity_laplacian_has_the_2d_convention_constant() {
+        let k = Kernels::new(0.1);
+        assert!((k.visc_laplacian(0.0) - 40.0 / (PI * 0.1f64.powi(4))).abs() < 1e-6);
+        assert_eq!(k.visc_laplacian(0.1), 0.0);
+        // Positive inside the support, so (v_j − v_i)·∇²W pulls velocities together.
+        assert!(k.visc_laplacian(0.05) > 0.0);
+    }
+}

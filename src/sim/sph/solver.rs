@@ -1,0 +1,565 @@
+//! Weakly compressible SPH in 2D (Müller et al. 2003, Harada et al. 2007; Becker & Teschner 2007).
+//!
+//! One substep: sort the particles into the neighbour grid (and reorder their arrays by cell),
+//! sum densities, take pressures from the equation of state, give the wall particles pressures
+//! (Adami et al. 2012: the fluid's pressure near them plus the hydrostatic increment across the
+//! gap), sum forces — symmetric pressure term, so every pair pushes equally and oppositely, the
+//! viscosity Laplacian, gravity — choose the step from the CFL, viscous and force limits, and
+//! integrate (symplectic Euler). Every per-particle pass runs in parallel; each particle's sums
+//! run over its neighbours in cell order, so results are bit-identical for any thread count.
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::grid::Grid;
+use super::kernels::Kernels;
+use crate::scene::{self, DensityKernel, StateEquation, WallRule};
+use crate::sim::SimError;
+
+/// Particles per parallel task.
+const CHUNK: usize = 256;
+
+/// The guard's limits: beyond these the run stops (weakly compressible SPH keeps density within
+/// about 1 % of rest and speeds well below the speed of sound).
+const MAX_DENSITY_RATIO: f64 = 1.5;
+const MAX_MACH: f64 = 2.0;
+
+#[derive(Debug, Clone)]
+pub struct Solver {
+    pub kernels: Kernels,
+    /// Particle mass, kg (per metre of depth in 2D), set so a full lattice sums to ρ0.
+    pub mass: f64,
+    pub rest_density: f64,
+    pub sound_speed: f64,
+    state: StateEquation,
+    density_kernel: DensityKernel,
+    gamma: f64,
+    /// Tait's B = c0²·ρ0/γ, or the linear k = c0².
+    stiffness: f64,
+    /// Dynamic viscosity μ = ν·ρ0.
+    mu: f64,
+    gravity: DVec2,
+    walls: WallRule,
+    cfl: f64,
+    fixed_dt: Option<f64>,
+    /// The box [x_min, y_min, x_max, y_max].
+    pub domain: [f64; 4],
+    pub spacing: f64,
+
+    pub pos: Vec<DVec2>,
+    pub vel: Vec<DVec2>,
+    pub density: Vec<f64>,
+    pub pressure: Vec<f64>,
+    acc: Vec<DVec2>,
+    scratch: (Vec<DVec2>, Vec<DVec2>),
+
+    wall_pos: Vec<DVec2>,
+    wall_pressure: Vec<f64>,
+    wall_density: Vec<f64>,
+    /// Wall particles in cell order (built once: they never move).
+    wall_grid: Grid,
+    grid: Grid,
+
+    pub time: f64,
+    pub substeps: u64,
+    /// Particle updates done (particles × substeps).
+    pub substeps_particles: u64,
+    pub last_dt: f64,
+    /// Neighbour-grid builds (one per substep).
+    pub grid_builds: u64,
+    /// Particles put back inside the box by the safety clamp.
+    pub clamps: u64,
+}
+
+impl Solver {
+    pub fn new(cfg: &scene::Sph) -> Solver {
+        let h = cfg.support * cfg.spacing;
+        let kernels = Kernels::new(h);
+        let dx = cfg.spacing;
+        let c0 = cfg.sound_speed();
+        let stiffness = match cfg.state {
+            StateEquation::Tait => c0 * c0 * cfg.rest_density / cfg.gamma,
+            StateEquation::Linear => c0 * c0,
+        };
+        // Mass such that a particle inside a full lattice has exactly the rest density.
+        let reach = (h / dx).ceil() as i64 + 1;
+        let mut lattice = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                lattice += density_w(
+                    &kernels,
+                    cfg.density_kernel,
+                    ((i * i + j * j) as f64) * dx * dx,
+                );
+            }
+        }
+        let mass = cfg.rest_density / lattice;
+
+        let d = cfg.domain;
+        let layers = if cfg.walls == WallRule::Particles {
+            (h / dx).ceil() as usize
+        } else {
+            0
+        };
+        let margin = (layers as f64 + 1.0) * dx + h;
+        let min = DVec2::new(d[0] - margin, d[1] - margin);
+        let max = DVec2::new(d[2] + margin, d[3] + margin);
+
+        let mut wall_pos = Vec::new();
+        if layers > 0 {
+            let l = layers as f64 * dx;
+            let nx = ((d[2] - d[0] + 2.0 * l) / dx).round() as usize;
+            let ny = ((d[3] - d[1] + 2.0 * l) / dx).round() as usize;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let p = DVec2::new(
+                        d[0] - l + (i as f64 + 0.5) * dx,
+                        d[1] - l + (j as f64 + 0.5) * dx,
+                    );
+                    if p.x < d[0] || p.x > d[2] || p.y < d[1] || p.y > d[3] {
+                        wall_pos.push(p);
+                    }
+                }
+            }
+        }
+        let mut wall_grid = Grid::new(h, min, max);
+        wall_grid.build(&wall_pos);
+        let wall_pos: Vec<DVec2> = wall_grid
+            .order
+            .iter()
+            .map(|&i| wall_pos[i as usize])
+            .collect();
+
+        let mut pos = Vec::new();
+        for b in &cfg.blocks {
+            let nx = ((b[2] - b[0]) / dx).round() as usize;
+            let ny = ((b[3] - b[1]) / dx).round() as usize;
+            for j in 0..ny {
+                for i in 0..nx {
+                    pos.push(DVec2::new(
+                        b[0] + (i as f64 + 0.5) * dx,
+                        b[1] + (j as f64 + 0.5) * dx,
+                    ));
+                }
+            }
+        }
+        let n = pos.len();
+        let w = wall_pos.len();
+        Solver {
+            kernels,
+            mass,
+            rest_density: cfg.rest_density,
+            sound_speed: c0,
+            state: cfg.state,
+            density_kernel: cfg.density_kernel,
+            gamma: cfg.gamma,
+            stiffness,
+            mu: cfg.viscosity * cfg.rest_density,
+            gravity: DVec2::new(0.0, -cfg.gravity),
+            walls: cfg.walls,
+            cfl: cfg.cfl,
+            fixed_dt: cfg.fixed_dt,
+            domain: d,
+            spacing: dx,
+            pos,
+            vel: vec![DVec2::ZERO; n],
+            density: vec![cfg.rest_density; n],
+            pressure: vec![0.0; n],
+            acc: vec![DVec2::ZERO; n],
+            scratch: (Vec::new(), Vec::new()),
+            wall_pos,
+            wall_pressure: vec![0.0; w],
+            wall_density: vec![cfg.rest_density; w],
+            wall_grid,
+            grid: Grid::new(h, min, max),
+            time: 0.0,
+            substeps: 0,
+            substeps_particles: 0,
+            last_dt: 0.0,
+            grid_builds: 0,
+            clamps: 0,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn wall_particles(&self) -> &[DVec2] {
+        &self.wall_pos
+    }
+
+    pub fn add_particle(&mut self, p: DVec2, v: DVec2) {
+        self.pos.push(p);
+        self.vel.push(v);
+        self.density.push(self.rest_density);
+        self.pressure.push(0.0);
+        self.acc.push(DVec2::ZERO);
+    }
+
+    fn eos(&self, rho: f64) -> f64 {
+        let p = match self.state {
+            StateEquation::Tait => {
+                self.stiffness * ((rho / self.rest_density).powf(self.gamma) - 1.0)
+            }
+            StateEquation::Linear => self.stiffness * (rho - self.rest_density),
+        };
+        // No tension: negative pressures at the free surface would pull particles into clumps.
+        p.max(0.0)
+    }
+
+    fn density_of(&self, p: f64) -> f64 {
+        match self.state {
+            StateEquation::Tait => {
+                self.rest_density * (p / self.stiffness + 1.0).powf(1.0 / self.gamma)
+            }
+            StateEquation::Linear => self.rest_density + p / self.stiffness,
+        }
+    }
+
+    /// Sort into the grid and reorder the particle arrays by cell.
+    fn sort(&mut self) {
+        self.grid.build(&self.pos);
+        self.grid_builds += 1;
+        let order = &self.grid.order;
+        let (sp, sv) = &mut self.scratch;
+        sp.clear();
+        sv.clear();
+        sp.extend(order.iter().map(|&i| self.pos[i as usize]));
+        sv.extend(order.iter().map(|&i| self.vel[i as usize]));
+        std::mem::swap(&mut self.pos, sp);
+        std::mem::swap(&mut self.vel, sv);
+    }
+
+    fn compute_density_pressure(&mut self) {
+        let (k, m, grid, pos) = (&self.kernels, self.mass, &self.grid, &self.pos);
+        let kind = self.density_kernel;
+        let (wall_grid, wall_pos) = (&self.wall_grid, &self.wall_pos);
+        self.density
+            .par_iter_mut()
+            .with_min_len(CHUNK)
+            .enumerate()
+            .for_each(|(i, rho)| {
+                let p = pos[i];
+                let mut sum = 0.0;
+                grid.for_each_candidate(p, |j| {
+                    sum += density_w(k, kind, (pos[j] - p).length_squared())
+                });
+                wall_grid.for_each_candidate(p, |b| {
+                    sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
+                });
+                *rho = m * sum;
+            });
+        let this = &*self;
+        let pressures: Vec<f64> = this
+            .density
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|&r| this.eos(r))
+            .collect();
+        self.pressure = pressures;
+    }
+
+    /// Wall pressures from the fluid around each wall particle, plus the hydrostatic increment
+    /// across the gap (Adami et al. 2012, eq. 27, with gravity as the body force).
+    fn compute_wall_pressure(&mut self) {
+        if self.wall_pos.is_empty() {
+            return;
+        }
+        let (k, grid, pos, p, rho, g) = (
+            &self.kernels,
+            &self.grid,
+            &self.pos,
+            &self.pressure,
+            &self.density,
+            self.gravity,
+        );
+        let values: Vec<f64> = self
+            .wall_pos
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|&xb| {
+                let (mut wsum, mut psum, mut hsum) = (0.0, 0.0, 0.0);
+                grid.for_each_candidate(xb, |f| {
+                    let r = xb - pos[f];
+                    let w = k.poly6(r.length_squared());
+                    wsum += w;
+                    psum += p[f] * w;
+                    hsum += rho[f] * r.dot(g) * w;
+                });
+                if wsum > 0.0 {
+                    ((psum + hsum) / wsum).max(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        self.wall_density = values.iter().map(|&pb| self.density_of(pb)).collect();
+        self.wall_pressure = values;
+    }
+
+    fn compute_forces(&mut self) {
+        let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity);
+        let (grid, pos, vel, rho, p) = (
+            &self.grid,
+            &self.pos,
+            &self.vel,
+            &self.density,
+            &self.pressure,
+        );
+        let (wall_grid, wall_pos, wall_p, wall_rho) = (
+            &self.wall_grid,
+            &self.wall_pos,
+            &self.wall_pressure,
+            &self.wall_density,
+        );
+        self.acc
+            .par_iter_mut()
+            .with_min_len(CHUNK)
+            .enumerate()
+            .for_each(|(i, a)| {
+                let (xi, vi, pi, ri) = (pos[i], vel[i], p[i], rho[i]);
+                let pi_term = pi / (ri * ri);
+                let mut pressure = DVec2::ZERO;
+                let mut viscosity = DVec2::ZERO;
+                grid.for_each_candidate(xi, |j| {
+                    let d = xi - pos[j];
+                    let r2 = d.length_squared();
+                    if r2 >= k.h2 || j == i {
+                        return;
+                    }
+                    let r = r2.sqrt();
+                    pressure -= (pi_term + p[j] / (rho[j] * rho[j])) * k.spiky_grad(d, r);
+                    viscosity += (vel[j] - vi) * (k.visc_laplacian(r) / rho[j]);
+                });
+                wall_grid.for_each_candidate(xi, |b| {
+                    let d = xi - wall_pos[b];
+                    let r2 = d.length_squared();
+                    if r2 >= k.h2 {
+                        return;
+                    }
+                    let r = r2.sqrt();
+                    let pb = wall_p[b] / (wall_rho[b] * wall_rho[b]);
+                    pressure -= (pi_term + pb) * k.spiky_grad(d, r);
+                    // The walls are at rest: the same viscosity term with v_b = 0 is wall
+                    // friction, weak enough at the fluid's ν that nothing sticks.
+                    viscosity -= vi * (k.visc_laplacian(r) / wall_rho[b]);
+                });
+                *a = g + m * pressure + (mu * m / ri) * viscosity;
+            });
+    }
+
+    /// The substep the limits allow now: CFL `λ·h/(c0 + v_max)`, viscous `0.125·h²/ν`, force
+    /// `0.25·√(h/a_max)` (Monaghan; PySPH).
+    fn stable_dt(&self) -> f64 {
+        let h = self.kernels.h;
+        let v_max = self.max_speed();
+        let a_max = self
+            .acc
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|a| a.length())
+            .reduce(|| 0.0, f64::max);
+        let mut dt = self.cfl * h / (self.sound_speed + v_max);
+        if self.mu > 0.0 {
+            dt = dt.min(0.125 * h * h * self.rest_density / self.mu);
+        }
+        if a_max > 0.0 {
+            dt = dt.min(0.25 * (h / a_max).sqrt());
+        }
+        dt
+    }
+
+    pub fn max_speed(&self) -> f64 {
+        self.vel
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|v| v.length())
+            .reduce(|| 0.0, f64::max)
+    }
+
+    fn integrate(&mut self, dt: f64) {
+        let d = self.domain;
+        let rule = self.walls;
+        let clamps: u64 = self
+            .pos
+            .par_iter_mut()
+            .zip(self.vel.par_iter_mut())
+            .zip(self.acc.par_iter())
+            .with_min_len(CHUNK)
+            .map(|((x, v), a)| {
+                *v += *a * dt;
+                *x += *v * dt;
+                apply_walls(x, v, d, rule)
+            })
+            .sum();
+        self.clamps += clamps;
+    }
+
+    /// Everything up to the forces for the current positions (density, pressures, forces).
+    pub fn evaluate(&mut self) {
+        self.sort();
+        self.compute_density_pressure();
+        self.compute_wall_pressure();
+        self.compute_forces();
+    }
+
+    /// Advance to `t_end` in substeps. `max_substeps` bounds the work so a collapsing step size
+    /// ends in an error instead of a hang.
+    pub fn advance_to(&mut self, t_end: f64, max_substeps: u32) -> Result<u32, SimError> {
+        let mut n = 0;
+        while self.time < t_end - 1e-12 {
+            if self.is_empty() {
+                self.time = t_end;
+                break;
+            }
+            self.evaluate();
+            let remaining = t_end - self.time;
+            let limit = self.fixed_dt.unwrap_or_else(|| self.stable_dt());
+            // Two equal steps rather than a long one and a sliver.
+            let dt = if limit >= remaining {
+                remaining
+            } else if 2.0 * limit >= remaining {
+                0.5 * remaining
+            } else {
+                limit
+            };
+            if dt.is_nan() || dt <= 0.0 || dt.is_infinite() {
+                return Err(self.blow_up("the time step became zero or not a number".into()));
+            }
+            self.integrate(dt);
+            self.time += dt;
+            self.last_dt = dt;
+            self.substeps += 1;
+            self.substeps_particles += self.len() as u64;
+            n += 1;
+            if n > max_substeps {
+                return Err(SimError::BlowUp {
+                    time: self.time,
+                    what: format!(
+                        "a step needed more than sph.max_substeps = {max_substeps} substeps (dt {dt:.3e} s)"
+                    ),
+                    fix: "the fluid is moving far faster than expected: lower sph.sound_speed or raise sph.max_substeps; check sph.spacing and sph.gravity".into(),
+                });
+            }
+        }
+        Ok(n)
+    }
+
+    fn blow_up(&self, what: String) -> SimError {
+        SimError::BlowUp {
+            time: self.time,
+            what,
+            fix: "lower sph.cfl or sph.fixed_dt, raise sph.sound_speed (stiffness k = c0²), \
+                  or use a larger sph.support (h) relative to sph.spacing (particle mass)"
+                .into(),
+        }
+    }
+
+    /// Stop on NaN/inf, a speed far above the speed of sound, or a density far from rest.
+    pub fn check(&self) -> Result<(), SimError> {
+        let finite = self
+            .pos
+            .par_iter()
+            .zip(self.vel.par_iter())
+            .all(|(x, v)| x.is_finite() && v.is_finite());
+        if !finite {
+            return Err(self.blow_up("a position or velocity became NaN or infinite".into()));
+        }
+        let v = self.max_speed();
+        if v > MAX_MACH * self.sound_speed {
+            return Err(self.blow_up(format!(
+                "max speed {v:.3} m/s is over {MAX_MACH}× the speed of sound {:.3} m/s",
+                self.sound_speed
+            )));
+        }
+        let worst = self
+            .density
+            .par_iter()
+            .map(|r| r / self.rest_density)
+            .reduce(|| 1.0, f64::max);
+        if worst > MAX_DENSITY_RATIO {
+            return Err(self.blow_up(format!(
+                "density reached {worst:.3} × the rest density (limit {MAX_DENSITY_RATIO})"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Σ ½·m·|v|², J per metre of depth.
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * self.mass * self.vel.iter().map(|v| v.length_squared()).sum::<f64>()
+    }
+
+    /// Σ m·v.
+    pub fn momentum(&self) -> DVec2 {
+        self.mass * self.vel.iter().copied().sum::<DVec2>()
+    }
+
+    /// Mean and max of |ρ/ρ0 − 1| over the particles.
+    pub fn density_error(&self) -> (f64, f64) {
+        if self.density.is_empty() {
+            return (0.0, 0.0);
+        }
+        let (mut sum, mut max) = (0.0, 0.0f64);
+        for r in &self.density {
+            let e = (r / self.rest_density - 1.0).abs();
+            sum += e;
+            max = max.max(e);
+        }
+        (sum / self.density.len() as f64, max)
+    }
+}
+
+#[inline]
+fn density_w(k: &Kernels, kind: DensityKernel, r2: f64) -> f64 {
+    match kind {
+        DensityKernel::Spiky => {
+            if r2 >= k.h2 {
+                0.0
+            } else {
+                k.spiky(r2.sqrt())
+            }
+        }
+        DensityKernel::Poly6 => k.poly6(r2),
+    }
+}
+
+/// Keep a particle in the box by the wall rule; returns 1 if the particle was outside.
+fn apply_walls(x: &mut DVec2, v: &mut DVec2, d: [f64; 4], rule: WallRule) -> u64 {
+    let mut hit = 0;
+    for axis in 0..2 {
+        let (lo, hi) = (d[axis], d[axis + 2]);
+        let (wall, inward) = if x[axis] < lo {
+            (lo, 1.0)
+        } else if x[axis] > hi {
+            (hi, -1.0)
+        } else {
+            continue;
+        };
+        hit = 1;
+        match rule {
+            WallRule::Reflect => {
+                x[axis] = (2.0 * wall - x[axis]).clamp(lo, hi);
+                v[axis] = -v[axis];
+            }
+            WallRule::NoSlip => {
+                x[axis] = wall;
+                *v = DVec2::ZERO;
+            }
+            // The boundary particles keep the fluid off the walls; this is only the safety net
+            // that guarantees no particle ever leaves the box.
+            WallRule::Slip | WallRule::Particles => {
+                x[axis] = wall;
+                if v[axis] * inward < 0.0 {
+                    v[axis] = 0.0;
+                }
+            }
+        }
+    }
+    hit
+}
