@@ -471,15 +471,17 @@ pub enum StateEquation {
     Tait,
 }
 
-/// The kernel densities are summed with.
+/// The kernels for density and pressure gradient (viscosity always uses Müller's Laplacian).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
-pub enum DensityKernel {
-    /// The spiky kernel, the same one the pressure gradient uses: consistent, and measured
-    /// here to settle a resting tank (kinetic energy decays) where poly6 keeps it jittering.
+pub enum KernelSet {
+    /// Wendland quintic C2 for both: smooth at the origin, the most accurate pressure
+    /// gradients on disordered particles (hydrostatic pressure within 5 %).
+    Wendland,
+    /// Müller's spiky kernel for both (consistent, but its cusp biases pressure gradients).
     Spiky,
-    /// Müller's poly6, as in the thesis.
-    Poly6,
+    /// The thesis's pair: poly6 density, spiky gradient (inconsistent; jitters at rest).
+    Muller,
 }
 
 /// What the particle colour shows.
@@ -507,7 +509,7 @@ pub struct Sph {
     /// Rest density ρ0, kg/m³.
     pub rest_density: f64,
     pub state: StateEquation,
-    pub density_kernel: DensityKernel,
+    pub kernel: KernelSet,
     /// Speed of sound c0, m/s; 0 = 10 × the largest expected speed (√(2·g·H) of the highest
     /// fluid, or the emitter's speed).
     pub sound_speed: f64,
@@ -517,6 +519,10 @@ pub struct Sph {
     pub viscosity: f64,
     /// Gravitational acceleration along −y, m/s².
     pub gravity: f64,
+    /// Seconds over which gravity eases in from zero (0 = at once). A resting column released
+    /// at full gravity rings with an acoustic mode; easing in does not excite it (PySPH's
+    /// hydrostatic tank does the same).
+    pub gravity_ramp: f64,
     pub walls: WallRule,
     /// Time advanced per step, s (a frame is `output.steps_per_frame` steps); each step is made
     /// of CFL-limited substeps.
@@ -544,14 +550,15 @@ impl Default for Sph {
             domain: [0.0, 0.0, 1.0, 1.0],
             blocks: Vec::new(),
             spacing: 0.02,
-            support: 2.0,
+            support: 3.0,
             rest_density: 1000.0,
             state: StateEquation::Tait,
-            density_kernel: DensityKernel::Spiky,
+            kernel: KernelSet::Wendland,
             sound_speed: 0.0,
             gamma: 7.0,
             viscosity: 0.002,
             gravity: 9.81,
+            gravity_ramp: 0.0,
             walls: WallRule::Particles,
             dt: 0.01,
             cfl: 0.4,
@@ -817,6 +824,7 @@ fn validate_sph(v: &mut Validator, s: &Sph) {
     }
     v.non_negative("sph.viscosity", s.viscosity);
     v.finite("sph.gravity", s.gravity);
+    v.non_negative("sph.gravity_ramp", s.gravity_ramp);
     v.positive("sph.dt", s.dt);
     if !(s.cfl > 0.0 && s.cfl <= 1.0) {
         v.fail(

@@ -17,6 +17,8 @@ pub struct Kernels {
     poly6: f64,
     spiky: f64,
     spiky_grad: f64,
+    wendland: f64,
+    wendland_grad: f64,
     visc_lap: f64,
 }
 
@@ -27,6 +29,8 @@ impl Kernels {
             h2: h * h,
             poly6: 4.0 / (PI * h.powi(8)),
             spiky: 10.0 / (PI * h.powi(5)),
+            wendland: 7.0 / (PI * h * h),
+            wendland_grad: -140.0 / (PI * h.powi(4)),
             spiky_grad: -30.0 / (PI * h.powi(5)),
             visc_lap: 40.0 / (PI * h.powi(5)),
         }
@@ -64,6 +68,29 @@ impl Kernels {
         d * (self.spiky_grad * x * x / r)
     }
 
+    /// Wendland quintic C2 `7/(πh²)·(1 − q)⁴·(1 + 4q)`, q = r/h: smooth at the origin, which
+    /// makes its gradient sums far closer to the continuum's on disordered particles than the
+    /// cusped spiky kernel's.
+    #[inline]
+    pub fn wendland(&self, r: f64) -> f64 {
+        if r >= self.h {
+            return 0.0;
+        }
+        let q = r / self.h;
+        let a = 1.0 - q;
+        self.wendland * a * a * a * a * (1.0 + 4.0 * q)
+    }
+
+    /// ∇ Wendland at `d = x_i − x_j`: `−140/(πh⁴)·(1 − q)³·d` (the r in q cancels the 1/r).
+    #[inline]
+    pub fn wendland_grad(&self, d: DVec2, r: f64) -> DVec2 {
+        if r >= self.h {
+            return DVec2::ZERO;
+        }
+        let a = 1.0 - r / self.h;
+        d * (self.wendland_grad * a * a * a)
+    }
+
     /// Müller's viscosity kernel Laplacian (2D-code convention): `40/(πh⁵)·(h − r)`.
     #[inline]
     pub fn visc_laplacian(&self, r: f64) -> f64 {
@@ -96,8 +123,10 @@ mod tests {
             let k = Kernels::new(h);
             let poly6 = integrate(h, |r| k.poly6(r * r));
             let spiky = integrate(h, |r| k.spiky(r));
+            let wendland = integrate(h, |r| k.wendland(r));
             assert!((poly6 - 1.0).abs() < 1e-8, "poly6 {poly6}");
             assert!((spiky - 1.0).abs() < 1e-8, "spiky {spiky}");
+            assert!((wendland - 1.0).abs() < 1e-8, "wendland {wendland}");
             // The 3D constant the thesis printed is far off in 2D.
             let thesis = integrate(h, |r| {
                 315.0 / (64.0 * PI * h.powi(9)) * (h * h - r * r).powi(3)
@@ -107,7 +136,7 @@ mod tests {
     }
 
     #[test]
-    fn spiky_gradient_matches_a_finite_difference() {
+    fn gradients_match_a_finite_difference() {
         let k = Kernels::new(0.1);
         for (x, y) in [(0.03, 0.01), (-0.05, 0.07), (0.0, -0.02), (0.09, 0.001)] {
             let p = DVec2::new(x, y);

@@ -166,3 +166,274 @@ pub fn colour_map(t: f32) -> [f32; 3] {
     let f = t - k as f32;
     std::array::from_fn(|c| STOPS[k][c] + f * (STOPS[k + 1][c] - STOPS[k][c]))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Scene, WallRule};
+    use crate::sim::rng::SimRng;
+
+    fn cfg(text: &str) -> scene::Sph {
+        Scene::from_toml(text, "test.toml", "test")
+            .unwrap()
+            .sph
+            .unwrap()
+    }
+
+    /// A domain so large no particle reaches a wall, no gravity, no wall particles.
+    fn open_space(n: usize, seed: u64) -> Solver {
+        let mut c = cfg(
+            "[sph]\ndomain = [-10, -10, 10, 10]\nblocks = [[0, 0, 0.2, 0.2]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n",
+        );
+        c.blocks.clear();
+        let mut s = Solver::new(&c);
+        let mut rng = SimRng::new(seed);
+        for _ in 0..n {
+            let p = DVec2::new(0.3 * rng.unit(), 0.3 * rng.unit());
+            let v = DVec2::new(rng.signed(), rng.signed());
+            s.add_particle(p, v);
+        }
+        s
+    }
+
+    #[test]
+    fn the_pressure_force_between_two_particles_is_equal_and_opposite() {
+        let k = kernels::Kernels::new(0.05);
+        let mut rng = SimRng::new(3);
+        for _ in 0..100 {
+            let d = DVec2::new(0.03 * rng.signed(), 0.03 * rng.signed());
+            let (ti, tj) = (rng.unit() * 1e-2, rng.unit() * 1e-2);
+            let on_i = solver::pressure_pair(&k, scene::KernelSet::Wendland, d, d.length(), ti, tj);
+            let on_j =
+                solver::pressure_pair(&k, scene::KernelSet::Wendland, -d, d.length(), tj, ti);
+            assert_eq!(on_i, -on_j);
+            // Repulsive: i is pushed away from j.
+            assert!(on_i.dot(d) >= 0.0);
+        }
+        // And in the solver: two particles, the viscosity pair too.
+        let mut s = open_space(0, 1);
+        s.add_particle(DVec2::new(0.0, 0.0), DVec2::ZERO);
+        s.add_particle(DVec2::new(0.013, 0.021), DVec2::new(0.3, -0.1));
+        s.evaluate();
+        assert!(s.acc_of(0).length() > 0.0);
+        assert_eq!(s.acc_of(0), -s.acc_of(1));
+    }
+
+    #[test]
+    fn momentum_is_conserved_without_walls_and_gravity() {
+        let mut s = open_space(300, 4);
+        let p0 = s.momentum();
+        let scale = s.mass * s.vel.iter().map(|v| v.length()).sum::<f64>();
+        s.advance_to(0.05, 100_000).unwrap();
+        let drift = (s.momentum() - p0).length() / scale;
+        eprintln!("momentum drift after {} substeps: {drift:.2e}", s.substeps);
+        assert!(s.substeps > 20);
+        assert!(drift < 1e-12, "{drift:e}");
+    }
+
+    #[test]
+    fn results_are_bit_identical_for_any_thread_count() {
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+            let mut c = c;
+            c.spacing = 0.02;
+            let mut s = Solver::new(&c);
+            pool.install(|| s.advance_to(0.1, 100_000).unwrap());
+            (s.pos, s.vel, s.density)
+        };
+        assert!(run(1) == run(2));
+    }
+
+    #[test]
+    fn a_resting_tank_settles_and_is_hydrostatic() {
+        // Tait with c0 = 10·√(2gH); gravity eased in over 0.5 s so the column does not ring.
+        let c = cfg(
+            "[sph]\ndomain = [0, 0, 0.5, 0.7]\nblocks = [[0, 0, 0.5, 0.5]]\nspacing = 0.0125\ngravity_ramp = 0.5\n",
+        );
+        let mut s = Solver::new(&c);
+        s.advance_to(0.8, 10_000_000).unwrap();
+        let early = s.kinetic_energy();
+        s.advance_to(4.0, 10_000_000).unwrap();
+        let late = s.kinetic_energy();
+        s.evaluate();
+        let (rho0, g) = (c.rest_density, c.gravity);
+        // The default walls bring the fluid to rest: kinetic energy decays to near zero (against
+        // the column's potential energy ρ0·g·H²/2 per metre of width, ×0.5 m).
+        let potential = 0.5 * rho0 * g * 0.5 * 0.5 * 0.5;
+        eprintln!(
+            "tank: KE {early:.2e} J/m at 0.8 s, {late:.2e} J/m at 4 s ({:.1e} of the potential energy)",
+            late / potential
+        );
+        assert!(
+            late < 0.2 * early && late < 1e-4 * potential,
+            "{early} → {late}"
+        );
+        let h = s.kernels.h;
+        let top = s.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+        // Mean pressure in depth bands, away from the free surface and the side walls.
+        let mut worst = 0.0f64;
+        for band in 0..4 {
+            let (d0, d1) = (
+                2.0 * h + band as f64 * 0.08,
+                2.0 * h + (band + 1) as f64 * 0.08,
+            );
+            let (mut sum, mut expected, mut n) = (0.0, 0.0, 0);
+            for i in 0..s.len() {
+                let d = top - s.pos[i].y;
+                if d >= d0 && d < d1 && s.pos[i].x > 2.0 * h && s.pos[i].x < 0.5 - 2.0 * h {
+                    sum += s.pressure[i];
+                    expected += rho0 * g * d;
+                    n += 1;
+                }
+            }
+            assert!(n > 20);
+            let e = sum / expected - 1.0;
+            eprintln!(
+                "depth {d0:.3}–{d1:.3} m: pressure {:.0} Pa vs ρ0·g·d {:.0} Pa ({e:+.4})",
+                sum / n as f64,
+                expected / n as f64
+            );
+            worst = worst.max(e.abs());
+        }
+        let interior: Vec<f64> = (0..s.len())
+            .filter(|&i| top - s.pos[i].y > 2.0 * h)
+            .map(|i| (s.density[i] / rho0 - 1.0).abs())
+            .collect();
+        let density_error = interior.iter().cloned().fold(0.0, f64::max);
+        eprintln!(
+            "hydrostatic: worst band error {worst:.4}, interior density error max {density_error:.4}, KE {:.2e}",
+            s.kinetic_energy()
+        );
+        assert!(worst < 0.05, "pressure vs depth off by {worst}");
+        assert!(density_error < 0.01, "density error {density_error}");
+    }
+
+    /// Martin & Moyce (1952), square column: (T, Z).
+    const MARTIN_MOYCE: [(f64, f64); 18] = [
+        (0.43, 1.11),
+        (0.62, 1.22),
+        (0.80, 1.44),
+        (0.97, 1.67),
+        (1.14, 1.89),
+        (1.29, 2.11),
+        (1.45, 2.33),
+        (1.62, 2.56),
+        (1.76, 2.78),
+        (1.93, 3.00),
+        (2.07, 3.22),
+        (2.24, 3.44),
+        (2.40, 3.67),
+        (2.54, 3.89),
+        (2.71, 4.11),
+        (2.87, 4.33),
+        (3.04, 4.56),
+        (3.21, 4.78),
+    ];
+
+    /// Worst relative front error over T ∈ [1, 3] of the built-in dam break at `spacing`.
+    pub fn dam_break_error(spacing: f64) -> f64 {
+        let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+        c.spacing = spacing;
+        let a = c.blocks[0][2] - c.blocks[0][0];
+        let mut s = Solver::new(&c);
+        let mut worst = 0.0f64;
+        for (t_star, z) in MARTIN_MOYCE {
+            s.advance_to(t_star * (a / c.gravity).sqrt(), 10_000_000)
+                .unwrap();
+            let front = s.pos.iter().map(|p| p.x).fold(0.0, f64::max) - c.domain[0];
+            if (1.0..=3.0).contains(&t_star) {
+                worst = worst.max((front / a / z - 1.0).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn the_dam_break_front_follows_martin_and_moyce() {
+        let e = dam_break_error(0.02);
+        eprintln!(
+            "dam break, spacing 0.02 m (400 particles): worst front error {e:.3} over T ∈ [1, 3]"
+        );
+        assert!(e < 0.10, "{e}");
+    }
+
+    fn falling_square(walls: WallRule) -> SphSim {
+        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        c.spacing = 0.02;
+        c.walls = walls;
+        SphSim::new(&c)
+    }
+
+    #[test]
+    fn every_wall_rule_keeps_the_falling_square_in_the_box() {
+        for rule in [
+            WallRule::Reflect,
+            WallRule::NoSlip,
+            WallRule::Slip,
+            WallRule::Particles,
+        ] {
+            let mut sim = falling_square(rule);
+            let d = sim.solver.domain;
+            for _ in 0..100 {
+                sim.step().unwrap();
+                sim.end_frame().unwrap();
+                for p in &sim.solver.pos {
+                    assert!(
+                        p.x >= d[0] && p.x <= d[2] && p.y >= d[1] && p.y <= d[3],
+                        "{rule:?}: {p}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_emitter_adds_particles_at_its_rate_up_to_the_maximum() {
+        let c = cfg(
+            "[sph]\ndomain = [0, 0, 1, 1]\nspacing = 0.02\n[sph.emitter]\nposition = [0.1, 0.8]\nspeed = 1.0\nrate = 40.0\nmax_particles = 30\n",
+        );
+        let mut sim = SphSim::new(&c);
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+        assert_eq!(sim.solver.len(), 20, "40/s for 0.5 s");
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        assert_eq!(sim.solver.len(), 30);
+        assert_eq!(sim.counters().born, 30);
+    }
+
+    #[test]
+    fn a_blow_up_names_the_time_and_what_to_change() {
+        // Bypassing validation, as a scene built in code could: 50× the stable substep.
+        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        c.spacing = 0.02;
+        c.fixed_dt = Some(50.0 * c.dt_limit());
+        let mut sim = SphSim::new(&c);
+        let err = (0..200)
+            .find_map(|_| sim.step().and_then(|_| sim.end_frame()).err())
+            .expect("must blow up");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("t = ") && msg.contains("sph.cfl") && msg.contains("sph.sound_speed"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn colour_map_is_clamped_and_ordered() {
+        assert_eq!(colour_map(-1.0), colour_map(0.0));
+        assert_eq!(colour_map(2.0), colour_map(1.0));
+        assert_eq!(colour_map(f32::NAN), colour_map(0.0));
+        let lum = |c: [f32; 3]| 0.3 * c[0] + 0.6 * c[1] + 0.1 * c[2];
+        assert!(
+            (0..10)
+                .all(|k| lum(colour_map(k as f32 / 10.0)) < lum(colour_map((k + 1) as f32 / 10.0)))
+        );
+    }
+}

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::grid::Grid;
 use super::kernels::Kernels;
-use crate::scene::{self, DensityKernel, StateEquation, WallRule};
+use crate::scene::{self, KernelSet, StateEquation, WallRule};
 use crate::sim::SimError;
 
 /// Particles per parallel task.
@@ -32,13 +32,14 @@ pub struct Solver {
     pub rest_density: f64,
     pub sound_speed: f64,
     state: StateEquation,
-    density_kernel: DensityKernel,
+    kernel: KernelSet,
     gamma: f64,
     /// Tait's B = c0²·ρ0/γ, or the linear k = c0².
     stiffness: f64,
     /// Dynamic viscosity μ = ν·ρ0.
     mu: f64,
     gravity: DVec2,
+    gravity_ramp: f64,
     walls: WallRule,
     cfl: f64,
     fixed_dt: Option<f64>,
@@ -86,11 +87,7 @@ impl Solver {
         let mut lattice = 0.0;
         for i in -reach..=reach {
             for j in -reach..=reach {
-                lattice += density_w(
-                    &kernels,
-                    cfg.density_kernel,
-                    ((i * i + j * j) as f64) * dx * dx,
-                );
+                lattice += density_w(&kernels, cfg.kernel, ((i * i + j * j) as f64) * dx * dx);
             }
         }
         let mass = cfg.rest_density / lattice;
@@ -151,11 +148,12 @@ impl Solver {
             rest_density: cfg.rest_density,
             sound_speed: c0,
             state: cfg.state,
-            density_kernel: cfg.density_kernel,
+            kernel: cfg.kernel,
             gamma: cfg.gamma,
             stiffness,
             mu: cfg.viscosity * cfg.rest_density,
             gravity: DVec2::new(0.0, -cfg.gravity),
+            gravity_ramp: cfg.gravity_ramp,
             walls: cfg.walls,
             cfl: cfg.cfl,
             fixed_dt: cfg.fixed_dt,
@@ -187,6 +185,11 @@ impl Solver {
 
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
+    }
+
+    /// Acceleration of particle i from the last `evaluate` (in the current cell order).
+    pub fn acc_of(&self, i: usize) -> DVec2 {
+        self.acc[i]
     }
 
     pub fn wall_particles(&self) -> &[DVec2] {
@@ -237,7 +240,7 @@ impl Solver {
 
     fn compute_density_pressure(&mut self) {
         let (k, m, grid, pos) = (&self.kernels, self.mass, &self.grid, &self.pos);
-        let kind = self.density_kernel;
+        let kind = self.kernel;
         let (wall_grid, wall_pos) = (&self.wall_grid, &self.wall_pos);
         self.density
             .par_iter_mut()
@@ -276,7 +279,7 @@ impl Solver {
             &self.pos,
             &self.pressure,
             &self.density,
-            self.gravity,
+            self.gravity_now(),
         );
         let values: Vec<f64> = self
             .wall_pos
@@ -302,8 +305,19 @@ impl Solver {
         self.wall_pressure = values;
     }
 
+    /// Gravity now: eased in as ½(1 − cos(π·t/ramp)) over the ramp.
+    fn gravity_now(&self) -> DVec2 {
+        if self.time >= self.gravity_ramp {
+            self.gravity
+        } else {
+            self.gravity
+                * (0.5 * (1.0 - (std::f64::consts::PI * self.time / self.gravity_ramp).cos()))
+        }
+    }
+
     fn compute_forces(&mut self) {
-        let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity);
+        let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity_now());
+        let kind = self.kernel;
         let (grid, pos, vel, rho, p) = (
             &self.grid,
             &self.pos,
@@ -333,7 +347,7 @@ impl Solver {
                         return;
                     }
                     let r = r2.sqrt();
-                    pressure -= (pi_term + p[j] / (rho[j] * rho[j])) * k.spiky_grad(d, r);
+                    pressure += pressure_pair(k, kind, d, r, pi_term, p[j] / (rho[j] * rho[j]));
                     viscosity += (vel[j] - vi) * (k.visc_laplacian(r) / rho[j]);
                 });
                 wall_grid.for_each_candidate(xi, |b| {
@@ -344,7 +358,7 @@ impl Solver {
                     }
                     let r = r2.sqrt();
                     let pb = wall_p[b] / (wall_rho[b] * wall_rho[b]);
-                    pressure -= (pi_term + pb) * k.spiky_grad(d, r);
+                    pressure += pressure_pair(k, kind, d, r, pi_term, pb);
                     // The walls are at rest: the same viscosity term with v_b = 0 is wall
                     // friction, weak enough at the fluid's ν that nothing sticks.
                     viscosity -= vi * (k.visc_laplacian(r) / wall_rho[b]);
@@ -515,17 +529,34 @@ impl Solver {
     }
 }
 
+/// The symmetric pressure term of particle i from j (per unit mass of j), with `d = x_i − x_j`
+/// and `p/ρ²` of each: `−(p_i/ρ_i² + p_j/ρ_j²)·∇W(d)`. Swapping i and j negates it exactly (the
+/// sum commutes and ∇W is odd), so pairs push equally and oppositely and momentum is conserved.
 #[inline]
-fn density_w(k: &Kernels, kind: DensityKernel, r2: f64) -> f64 {
+pub fn pressure_pair(
+    k: &Kernels,
+    kind: KernelSet,
+    d: DVec2,
+    r: f64,
+    pi_term: f64,
+    pj_term: f64,
+) -> DVec2 {
+    let grad = match kind {
+        KernelSet::Wendland => k.wendland_grad(d, r),
+        KernelSet::Spiky | KernelSet::Muller => k.spiky_grad(d, r),
+    };
+    -(pi_term + pj_term) * grad
+}
+
+#[inline]
+fn density_w(k: &Kernels, kind: KernelSet, r2: f64) -> f64 {
+    if r2 >= k.h2 {
+        return 0.0;
+    }
     match kind {
-        DensityKernel::Spiky => {
-            if r2 >= k.h2 {
-                0.0
-            } else {
-                k.spiky(r2.sqrt())
-            }
-        }
-        DensityKernel::Poly6 => k.poly6(r2),
+        KernelSet::Wendland => k.wendland(r2.sqrt()),
+        KernelSet::Spiky => k.spiky(r2.sqrt()),
+        KernelSet::Muller => k.poly6(r2),
     }
 }
 
