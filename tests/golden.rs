@@ -218,3 +218,21 @@ fn waves_rain_matches_goldens() {
     let scene = small("waves-rain", 256, 121);
     check_goldens("waves-rain", &render_kept(&scene, &[50, 120]));
 }
+
+#[test]
+fn sph_falling_square_matches_goldens() {
+    let scene = small("sph-falling-square", 256, 51);
+    check_goldens("sph-falling-square", &render_kept(&scene, &[0, 25, 50]));
+}
+
+#[test]
+fn sph_dam_break_matches_goldens() {
+    let scene = small("sph-dam-break", 256, 41);
+    check_goldens("sph-dam-break", &render_kept(&scene, &[0, 20, 40]));
+}
+
+#[test]
+fn sph_emitter_matches_goldens() {
+    let scene = small("sph-emitter", 256, 121);
+    check_goldens("sph-emitter", &render_kept(&scene, &[40, 120]));
+}
