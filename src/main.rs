@@ -74,6 +74,14 @@ struct RenderArgs {
     /// Print the time per frame of each stage (simulate, draw, readback, encode) at the end.
     #[arg(long)]
     stats: bool,
+    /// Write one JSON object per frame to this file (frame, time, particles, and per scene:
+    /// surface energy and volume; SPH substeps, dt, max_speed, kinetic_energy,
+    /// density_error_mean, density_error_max).
+    #[arg(long, value_name = "FILE.jsonl")]
+    metrics: Option<PathBuf>,
+    /// Write the SPH particles of every frame as DIR/frame_00000.csv (x,y,vx,vy,density,pressure).
+    #[arg(long, value_name = "DIR")]
+    export_particles: Option<PathBuf>,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -159,6 +167,8 @@ fn render(args: RenderArgs) -> Result<()> {
     let opts = RunOptions {
         device,
         progress: !args.quiet,
+        metrics: args.metrics,
+        export_particles: args.export_particles,
     };
     let report = run::render(&scene, &opts, &mut sink)?;
     if args.stats {

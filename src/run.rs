@@ -4,6 +4,7 @@ use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
 use crate::draw::DrawData;
+use crate::output::diagnostics::{MetricsWriter, ParticleExport};
 use crate::output::{Frame, FrameSink, OutputError, SinkStats};
 use crate::render::{Camera, ContextInfo, DeviceChoice, RenderError, RenderStats, Renderer};
 use crate::scene::{Scene, SceneError};
@@ -26,6 +27,10 @@ pub struct RunOptions {
     pub device: DeviceChoice,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
+    /// Write one JSON object per frame here.
+    pub metrics: Option<std::path::PathBuf>,
+    /// Write the SPH particles of every frame as CSV into this folder.
+    pub export_particles: Option<std::path::PathBuf>,
 }
 
 /// What a run did and how long each stage took.
@@ -119,6 +124,24 @@ pub fn render(
     let start = Instant::now();
     // Cheap, and it means no caller can hand the loop an unchecked scene.
     scene.validate(&format!("scene `{}`", scene.name))?;
+    if opts.export_particles.is_some() && scene.sph.is_none() {
+        return Err(RunError::Scene(SceneError::Invalid {
+            origin: format!("scene `{}`", scene.name),
+            key: "sph".into(),
+            problem: "is missing: --export-particles writes SPH particles (x,y,vx,vy,density,pressure); this scene has none".into(),
+        }));
+    }
+    // Output files are checked before any GL or simulation work.
+    let mut metrics = opts
+        .metrics
+        .as_deref()
+        .map(MetricsWriter::create)
+        .transpose()?;
+    let export = opts
+        .export_particles
+        .as_deref()
+        .map(ParticleExport::create)
+        .transpose()?;
     let out = &scene.output;
     let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
     let camera = Camera::new(&scene.camera, out.width, out.height);
@@ -151,6 +174,12 @@ pub fn render(
             }
             simulation.end_frame()?;
             simulate += t0.elapsed();
+        }
+        if let Some(m) = &mut metrics {
+            m.write(index, simulation.as_ref())?;
+        }
+        if let Some(e) = &export {
+            e.write(index, simulation.as_ref())?;
         }
         if sink.wants(index) {
             draw.clear();

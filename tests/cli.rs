@@ -405,3 +405,109 @@ fn every_builtin_scene_renders() {
         );
     }
 }
+
+#[test]
+fn metrics_and_particle_export_for_sph() {
+    let dir = tempfile::tempdir().unwrap();
+    let (metrics, export) = (dir.path().join("m/run.jsonl"), dir.path().join("csv"));
+    splash()
+        .args([
+            "render",
+            "sph-falling-square",
+            "--frames",
+            "3",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--metrics")
+        .arg(&metrics)
+        .arg("--export-particles")
+        .arg(&export)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    for key in [
+        "frame",
+        "time",
+        "particles",
+        "substeps",
+        "dt",
+        "max_speed",
+        "kinetic_energy",
+        "density_error_mean",
+        "density_error_max",
+    ] {
+        assert!(
+            lines[2].get(key).is_some_and(|v| v.is_number()),
+            "{key} in {}",
+            lines[2]
+        );
+    }
+    assert_eq!(lines[2]["frame"], 2);
+    assert_eq!(lines[2]["particles"], 900);
+    let csv = std::fs::read_to_string(export.join("frame_00002.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(rows.next(), Some("x,y,vx,vy,density,pressure"));
+    let rows: Vec<&str> = rows.collect();
+    assert_eq!(rows.len(), 900);
+    assert!(
+        rows.iter()
+            .all(|r| r.split(',').count() == 6 && r.split(',').all(|x| x.parse::<f64>().is_ok()))
+    );
+}
+
+#[test]
+fn metrics_for_a_wave_scene_and_export_refused_without_sph() {
+    let dir = tempfile::tempdir().unwrap();
+    let metrics = dir.path().join("w.jsonl");
+    splash()
+        .args([
+            "render",
+            "waves-drop",
+            "--frames",
+            "2",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--metrics")
+        .arg(&metrics)
+        .assert()
+        .success();
+    let line: serde_json::Value = serde_json::from_str(
+        std::fs::read_to_string(&metrics)
+            .unwrap()
+            .lines()
+            .last()
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(
+        line["energy"].is_number() && line["volume"].is_number(),
+        "{line}"
+    );
+    let out = splash()
+        .args(["render", "fountain", "--frames", "2", "--export-particles"])
+        .arg(dir.path().join("csv"))
+        .arg("--out")
+        .arg(dir.path().join("g"))
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    assert!(one_line_error(&out).contains("--export-particles"));
+}

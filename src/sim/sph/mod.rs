@@ -108,11 +108,12 @@ impl Simulation for SphSim {
         let s = &self.solver;
         // The walls' particles, dim, so the box is visible.
         let wall_size = s.spacing as f32;
-        out.points.extend(s.wall_particles().iter().map(|p| PointSprite {
-            pos: [p.x as f32, p.y as f32, 0.0],
-            size: wall_size,
-            colour: [0.35, 0.38, 0.45, 1.0],
-        }));
+        out.points
+            .extend(s.wall_particles().iter().map(|p| PointSprite {
+                pos: [p.x as f32, p.y as f32, 0.0],
+                size: wall_size,
+                colour: [0.35, 0.38, 0.45, 1.0],
+            }));
         let [lo, hi] = self.colour_range;
         out.points.extend((0..s.len()).map(|i| {
             let value = match self.cfg.colour_by {
