@@ -4,7 +4,8 @@
 //! solver then reorders its arrays by that permutation, so each cell's particles are contiguous
 //! in memory and a particle's neighbours lie in three short runs (one per stencil row). Any
 //! particle within h of p is in p's cell or one of its 8 neighbours, so the 3×3 stencil is
-//! complete; the cell order fixes the order in which neighbours are summed, which makes every
+//! complete (the solver uses cells of h/2 and a 5×5 stencil, complete for the same reason and
+//! with fewer candidates); the cell order fixes the order in which neighbours are summed, which makes every
 //! sum the same on every run and thread count.
 
 use glam::DVec2;
@@ -12,6 +13,8 @@ use glam::DVec2;
 #[derive(Debug, Clone)]
 pub struct Grid {
     pub cell: f64,
+    /// Stencil half-width in cells: the search radius is `reach · cell`.
+    reach: usize,
     origin: DVec2,
     pub nx: usize,
     pub ny: usize,
@@ -23,12 +26,21 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// A grid covering `[min, max]`; positions outside it are counted in the nearest edge cell.
-    pub fn new(cell: f64, min: DVec2, max: DVec2) -> Grid {
+    /// A grid for searches within `radius` over `[min, max]`, with cells of `radius` and a 3×3
+    /// stencil. Positions outside it are counted in the nearest edge cell.
+    pub fn new(radius: f64, min: DVec2, max: DVec2) -> Grid {
+        Grid::subdivided(radius, 1, min, max)
+    }
+
+    /// Cells of `radius / reach` and a (2·reach + 1)² stencil: with reach 2 the candidates
+    /// cover 6.25 r² instead of 9 r², about a third fewer distance tests.
+    pub fn subdivided(radius: f64, reach: usize, min: DVec2, max: DVec2) -> Grid {
+        let cell = radius / reach as f64;
         let nx = (((max.x - min.x) / cell).ceil() as usize).max(1);
         let ny = (((max.y - min.y) / cell).ceil() as usize).max(1);
         Grid {
             cell,
+            reach,
             origin: min,
             nx,
             ny,
@@ -76,8 +88,9 @@ impl Grid {
     #[inline]
     pub fn for_each_candidate(&self, p: DVec2, mut f: impl FnMut(usize)) {
         let (cx, cy) = self.coords(p);
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
-        for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
+        let r = self.reach;
+        let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
+        for y in cy.saturating_sub(r)..=(cy + r).min(self.ny - 1) {
             // Cells x0..=x1 of one row are contiguous in cell order: one run.
             let start = self.cell_start[y * self.nx + x0] as usize;
             let end = self.cell_start[y * self.nx + x1 + 1] as usize;
@@ -135,19 +148,21 @@ mod tests {
                 DVec2::new(min.x, max.y),
                 DVec2::new(max.x + 0.01, min.y - 0.02),
             ]);
-            let mut grid = Grid::new(h, min, max);
-            grid.build(&pos);
-            let sorted: Vec<DVec2> = grid.order.iter().map(|&i| pos[i as usize]).collect();
-            for (i, &p) in pos.iter().enumerate() {
-                let mut brute: Vec<u32> = (0..pos.len() as u32)
-                    .filter(|&j| (pos[j as usize] - p).length_squared() < h * h)
-                    .collect();
-                brute.sort();
-                assert_eq!(
-                    neighbours_by_grid(&grid, &sorted, &grid.order, p, h),
-                    brute,
-                    "trial {trial}, particle {i} at {p}"
-                );
+            for reach in [1, 2, 3] {
+                let mut grid = Grid::subdivided(h, reach, min, max);
+                grid.build(&pos);
+                let sorted: Vec<DVec2> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+                for (i, &p) in pos.iter().enumerate() {
+                    let mut brute: Vec<u32> = (0..pos.len() as u32)
+                        .filter(|&j| (pos[j as usize] - p).length_squared() < h * h)
+                        .collect();
+                    brute.sort();
+                    assert_eq!(
+                        neighbours_by_grid(&grid, &sorted, &grid.order, p, h),
+                        brute,
+                        "trial {trial}, reach {reach}, particle {i} at {p}"
+                    );
+                }
             }
         }
     }

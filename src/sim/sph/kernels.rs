@@ -13,6 +13,7 @@ use glam::DVec2;
 #[derive(Debug, Clone, Copy)]
 pub struct Kernels {
     pub h: f64,
+    inv_h: f64,
     pub h2: f64,
     poly6: f64,
     spiky: f64,
@@ -26,6 +27,7 @@ impl Kernels {
     pub fn new(h: f64) -> Kernels {
         Kernels {
             h,
+            inv_h: 1.0 / h,
             h2: h * h,
             poly6: 4.0 / (PI * h.powi(8)),
             spiky: 10.0 / (PI * h.powi(5)),
@@ -76,7 +78,7 @@ impl Kernels {
         if r >= self.h {
             return 0.0;
         }
-        let q = r / self.h;
+        let q = r * self.inv_h;
         let a = 1.0 - q;
         self.wendland * a * a * a * a * (1.0 + 4.0 * q)
     }
@@ -87,7 +89,7 @@ impl Kernels {
         if r >= self.h {
             return DVec2::ZERO;
         }
-        let a = 1.0 - r / self.h;
+        let a = 1.0 - r * self.inv_h;
         d * (self.wendland_grad * a * a * a)
     }
 

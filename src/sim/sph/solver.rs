@@ -19,6 +19,9 @@ use crate::sim::SimError;
 /// Particles per parallel task.
 const CHUNK: usize = 256;
 
+/// Neighbour-grid cells of h/2 with a 5×5 stencil (measured: fewer candidates than h and 3×3).
+const GRID_REACH: usize = 2;
+
 /// The guard's limits: beyond these the run stops (weakly compressible SPH keeps density within
 /// about 1 % of rest and speeds well below the speed of sound).
 const MAX_DENSITY_RATIO: f64 = 1.5;
@@ -51,6 +54,9 @@ pub struct Solver {
     pub vel: Vec<DVec2>,
     pub density: Vec<f64>,
     pub pressure: Vec<f64>,
+    /// Per particle p/ρ² and 1/ρ, computed once per substep instead of once per pair.
+    p_term: Vec<f64>,
+    inv_rho: Vec<f64>,
     acc: Vec<DVec2>,
     scratch: (Vec<DVec2>, Vec<DVec2>),
 
@@ -119,7 +125,7 @@ impl Solver {
                 }
             }
         }
-        let mut wall_grid = Grid::new(h, min, max);
+        let mut wall_grid = Grid::subdivided(h, GRID_REACH, min, max);
         wall_grid.build(&wall_pos);
         let wall_pos: Vec<DVec2> = wall_grid
             .order
@@ -163,13 +169,15 @@ impl Solver {
             vel: vec![DVec2::ZERO; n],
             density: vec![cfg.rest_density; n],
             pressure: vec![0.0; n],
+            p_term: vec![0.0; n],
+            inv_rho: vec![0.0; n],
             acc: vec![DVec2::ZERO; n],
             scratch: (Vec::new(), Vec::new()),
             wall_pos,
             wall_pressure: vec![0.0; w],
             wall_density: vec![cfg.rest_density; w],
             wall_grid,
-            grid: Grid::new(h, min, max),
+            grid: Grid::subdivided(h, GRID_REACH, min, max),
             time: 0.0,
             substeps: 0,
             substeps_particles: 0,
@@ -201,6 +209,8 @@ impl Solver {
         self.vel.push(v);
         self.density.push(self.rest_density);
         self.pressure.push(0.0);
+        self.p_term.push(0.0);
+        self.inv_rho.push(0.0);
         self.acc.push(DVec2::ZERO);
     }
 
@@ -230,10 +240,17 @@ impl Solver {
         self.grid_builds += 1;
         let order = &self.grid.order;
         let (sp, sv) = &mut self.scratch;
-        sp.clear();
-        sv.clear();
-        sp.extend(order.iter().map(|&i| self.pos[i as usize]));
-        sv.extend(order.iter().map(|&i| self.vel[i as usize]));
+        let (pos, vel) = (&self.pos, &self.vel);
+        sp.resize(pos.len(), DVec2::ZERO);
+        sv.resize(vel.len(), DVec2::ZERO);
+        sp.par_iter_mut()
+            .zip(sv.par_iter_mut())
+            .zip(order.par_iter())
+            .with_min_len(4 * CHUNK)
+            .for_each(|((p, v), &i)| {
+                *p = pos[i as usize];
+                *v = vel[i as usize];
+            });
         std::mem::swap(&mut self.pos, sp);
         std::mem::swap(&mut self.vel, sv);
     }
@@ -241,7 +258,7 @@ impl Solver {
     fn compute_density_pressure(&mut self) {
         let (k, m, grid, pos) = (&self.kernels, self.mass, &self.grid, &self.pos);
         let kind = self.kernel;
-        let (wall_grid, wall_pos) = (&self.wall_grid, &self.wall_pos);
+        let (wall_grid, wall_pos, domain) = (&self.wall_grid, &self.wall_pos, self.domain);
         self.density
             .par_iter_mut()
             .with_min_len(CHUNK)
@@ -252,9 +269,11 @@ impl Solver {
                 grid.for_each_candidate(p, |j| {
                     sum += density_w(k, kind, (pos[j] - p).length_squared())
                 });
-                wall_grid.for_each_candidate(p, |b| {
-                    sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
-                });
+                if near_wall(p, domain, k.h) {
+                    wall_grid.for_each_candidate(p, |b| {
+                        sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
+                    });
+                }
                 *rho = m * sum;
             });
         let this = &*self;
@@ -265,6 +284,15 @@ impl Solver {
             .map(|&r| this.eos(r))
             .collect();
         self.pressure = pressures;
+        self.p_term
+            .par_iter_mut()
+            .zip(self.inv_rho.par_iter_mut())
+            .zip(self.pressure.par_iter().zip(self.density.par_iter()))
+            .with_min_len(CHUNK)
+            .for_each(|((t, ir), (&p, &r))| {
+                *t = p / (r * r);
+                *ir = 1.0 / r;
+            });
     }
 
     /// Wall pressures from the fluid around each wall particle, plus the hydrostatic increment
@@ -318,26 +346,28 @@ impl Solver {
     fn compute_forces(&mut self) {
         let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity_now());
         let kind = self.kernel;
-        let (grid, pos, vel, rho, p) = (
+        let (grid, pos, vel, rho, p_term, inv_rho) = (
             &self.grid,
             &self.pos,
             &self.vel,
             &self.density,
-            &self.pressure,
+            &self.p_term,
+            &self.inv_rho,
         );
-        let (wall_grid, wall_pos, wall_p, wall_rho) = (
+        let (wall_grid, wall_pos, wall_p, wall_rho, domain) = (
             &self.wall_grid,
             &self.wall_pos,
             &self.wall_pressure,
             &self.wall_density,
+            self.domain,
         );
         self.acc
             .par_iter_mut()
             .with_min_len(CHUNK)
             .enumerate()
             .for_each(|(i, a)| {
-                let (xi, vi, pi, ri) = (pos[i], vel[i], p[i], rho[i]);
-                let pi_term = pi / (ri * ri);
+                let (xi, vi, ri) = (pos[i], vel[i], rho[i]);
+                let pi_term = p_term[i];
                 let mut pressure = DVec2::ZERO;
                 let mut viscosity = DVec2::ZERO;
                 grid.for_each_candidate(xi, |j| {
@@ -347,9 +377,13 @@ impl Solver {
                         return;
                     }
                     let r = r2.sqrt();
-                    pressure += pressure_pair(k, kind, d, r, pi_term, p[j] / (rho[j] * rho[j]));
-                    viscosity += (vel[j] - vi) * (k.visc_laplacian(r) / rho[j]);
+                    pressure += pressure_pair(k, kind, d, r, pi_term, p_term[j]);
+                    viscosity += (vel[j] - vi) * (k.visc_laplacian(r) * inv_rho[j]);
                 });
+                if !near_wall(xi, domain, k.h) {
+                    *a = g + m * pressure + (mu * m / ri) * viscosity;
+                    return;
+                }
                 wall_grid.for_each_candidate(xi, |b| {
                     let d = xi - wall_pos[b];
                     let r2 = d.length_squared();
@@ -546,6 +580,13 @@ pub fn pressure_pair(
         KernelSet::Spiky | KernelSet::Muller => k.spiky_grad(d, r),
     };
     -(pi_term + pj_term) * grad
+}
+
+/// Whether wall particles can lie within h of p (they sit outside the box, so only particles
+/// within h of a wall have any): the others skip the wall search.
+#[inline]
+fn near_wall(p: DVec2, d: [f64; 4], h: f64) -> bool {
+    p.x < d[0] + h || p.y < d[1] + h || p.x > d[2] - h || p.y > d[3] - h
 }
 
 #[inline]
