@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use splash::scene::Scene;
 use splash::sim::sph::solver::Solver;
+use splash::sim::sph::validation::dam_break_error;
 
 fn dam_break(particles: usize) -> splash::scene::Sph {
     let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
@@ -39,56 +40,21 @@ fn throughput(particles: usize, threads: usize) -> (f64, u64, f64) {
     })
 }
 
-const MARTIN_MOYCE: [(f64, f64); 18] = [
-    (0.43, 1.11),
-    (0.62, 1.22),
-    (0.80, 1.44),
-    (0.97, 1.67),
-    (1.14, 1.89),
-    (1.29, 2.11),
-    (1.45, 2.33),
-    (1.62, 2.56),
-    (1.76, 2.78),
-    (1.93, 3.00),
-    (2.07, 3.22),
-    (2.24, 3.44),
-    (2.40, 3.67),
-    (2.54, 3.89),
-    (2.71, 4.11),
-    (2.87, 4.33),
-    (3.04, 4.56),
-    (3.21, 4.78),
-];
-
 fn accuracy() {
     println!("dam break, front Z = x/a against Martin & Moyce over T in [1, 3]");
     println!(
-        "{:>9} {:>10} {:>12} {:>12} {:>9}",
-        "particles", "spacing m", "worst err", "mean |err|", "wall s"
+        "{:>9} {:>10} {:>11} {:>11} {:>8}",
+        "particles", "spacing m", "worst err", "mean err", "wall s"
     );
     for particles in [400usize, 900, 1600, 3600, 6400] {
-        let c = dam_break(particles);
-        let a = c.blocks[0][2] - c.blocks[0][0];
-        let mut s = Solver::new(&c);
+        let spacing = 0.4 / (particles as f64).sqrt();
         let t0 = Instant::now();
-        let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
-        for (t_star, z) in MARTIN_MOYCE {
-            s.advance_to(t_star * (a / c.gravity).sqrt(), 100_000_000)
-                .unwrap();
-            let front = s.pos.iter().map(|p| p.x).fold(0.0, f64::max) / a;
-            if (1.0..=3.0).contains(&t_star) {
-                let e = (front / z - 1.0).abs();
-                worst = worst.max(e);
-                sum += e;
-                n += 1;
-            }
-        }
+        let e = dam_break_error(spacing);
         println!(
-            "{:>9} {:>10.5} {:>11.1}% {:>11.1}% {:>9.1}",
-            s.len(),
-            c.spacing,
-            100.0 * worst,
-            100.0 * sum / n as f64,
+            "{:>9} {spacing:>10.5} {:>10.1}% {:>10.1}% {:>8.1}",
+            e.particles,
+            100.0 * e.worst,
+            100.0 * e.mean,
             t0.elapsed().as_secs_f64()
         );
     }

@@ -3,6 +3,7 @@
 pub mod grid;
 pub mod kernels;
 pub mod solver;
+pub mod validation;
 
 use std::io::Write;
 
@@ -320,53 +321,14 @@ mod tests {
         assert!(density_error < 0.01, "density error {density_error}");
     }
 
-    /// Martin & Moyce (1952), square column: (T, Z).
-    const MARTIN_MOYCE: [(f64, f64); 18] = [
-        (0.43, 1.11),
-        (0.62, 1.22),
-        (0.80, 1.44),
-        (0.97, 1.67),
-        (1.14, 1.89),
-        (1.29, 2.11),
-        (1.45, 2.33),
-        (1.62, 2.56),
-        (1.76, 2.78),
-        (1.93, 3.00),
-        (2.07, 3.22),
-        (2.24, 3.44),
-        (2.40, 3.67),
-        (2.54, 3.89),
-        (2.71, 4.11),
-        (2.87, 4.33),
-        (3.04, 4.56),
-        (3.21, 4.78),
-    ];
-
-    /// Worst relative front error over T ∈ [1, 3] of the built-in dam break at `spacing`.
-    pub fn dam_break_error(spacing: f64) -> f64 {
-        let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
-        c.spacing = spacing;
-        let a = c.blocks[0][2] - c.blocks[0][0];
-        let mut s = Solver::new(&c);
-        let mut worst = 0.0f64;
-        for (t_star, z) in MARTIN_MOYCE {
-            s.advance_to(t_star * (a / c.gravity).sqrt(), 10_000_000)
-                .unwrap();
-            let front = s.pos.iter().map(|p| p.x).fold(0.0, f64::max) - c.domain[0];
-            if (1.0..=3.0).contains(&t_star) {
-                worst = worst.max((front / a / z - 1.0).abs());
-            }
-        }
-        worst
-    }
-
     #[test]
     fn the_dam_break_front_follows_martin_and_moyce() {
-        let e = dam_break_error(0.02);
+        let e = validation::dam_break_error(0.02);
         eprintln!(
-            "dam break, spacing 0.02 m (400 particles): worst front error {e:.3} over T ∈ [1, 3]"
+            "dam break, {} particles: front error over T ∈ [1, 3] worst {:.3}, mean {:.3}",
+            e.particles, e.worst, e.mean
         );
-        assert!(e < 0.10, "{e}");
+        assert!(e.worst < 0.10, "{e:?}");
     }
 
     fn falling_square(walls: WallRule) -> SphSim {
