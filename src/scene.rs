@@ -1345,6 +1345,48 @@ mod tests {
     }
 
     #[test]
+    fn sph_tables_are_checked() {
+        let base = "[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 0.5, 0.5]]\n";
+        let cases = [
+            ("fixed_dt = 0.01\n", "sph.fixed_dt"),
+            ("support = 0.5\n", "sph.support"),
+            ("cfl = 1.5\n", "sph.cfl"),
+            ("spacing = 0.0001\n", "sph.spacing"),
+            (
+                "[sph.emitter]\nspeed = 1.0\nrate = 1000.0\n",
+                "sph.emitter.rate",
+            ),
+            (
+                "[sph.emitter]\nposition = [2, 0.5]\n",
+                "sph.emitter.position",
+            ),
+        ];
+        for (extra, key) in cases {
+            let text = format!("{base}{extra}");
+            match parse(&text) {
+                Err(SceneError::Invalid {
+                    key: k, problem, ..
+                }) => {
+                    assert_eq!(k, key, "{text}: {problem}")
+                }
+                other => panic!("{text}: expected invalid {key}, got {other:?}"),
+            }
+        }
+        let e = parse("[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 2, 0.5]]\n").unwrap_err();
+        assert!(e.to_string().contains("sph.blocks[0]"), "{e}");
+        // Just over the limit is allowed with a warning; the message names the limit.
+        let limit = parse(base).unwrap().sph.unwrap().dt_limit();
+        let s = parse(&format!("{base}fixed_dt = {}\n", 1.5 * limit)).unwrap();
+        assert_eq!(s.warnings().len(), 1, "{:?}", s.warnings());
+        assert!(
+            s.warnings()[0].contains("stability limit"),
+            "{:?}",
+            s.warnings()
+        );
+        assert!(parse(base).unwrap().warnings().is_empty());
+    }
+
+    #[test]
     fn unknown_scene_name_says_how_to_list() {
         let e = Scene::load("no-such-scene").unwrap_err().to_string();
         assert!(e.contains("splash scenes"), "{e}");
