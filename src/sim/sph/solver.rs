@@ -19,6 +19,11 @@ use crate::sim::SimError;
 /// Particles per parallel task.
 const CHUNK: usize = 256;
 
+/// Room for this many fluid neighbours per particle in the lists the density pass records for
+/// the force pass (about 28 at support 3; a particle with more falls back to the grid search).
+const MAX_NEIGHBOURS: usize = 64;
+const OVERFLOW: u32 = u32::MAX;
+
 /// Neighbour-grid cells of h/2 with a 5×5 stencil (measured: fewer candidates than h and 3×3).
 const GRID_REACH: usize = 2;
 
@@ -57,6 +62,10 @@ pub struct Solver {
     /// Per particle p/ρ² and 1/ρ, computed once per substep instead of once per pair.
     p_term: Vec<f64>,
     inv_rho: Vec<f64>,
+    /// Fluid neighbours within h of each particle (excluding itself), `MAX_NEIGHBOURS` slots each,
+    /// in grid order, recorded by the density pass so the force pass needs no distance tests.
+    neighbours: Vec<u32>,
+    neighbour_count: Vec<u32>,
     acc: Vec<DVec2>,
     scratch: (Vec<DVec2>, Vec<DVec2>),
 
@@ -171,6 +180,8 @@ impl Solver {
             pressure: vec![0.0; n],
             p_term: vec![0.0; n],
             inv_rho: vec![0.0; n],
+            neighbours: Vec::new(),
+            neighbour_count: Vec::new(),
             acc: vec![DVec2::ZERO; n],
             scratch: (Vec::new(), Vec::new()),
             wall_pos,
@@ -259,16 +270,36 @@ impl Solver {
         let (k, m, grid, pos) = (&self.kernels, self.mass, &self.grid, &self.pos);
         let kind = self.kernel;
         let (wall_grid, wall_pos, domain) = (&self.wall_grid, &self.wall_pos, self.domain);
+        let n = pos.len();
+        self.neighbours.resize(n * MAX_NEIGHBOURS, 0);
+        self.neighbour_count.resize(n, 0);
         self.density
             .par_iter_mut()
+            .zip(self.neighbours.par_chunks_mut(MAX_NEIGHBOURS))
+            .zip(self.neighbour_count.par_iter_mut())
             .with_min_len(CHUNK)
             .enumerate()
-            .for_each(|(i, rho)| {
+            .for_each(|(i, ((rho, list), count))| {
                 let p = pos[i];
                 let mut sum = 0.0;
+                let mut c = 0usize;
                 grid.for_each_candidate(p, |j| {
-                    sum += density_w(k, kind, (pos[j] - p).length_squared())
+                    let r2 = (pos[j] - p).length_squared();
+                    if r2 < k.h2 {
+                        sum += density_w(k, kind, r2);
+                        if j != i {
+                            if c < MAX_NEIGHBOURS {
+                                list[c] = j as u32;
+                            }
+                            c += 1;
+                        }
+                    }
                 });
+                *count = if c <= MAX_NEIGHBOURS {
+                    c as u32
+                } else {
+                    OVERFLOW
+                };
                 if near_wall(p, domain, k.h) {
                     wall_grid.for_each_candidate(p, |b| {
                         sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
@@ -354,6 +385,7 @@ impl Solver {
             &self.p_term,
             &self.inv_rho,
         );
+        let (neighbours, neighbour_count) = (&self.neighbours, &self.neighbour_count);
         let (wall_grid, wall_pos, wall_p, wall_rho, domain) = (
             &self.wall_grid,
             &self.wall_pos,
@@ -370,16 +402,27 @@ impl Solver {
                 let pi_term = p_term[i];
                 let mut pressure = DVec2::ZERO;
                 let mut viscosity = DVec2::ZERO;
-                grid.for_each_candidate(xi, |j| {
-                    let d = xi - pos[j];
-                    let r2 = d.length_squared();
-                    if r2 >= k.h2 || j == i {
-                        return;
-                    }
-                    let r = r2.sqrt();
+                let mut pair = |j: usize, d: DVec2, r: f64| {
                     pressure += pressure_pair(k, kind, d, r, pi_term, p_term[j]);
                     viscosity += (vel[j] - vi) * (k.visc_laplacian(r) * inv_rho[j]);
-                });
+                };
+                let count = neighbour_count[i];
+                if count != OVERFLOW {
+                    let list = &neighbours[i * MAX_NEIGHBOURS..i * MAX_NEIGHBOURS + count as usize];
+                    for &j in list {
+                        let d = xi - pos[j as usize];
+                        pair(j as usize, d, d.length());
+                    }
+                } else {
+                    // The same neighbours in the same order, found again.
+                    grid.for_each_candidate(xi, |j| {
+                        let d = xi - pos[j];
+                        let r2 = d.length_squared();
+                        if r2 < k.h2 && j != i {
+                            pair(j, d, r2.sqrt());
+                        }
+                    });
+                }
                 if !near_wall(xi, domain, k.h) {
                     *a = g + m * pressure + (mu * m / ri) * viscosity;
                     return;
