@@ -105,7 +105,7 @@ fn a_point_at_look_at_lands_in_the_centre() {
 
 #[test]
 fn up_in_the_world_is_up_in_the_image() {
-    let (s, cam) = camera();
+    let (_, cam) = camera();
     let p = [0.0, 0.5, 0.0];
     let px = draw(vec![white(p, 0.2)], 1);
     let ((x, y), _) = centroid_and_width(&px);
@@ -115,7 +115,6 @@ fn up_in_the_world_is_up_in_the_image() {
     assert!(expected_y < H as f64 / 2.0 - 10.0);
     assert!((y - expected_y).abs() < 0.5, "{y} vs {expected_y}");
     assert!((x - W as f64 / 2.0).abs() < 0.5);
-    let _ = s;
 }
 
 #[test]
