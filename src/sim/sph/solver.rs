@@ -225,23 +225,12 @@ impl Solver {
         self.acc.push(DVec2::ZERO);
     }
 
-    fn eos(&self, rho: f64) -> f64 {
-        let p = match self.state {
-            StateEquation::Tait => {
-                self.stiffness * ((rho / self.rest_density).powf(self.gamma) - 1.0)
-            }
-            StateEquation::Linear => self.stiffness * (rho - self.rest_density),
-        };
-        // No tension: negative pressures at the free surface would pull particles into clumps.
-        p.max(0.0)
-    }
-
-    fn density_of(&self, p: f64) -> f64 {
-        match self.state {
-            StateEquation::Tait => {
-                self.rest_density * (p / self.stiffness + 1.0).powf(1.0 / self.gamma)
-            }
-            StateEquation::Linear => self.rest_density + p / self.stiffness,
+    fn state_equation(&self) -> Eos {
+        Eos {
+            state: self.state,
+            stiffness: self.stiffness,
+            rest_density: self.rest_density,
+            gamma: self.gamma,
         }
     }
 
@@ -273,57 +262,53 @@ impl Solver {
         let n = pos.len();
         self.neighbours.resize(n * MAX_NEIGHBOURS, 0);
         self.neighbour_count.resize(n, 0);
+        let eos = self.state_equation();
+        // Density, then from it (the particle's own business) pressure, p/ρ² and 1/ρ: one pass.
         self.density
             .par_iter_mut()
-            .zip(self.neighbours.par_chunks_mut(MAX_NEIGHBOURS))
-            .zip(self.neighbour_count.par_iter_mut())
+            .zip(self.pressure.par_iter_mut())
+            .zip(self.p_term.par_iter_mut().zip(self.inv_rho.par_iter_mut()))
+            .zip(
+                self.neighbours
+                    .par_chunks_mut(MAX_NEIGHBOURS)
+                    .zip(self.neighbour_count.par_iter_mut()),
+            )
             .with_min_len(CHUNK)
             .enumerate()
-            .for_each(|(i, ((rho, list), count))| {
-                let p = pos[i];
-                let mut sum = 0.0;
-                let mut c = 0usize;
-                grid.for_each_candidate(p, |j| {
-                    let r2 = (pos[j] - p).length_squared();
-                    if r2 < k.h2 {
-                        sum += density_w(k, kind, r2);
-                        if j != i {
-                            if c < MAX_NEIGHBOURS {
-                                list[c] = j as u32;
+            .for_each(
+                |(i, (((rho, pressure), (p_term, inv_rho)), (list, count)))| {
+                    let p = pos[i];
+                    let mut sum = 0.0;
+                    let mut c = 0usize;
+                    grid.for_each_candidate(p, |j| {
+                        let r2 = (pos[j] - p).length_squared();
+                        if r2 < k.h2 {
+                            sum += density_w(k, kind, r2);
+                            if j != i {
+                                if c < MAX_NEIGHBOURS {
+                                    list[c] = j as u32;
+                                }
+                                c += 1;
                             }
-                            c += 1;
                         }
-                    }
-                });
-                *count = if c <= MAX_NEIGHBOURS {
-                    c as u32
-                } else {
-                    OVERFLOW
-                };
-                if near_wall(p, domain, k.h) {
-                    wall_grid.for_each_candidate(p, |b| {
-                        sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
                     });
-                }
-                *rho = m * sum;
-            });
-        let this = &*self;
-        let pressures: Vec<f64> = this
-            .density
-            .par_iter()
-            .with_min_len(CHUNK)
-            .map(|&r| this.eos(r))
-            .collect();
-        self.pressure = pressures;
-        self.p_term
-            .par_iter_mut()
-            .zip(self.inv_rho.par_iter_mut())
-            .zip(self.pressure.par_iter().zip(self.density.par_iter()))
-            .with_min_len(CHUNK)
-            .for_each(|((t, ir), (&p, &r))| {
-                *t = p / (r * r);
-                *ir = 1.0 / r;
-            });
+                    *count = if c <= MAX_NEIGHBOURS {
+                        c as u32
+                    } else {
+                        OVERFLOW
+                    };
+                    if near_wall(p, domain, k.h) {
+                        wall_grid.for_each_candidate(p, |b| {
+                            sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
+                        });
+                    }
+                    let r = m * sum;
+                    *rho = r;
+                    *pressure = eos.pressure(r);
+                    *p_term = *pressure / (r * r);
+                    *inv_rho = 1.0 / r;
+                },
+            );
     }
 
     /// Wall pressures from the fluid around each wall particle, plus the hydrostatic increment
@@ -360,7 +345,8 @@ impl Solver {
                 }
             })
             .collect();
-        self.wall_density = values.iter().map(|&pb| self.density_of(pb)).collect();
+        let eos = self.state_equation();
+        self.wall_density = values.iter().map(|&pb| eos.density(pb)).collect();
         self.wall_pressure = values;
     }
 
@@ -374,7 +360,8 @@ impl Solver {
         }
     }
 
-    fn compute_forces(&mut self) {
+    /// Accelerations of every particle; returns the largest |a| (for the force limit on dt).
+    fn compute_forces(&mut self) -> f64 {
         let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity_now());
         let kind = self.kernel;
         let (grid, pos, vel, rho, p_term, inv_rho) = (
@@ -397,7 +384,7 @@ impl Solver {
             .par_iter_mut()
             .with_min_len(CHUNK)
             .enumerate()
-            .for_each(|(i, a)| {
+            .map(|(i, a)| {
                 let (xi, vi, ri) = (pos[i], vel[i], rho[i]);
                 let pi_term = p_term[i];
                 let mut pressure = DVec2::ZERO;
@@ -425,7 +412,7 @@ impl Solver {
                 }
                 if !near_wall(xi, domain, k.h) {
                     *a = g + m * pressure + (mu * m / ri) * viscosity;
-                    return;
+                    return a.length();
                 }
                 wall_grid.for_each_candidate(xi, |b| {
                     let d = xi - wall_pos[b];
@@ -441,20 +428,16 @@ impl Solver {
                     viscosity -= vi * (k.visc_laplacian(r) / wall_rho[b]);
                 });
                 *a = g + m * pressure + (mu * m / ri) * viscosity;
-            });
+                a.length()
+            })
+            .reduce(|| 0.0, f64::max)
     }
 
     /// The substep the limits allow now: CFL `λ·h/(c0 + v_max)`, viscous `0.125·h²/ν`, force
     /// `0.25·√(h/a_max)` (Monaghan; PySPH).
-    fn stable_dt(&self) -> f64 {
+    fn stable_dt(&self, a_max: f64) -> f64 {
         let h = self.kernels.h;
         let v_max = self.max_speed();
-        let a_max = self
-            .acc
-            .par_iter()
-            .with_min_len(CHUNK)
-            .map(|a| a.length())
-            .reduce(|| 0.0, f64::max);
         let mut dt = self.cfl * h / (self.sound_speed + v_max);
         if self.mu > 0.0 {
             dt = dt.min(0.125 * h * h * self.rest_density / self.mu);
@@ -491,12 +474,13 @@ impl Solver {
         self.clamps += clamps;
     }
 
-    /// Everything up to the forces for the current positions (density, pressures, forces).
-    pub fn evaluate(&mut self) {
+    /// Everything up to the forces for the current positions (density, pressures, forces);
+    /// returns the largest acceleration.
+    pub fn evaluate(&mut self) -> f64 {
         self.sort();
         self.compute_density_pressure();
         self.compute_wall_pressure();
-        self.compute_forces();
+        self.compute_forces()
     }
 
     /// Advance to `t_end` in substeps. `max_substeps` bounds the work so a collapsing step size
@@ -508,9 +492,9 @@ impl Solver {
                 self.time = t_end;
                 break;
             }
-            self.evaluate();
+            let a_max = self.evaluate();
             let remaining = t_end - self.time;
-            let limit = self.fixed_dt.unwrap_or_else(|| self.stable_dt());
+            let limit = self.fixed_dt.unwrap_or_else(|| self.stable_dt(a_max));
             // Two equal steps rather than a long one and a sliver.
             let dt = if limit >= remaining {
                 remaining
@@ -623,6 +607,38 @@ pub fn pressure_pair(
         KernelSet::Spiky | KernelSet::Muller => k.spiky_grad(d, r),
     };
     -(pi_term + pj_term) * grad
+}
+
+/// The equation of state, copied out of the solver so parallel passes can use it.
+#[derive(Debug, Clone, Copy)]
+struct Eos {
+    state: StateEquation,
+    stiffness: f64,
+    rest_density: f64,
+    gamma: f64,
+}
+
+impl Eos {
+    fn pressure(&self, rho: f64) -> f64 {
+        let p = match self.state {
+            StateEquation::Tait => {
+                self.stiffness * ((rho / self.rest_density).powf(self.gamma) - 1.0)
+            }
+            StateEquation::Linear => self.stiffness * (rho - self.rest_density),
+        };
+        // No tension: negative pressures at the free surface would pull particles into clumps.
+        p.max(0.0)
+    }
+
+    /// The density with pressure p (the inverse, for wall particles).
+    fn density(&self, p: f64) -> f64 {
+        match self.state {
+            StateEquation::Tait => {
+                self.rest_density * (p / self.stiffness + 1.0).powf(1.0 / self.gamma)
+            }
+            StateEquation::Linear => self.rest_density + p / self.stiffness,
+        }
+    }
 }
 
 /// Whether wall particles can lie within h of p (they sit outside the box, so only particles
