@@ -35,7 +35,7 @@ fn splash_rate(c: &splash::scene::Sph) -> (f64, f64) {
     ((s.substeps_particles - n0) as f64 / wall, wall)
 }
 
-fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
+fn salva_world(c: &splash::scene::Sph) -> (LiquidWorld, usize) {
     let dx = c.spacing as f32;
     let r = dx / 2.0;
     // Kernel radius 4r = 2 spacings, SPlisHSPlasH's convention, which salva follows.
@@ -86,6 +86,11 @@ fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
         }
     }
     world.add_boundary(Boundary::new(wall, InteractionGroups::default()));
+    (world, n)
+}
+
+fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
+    let (mut world, n) = salva_world(c);
     let g = Vector::new(0.0, -c.gravity as f32);
     world.step(0.005, &g);
     // The counters restart with every step: add them up.
@@ -99,7 +104,47 @@ fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
     ((n * substeps) as f64 / wall, wall)
 }
 
+/// Worst |Z/Z_exp − 1| of salva2d's dam-break front over T ∈ [1, 3] (front: rightmost particle).
+fn salva_dam_break_error(c: &splash::scene::Sph) -> f64 {
+    use splash::sim::sph::validation::MARTIN_MOYCE;
+    let (mut world, _) = salva_world(c);
+    let g = Vector::new(0.0, -c.gravity as f32);
+    let a = c.blocks[0][2] - c.blocks[0][0];
+    let (mut t, mut worst) = (0.0f64, 0.0f64);
+    for (t_star, z) in MARTIN_MOYCE {
+        let target = t_star * (a / c.gravity).sqrt();
+        while t < target - 1e-9 {
+            let dt = (target - t).min(0.001);
+            world.step(dt as f32, &g);
+            t += dt;
+        }
+        let front = world.fluids().as_slice()[0]
+            .positions
+            .iter()
+            .map(|p| p.x as f64)
+            .fold(0.0, f64::max);
+        if (1.0..=3.0).contains(&t_star) {
+            worst = worst.max((front / a / z - 1.0).abs());
+        }
+    }
+    worst
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "accuracy") {
+        println!("dam break front vs Martin & Moyce, worst error over T in [1, 3]");
+        for particles in [400usize, 1600] {
+            let c = block(particles);
+            let ours = splash::sim::sph::validation::dam_break_error(c.spacing).worst;
+            let theirs = salva_dam_break_error(&c);
+            println!(
+                "{particles:>6} particles: splash {:.1} %, salva2d {:.1} %",
+                100.0 * ours,
+                100.0 * theirs
+            );
+        }
+        return;
+    }
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     println!("dam-break block from rest, 0.02 s; particle-steps/s (particles × substeps / s)");
     println!("(DFSPH is incompressible and takes longer substeps, so the wall time for the same");
