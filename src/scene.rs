@@ -779,21 +779,6 @@ impl Scene {
         }
         w
     }
-
-    /// Seconds of simulated time between two output frames.
-    pub fn frame_time(&self) -> f64 {
-        self.dt() * self.output.steps_per_frame as f64
-    }
-
-    /// The physics step of the scene's simulation, seconds.
-    pub fn dt(&self) -> f64 {
-        match (&self.fountain, &self.surface, &self.sph) {
-            (Some(f), _, _) => f.dt,
-            (None, Some(s), _) => s.dt,
-            (None, None, Some(s)) => s.dt,
-            (None, None, None) => 0.0,
-        }
-    }
 }
 
 /// Most particles a scene may hold.

@@ -8,7 +8,7 @@
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -120,7 +120,6 @@ struct Done {
 }
 
 pub struct PngSequence {
-    dir: PathBuf,
     queue: Option<SyncSender<Frame>>,
     results: Receiver<Result<Done, OutputError>>,
     buffers: Receiver<Vec<u8>>,
@@ -170,7 +169,6 @@ impl PngSequence {
             })
             .collect();
         Ok(PngSequence {
-            dir: dir.to_path_buf(),
             queue: Some(queue),
             results,
             buffers,
@@ -181,10 +179,6 @@ impl PngSequence {
                 ..Default::default()
             },
         })
-    }
-
-    pub fn dir(&self) -> &Path {
-        &self.dir
     }
 
     fn collect(&mut self, r: Result<Done, OutputError>) -> Result<(), OutputError> {

@@ -382,11 +382,6 @@ impl GlContext {
         }
         Ok(ctx)
     }
-
-    /// True when the surfaceless fallback, not a device display, is in use.
-    pub fn is_surfaceless(&self) -> bool {
-        matches!(self.backend, Backend::Surfaceless { .. })
-    }
 }
 
 /// `EGL_VENDOR` of an initialised display. glutin has no call for it, so khronos-egl asks.

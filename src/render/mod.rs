@@ -117,10 +117,6 @@ impl Renderer {
         self.target.samples
     }
 
-    pub fn size(&self) -> (u32, u32) {
-        (self.target.width, self.target.height)
-    }
-
     /// Draw one frame and wait for it, so the next call reads a finished image.
     pub fn draw(
         &mut self,

@@ -309,17 +309,6 @@ impl HeightField {
         sums.iter().sum::<f64>() * self.h * self.h
     }
 
-    /// Largest |u|, m (NaN if any height is NaN).
-    pub fn max_abs_height(&self) -> f32 {
-        self.u.iter().fold(0.0f32, |m, &x| {
-            if x.is_nan() || m.is_nan() {
-                f32::NAN
-            } else {
-                m.max(x.abs())
-            }
-        })
-    }
-
     /// Disturb the surface around a cell with a smooth, volume-conserving brush: a velocity
     /// impulse shaped as a Gaussian dip of σ = radius/3 minus a Gaussian of 2σ, scaled so the
     /// weights sum to exactly zero over the cells it covers (also where the grid edge clips it),
@@ -611,7 +600,14 @@ mod tests {
             f.set_state(u, None);
             let start = u.iter().fold(0.0f32, |m, x| m.max(x.abs()));
             (0..steps).for_each(|_| f.step());
-            let end = f.max_abs_height();
+            // Largest |u|; NaN if any height is NaN.
+            let end = f.heights().iter().fold(0.0f32, |m, &x| {
+                if x.is_nan() || m.is_nan() {
+                    f32::NAN
+                } else {
+                    m.max(x.abs())
+                }
+            });
             end.is_finite() && end <= 10.0 * start
         })
     }

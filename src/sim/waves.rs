@@ -27,6 +27,8 @@ pub struct Waves {
     rain: Option<Rain>,
     /// Energy at the last check, or after the last input.
     energy_ref: f64,
+    /// The energy the last check measured (what `--metrics` reports, not computed twice).
+    energy: f64,
     input_since_check: bool,
     brush_cells: u64,
     drops_hit: u64,
@@ -53,6 +55,7 @@ impl Waves {
             strokes,
             rain,
             energy_ref,
+            energy: energy_ref,
             input_since_check: false,
             brush_cells: 0,
             drops_hit: 0,
@@ -110,6 +113,7 @@ impl Simulation for Waves {
     /// the energy must not grow.
     fn end_frame(&mut self) -> Result<(), SimError> {
         let e = self.field.energy();
+        self.energy = e;
         let fix = format!(
             "lower surface.dt (Courant number c·dt/h is {:.3}; the limit is 0.7071), \
              surface.wave_speed or the stroke/rain strengths",
@@ -186,10 +190,7 @@ impl Simulation for Waves {
     }
 
     fn metrics(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("energy", self.field.energy()),
-            ("volume", self.field.volume()),
-        ]
+        vec![("energy", self.energy), ("volume", self.field.volume())]
     }
 }
 
