@@ -1,6 +1,6 @@
 //! Neighbour search on a uniform grid of cell size h, rebuilt every step.
 //!
-//! A counting sort puts the particles in cell order (stable, so ties keep index order); the
+//! A sort puts the particles in cell order (stable, so ties keep index order); the
 //! solver then reorders its arrays by that permutation, so each cell's particles are contiguous
 //! in memory and a particle's neighbours lie in three short runs (one per stencil row). Any
 //! particle within h of p is in p's cell or one of its 8 neighbours, so the 3×3 stencil is
@@ -9,6 +9,10 @@
 //! sum the same on every run and thread count.
 
 use glam::DVec2;
+use rayon::prelude::*;
+
+/// Cells per parallel task when filling the cell ranges.
+const CELL_BLOCK: usize = 4096;
 
 #[derive(Debug, Clone)]
 pub struct Grid {
@@ -20,9 +24,8 @@ pub struct Grid {
     pub ny: usize,
     /// `cell_start[c]..cell_start[c + 1]` are the sorted positions of cell c's particles.
     cell_start: Vec<u32>,
-    /// `order[k]` is the original index of the k-th particle in cell order.
-    pub order: Vec<u32>,
-    cell_of: Vec<u32>,
+    /// The sort keys, `cell << 32 | original index`, in cell order.
+    keys: Vec<u64>,
 }
 
 impl Grid {
@@ -45,8 +48,7 @@ impl Grid {
             nx,
             ny,
             cell_start: vec![0; nx * ny + 1],
-            order: Vec::new(),
-            cell_of: Vec::new(),
+            keys: Vec::new(),
         }
     }
 
@@ -58,29 +60,49 @@ impl Grid {
         (cx, cy)
     }
 
-    /// Sort `pos` into cells: fills `order` and the cell ranges.
+    /// Sort `pos` into cells: fills `order` and the cell ranges. Parallel: the keys
+    /// `cell << 32 | index` are unique, so any sort of them gives the one stable order; and the
+    /// particles arrive almost in cell order already (the solver reorders them every step), the
+    /// case pattern-defeating quicksort finishes in about linear time.
     pub fn build(&mut self, pos: &[DVec2]) {
         let cells = self.nx * self.ny;
-        self.cell_start.clear();
+        let mut keys = std::mem::take(&mut self.keys);
+        pos.par_iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let (cx, cy) = self.coords(p);
+                ((cy * self.nx + cx) as u64) << 32 | i as u64
+            })
+            .collect_into_vec(&mut keys);
+        self.keys = keys;
+        self.keys.par_sort_unstable();
+        let keys = &self.keys;
+        // cell_start[c] = the first sorted position whose cell is ≥ c; blocks of cells in
+        // parallel, each finding its first particle by bisection and walking on from there.
         self.cell_start.resize(cells + 1, 0);
-        self.cell_of.clear();
-        for &p in pos {
-            let (cx, cy) = self.coords(p);
-            let c = cy * self.nx + cx;
-            self.cell_of.push(c as u32);
-            self.cell_start[c + 1] += 1;
-        }
-        for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.order.clear();
-        self.order.resize(pos.len(), 0);
-        let mut next: Vec<u32> = self.cell_start[..cells].to_vec();
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            let slot = &mut next[c as usize];
-            self.order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
+        self.cell_start
+            .par_chunks_mut(CELL_BLOCK)
+            .enumerate()
+            .for_each(|(b, block)| {
+                let c0 = (b * CELL_BLOCK) as u64;
+                let mut k = keys.partition_point(|&key| key >> 32 < c0);
+                for (c, start) in (c0..).zip(block.iter_mut()) {
+                    while k < keys.len() && keys[k] >> 32 < c {
+                        k += 1;
+                    }
+                    *start = k as u32;
+                }
+            });
+    }
+
+    /// The original index of each particle in cell order.
+    pub fn order(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
+        self.keys.iter().map(|&key| key as u32 as usize)
+    }
+
+    /// The same, in parallel.
+    pub fn par_order(&self) -> impl IndexedParallelIterator<Item = usize> + '_ {
+        self.keys.par_iter().map(|&key| key as u32 as usize)
     }
 
     /// Call `f(k)` for every particle k (a position in cell order) in the 3×3 cells around
@@ -151,14 +173,15 @@ mod tests {
             for reach in [1, 2, 3] {
                 let mut grid = Grid::subdivided(h, reach, min, max);
                 grid.build(&pos);
-                let sorted: Vec<DVec2> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+                let sorted: Vec<DVec2> = grid.order().map(|i| pos[i]).collect();
+                let orig: Vec<u32> = grid.order().map(|i| i as u32).collect();
                 for (i, &p) in pos.iter().enumerate() {
                     let mut brute: Vec<u32> = (0..pos.len() as u32)
                         .filter(|&j| (pos[j as usize] - p).length_squared() < h * h)
                         .collect();
                     brute.sort();
                     assert_eq!(
-                        neighbours_by_grid(&grid, &sorted, &grid.order, p, h),
+                        neighbours_by_grid(&grid, &sorted, &orig, p, h),
                         brute,
                         "trial {trial}, reach {reach}, particle {i} at {p}"
                     );
@@ -177,6 +200,6 @@ mod tests {
         ];
         let mut g = Grid::new(0.1, DVec2::ZERO, DVec2::new(1.0, 1.0));
         g.build(&pos);
-        assert_eq!(g.order, vec![1, 0, 2, 3]);
+        assert_eq!(g.order().collect::<Vec<_>>(), vec![1, 0, 2, 3]);
     }
 }

@@ -65,6 +65,8 @@ pub struct Solver {
     /// Fluid neighbours within h of each particle (excluding itself), `MAX_NEIGHBOURS` slots each,
     /// in grid order, recorded by the density pass so the force pass needs no distance tests.
     neighbours: Vec<u32>,
+    /// The distance to each of them (the force pass needs it too; a square root per pair saved).
+    neighbour_r: Vec<f64>,
     neighbour_count: Vec<u32>,
     acc: Vec<DVec2>,
     scratch: (Vec<DVec2>, Vec<DVec2>),
@@ -136,11 +138,7 @@ impl Solver {
         }
         let mut wall_grid = Grid::subdivided(h, GRID_REACH, min, max);
         wall_grid.build(&wall_pos);
-        let wall_pos: Vec<DVec2> = wall_grid
-            .order
-            .iter()
-            .map(|&i| wall_pos[i as usize])
-            .collect();
+        let wall_pos: Vec<DVec2> = wall_grid.order().map(|i| wall_pos[i]).collect();
 
         let mut pos = Vec::new();
         for b in &cfg.blocks {
@@ -181,6 +179,7 @@ impl Solver {
             p_term: vec![0.0; n],
             inv_rho: vec![0.0; n],
             neighbours: Vec::new(),
+            neighbour_r: Vec::new(),
             neighbour_count: Vec::new(),
             acc: vec![DVec2::ZERO; n],
             scratch: (Vec::new(), Vec::new()),
@@ -238,29 +237,28 @@ impl Solver {
     fn sort(&mut self) {
         self.grid.build(&self.pos);
         self.grid_builds += 1;
-        let order = &self.grid.order;
         let (sp, sv) = &mut self.scratch;
         let (pos, vel) = (&self.pos, &self.vel);
         sp.resize(pos.len(), DVec2::ZERO);
         sv.resize(vel.len(), DVec2::ZERO);
         sp.par_iter_mut()
             .zip(sv.par_iter_mut())
-            .zip(order.par_iter())
+            .zip(self.grid.par_order())
             .with_min_len(4 * CHUNK)
-            .for_each(|((p, v), &i)| {
-                *p = pos[i as usize];
-                *v = vel[i as usize];
+            .for_each(|((p, v), i)| {
+                *p = pos[i];
+                *v = vel[i];
             });
         std::mem::swap(&mut self.pos, sp);
         std::mem::swap(&mut self.vel, sv);
     }
 
-    fn compute_density_pressure(&mut self) {
+    fn compute_density_pressure<P: KernelPair>(&mut self) {
         let (k, m, grid, pos) = (&self.kernels, self.mass, &self.grid, &self.pos);
-        let kind = self.kernel;
         let (wall_grid, wall_pos, domain) = (&self.wall_grid, &self.wall_pos, self.domain);
         let n = pos.len();
         self.neighbours.resize(n * MAX_NEIGHBOURS, 0);
+        self.neighbour_r.resize(n * MAX_NEIGHBOURS, 0.0);
         self.neighbour_count.resize(n, 0);
         let eos = self.state_equation();
         // Density, then from it (the particle's own business) pressure, p/ρ² and 1/ρ: one pass.
@@ -271,22 +269,25 @@ impl Solver {
             .zip(
                 self.neighbours
                     .par_chunks_mut(MAX_NEIGHBOURS)
+                    .zip(self.neighbour_r.par_chunks_mut(MAX_NEIGHBOURS))
                     .zip(self.neighbour_count.par_iter_mut()),
             )
             .with_min_len(CHUNK)
             .enumerate()
             .for_each(
-                |(i, (((rho, pressure), (p_term, inv_rho)), (list, count)))| {
+                |(i, (((rho, pressure), (p_term, inv_rho)), ((list, dist), count)))| {
                     let p = pos[i];
                     let mut sum = 0.0;
                     let mut c = 0usize;
                     grid.for_each_candidate(p, |j| {
                         let r2 = (pos[j] - p).length_squared();
                         if r2 < k.h2 {
-                            sum += density_w(k, kind, r2);
+                            let r = r2.sqrt();
+                            sum += P::density(k, r2, r);
                             if j != i {
                                 if c < MAX_NEIGHBOURS {
                                     list[c] = j as u32;
+                                    dist[c] = r;
                                 }
                                 c += 1;
                             }
@@ -299,7 +300,10 @@ impl Solver {
                     };
                     if near_wall(p, domain, k.h) {
                         wall_grid.for_each_candidate(p, |b| {
-                            sum += density_w(k, kind, (wall_pos[b] - p).length_squared())
+                            let r2 = (wall_pos[b] - p).length_squared();
+                            if r2 < k.h2 {
+                                sum += P::density(k, r2, r2.sqrt());
+                            }
                         });
                     }
                     let r = m * sum;
@@ -325,11 +329,13 @@ impl Solver {
             &self.density,
             self.gravity_now(),
         );
-        let values: Vec<f64> = self
-            .wall_pos
+        let eos = self.state_equation();
+        self.wall_pos
             .par_iter()
+            .zip(self.wall_pressure.par_iter_mut())
+            .zip(self.wall_density.par_iter_mut())
             .with_min_len(CHUNK)
-            .map(|&xb| {
+            .for_each(|((&xb, pb), rho_b)| {
                 let (mut wsum, mut psum, mut hsum) = (0.0, 0.0, 0.0);
                 grid.for_each_candidate(xb, |f| {
                     let r = xb - pos[f];
@@ -338,16 +344,13 @@ impl Solver {
                     psum += p[f] * w;
                     hsum += rho[f] * r.dot(g) * w;
                 });
-                if wsum > 0.0 {
+                *pb = if wsum > 0.0 {
                     ((psum + hsum) / wsum).max(0.0)
                 } else {
                     0.0
-                }
-            })
-            .collect();
-        let eos = self.state_equation();
-        self.wall_density = values.iter().map(|&pb| eos.density(pb)).collect();
-        self.wall_pressure = values;
+                };
+                *rho_b = eos.density(*pb);
+            });
     }
 
     /// Gravity now: eased in as ½(1 − cos(π·t/ramp)) over the ramp.
@@ -360,10 +363,9 @@ impl Solver {
         }
     }
 
-    /// Accelerations of every particle; returns the largest |a| (for the force limit on dt).
-    fn compute_forces(&mut self) -> f64 {
+    /// Accelerations of every particle; returns the largest |a| and |v| (for the limits on dt).
+    fn compute_forces<P: KernelPair>(&mut self) -> (f64, f64) {
         let (k, m, mu, g) = (&self.kernels, self.mass, self.mu, self.gravity_now());
-        let kind = self.kernel;
         let (grid, pos, vel, rho, p_term, inv_rho) = (
             &self.grid,
             &self.pos,
@@ -372,7 +374,8 @@ impl Solver {
             &self.p_term,
             &self.inv_rho,
         );
-        let (neighbours, neighbour_count) = (&self.neighbours, &self.neighbour_count);
+        let (neighbours, neighbour_r, neighbour_count) =
+            (&self.neighbours, &self.neighbour_r, &self.neighbour_count);
         let (wall_grid, wall_pos, wall_p, wall_rho, domain) = (
             &self.wall_grid,
             &self.wall_pos,
@@ -390,15 +393,14 @@ impl Solver {
                 let mut pressure = DVec2::ZERO;
                 let mut viscosity = DVec2::ZERO;
                 let mut pair = |j: usize, d: DVec2, r: f64| {
-                    pressure += pressure_pair(k, kind, d, r, pi_term, p_term[j]);
+                    pressure += -(pi_term + p_term[j]) * P::grad(k, d, r);
                     viscosity += (vel[j] - vi) * (k.visc_laplacian(r) * inv_rho[j]);
                 };
                 let count = neighbour_count[i];
                 if count != OVERFLOW {
-                    let list = &neighbours[i * MAX_NEIGHBOURS..i * MAX_NEIGHBOURS + count as usize];
-                    for &j in list {
-                        let d = xi - pos[j as usize];
-                        pair(j as usize, d, d.length());
+                    let range = i * MAX_NEIGHBOURS..i * MAX_NEIGHBOURS + count as usize;
+                    for (&j, &r) in neighbours[range.clone()].iter().zip(&neighbour_r[range]) {
+                        pair(j as usize, xi - pos[j as usize], r);
                     }
                 } else {
                     // The same neighbours in the same order, found again.
@@ -412,7 +414,7 @@ impl Solver {
                 }
                 if !near_wall(xi, domain, k.h) {
                     *a = g + m * pressure + (mu * m / ri) * viscosity;
-                    return a.length();
+                    return (a.length(), vi.length());
                 }
                 wall_grid.for_each_candidate(xi, |b| {
                     let d = xi - wall_pos[b];
@@ -422,22 +424,21 @@ impl Solver {
                     }
                     let r = r2.sqrt();
                     let pb = wall_p[b] / (wall_rho[b] * wall_rho[b]);
-                    pressure += pressure_pair(k, kind, d, r, pi_term, pb);
+                    pressure += -(pi_term + pb) * P::grad(k, d, r);
                     // The walls are at rest: the same viscosity term with v_b = 0 is wall
                     // friction, weak enough at the fluid's ν that nothing sticks.
                     viscosity -= vi * (k.visc_laplacian(r) / wall_rho[b]);
                 });
                 *a = g + m * pressure + (mu * m / ri) * viscosity;
-                a.length()
+                (a.length(), vi.length())
             })
-            .reduce(|| 0.0, f64::max)
+            .reduce(|| (0.0, 0.0), |x, y| (x.0.max(y.0), x.1.max(y.1)))
     }
 
     /// The substep the limits allow now: CFL `λ·h/(c0 + v_max)`, viscous `0.125·h²/ν`, force
     /// `0.25·√(h/a_max)` (Monaghan; PySPH).
-    fn stable_dt(&self, a_max: f64) -> f64 {
+    fn stable_dt(&self, a_max: f64, v_max: f64) -> f64 {
         let h = self.kernels.h;
-        let v_max = self.max_speed();
         let mut dt = self.cfl * h / (self.sound_speed + v_max);
         if self.mu > 0.0 {
             dt = dt.min(0.125 * h * h * self.rest_density / self.mu);
@@ -475,12 +476,20 @@ impl Solver {
     }
 
     /// Everything up to the forces for the current positions (density, pressures, forces);
-    /// returns the largest acceleration.
-    pub fn evaluate(&mut self) -> f64 {
+    /// returns the largest acceleration and speed.
+    pub fn evaluate(&mut self) -> (f64, f64) {
+        match self.kernel {
+            KernelSet::Wendland => self.evaluate_with::<Wendland>(),
+            KernelSet::Spiky => self.evaluate_with::<Spiky>(),
+            KernelSet::Muller => self.evaluate_with::<Muller>(),
+        }
+    }
+
+    fn evaluate_with<P: KernelPair>(&mut self) -> (f64, f64) {
         self.sort();
-        self.compute_density_pressure();
+        self.compute_density_pressure::<P>();
         self.compute_wall_pressure();
-        self.compute_forces()
+        self.compute_forces::<P>()
     }
 
     /// Advance to `t_end` in substeps. `max_substeps` bounds the work so a collapsing step size
@@ -492,9 +501,11 @@ impl Solver {
                 self.time = t_end;
                 break;
             }
-            let a_max = self.evaluate();
+            let (a_max, v_max) = self.evaluate();
             let remaining = t_end - self.time;
-            let limit = self.fixed_dt.unwrap_or_else(|| self.stable_dt(a_max));
+            let limit = self
+                .fixed_dt
+                .unwrap_or_else(|| self.stable_dt(a_max, v_max));
             // Two equal steps rather than a long one and a sliver.
             let dt = if limit >= remaining {
                 remaining
@@ -593,7 +604,7 @@ impl Solver {
 /// The symmetric pressure term of particle i from j (per unit mass of j), with `d = x_i − x_j`
 /// and `p/ρ²` of each: `−(p_i/ρ_i² + p_j/ρ_j²)·∇W(d)`. Swapping i and j negates it exactly (the
 /// sum commutes and ∇W is odd), so pairs push equally and oppositely and momentum is conserved.
-#[inline]
+/// The solver's force pass computes the same expression inline.
 pub fn pressure_pair(
     k: &Kernels,
     kind: KernelSet,
@@ -603,10 +614,58 @@ pub fn pressure_pair(
     pj_term: f64,
 ) -> DVec2 {
     let grad = match kind {
-        KernelSet::Wendland => k.wendland_grad(d, r),
-        KernelSet::Spiky | KernelSet::Muller => k.spiky_grad(d, r),
+        KernelSet::Wendland => Wendland::grad(k, d, r),
+        KernelSet::Spiky => Spiky::grad(k, d, r),
+        KernelSet::Muller => Muller::grad(k, d, r),
     };
     -(pi_term + pj_term) * grad
+}
+
+/// A scene's choice of density kernel and pressure-gradient kernel, as a type: the hot passes are
+/// compiled once per choice, with no per-pair dispatch on the scene's setting.
+trait KernelPair {
+    /// The density kernel at distance r < h (and r² = r·r, whichever the kernel wants).
+    fn density(k: &Kernels, r2: f64, r: f64) -> f64;
+    /// The gradient used for pressure at `d = x_i − x_j`, `r = |d|`.
+    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2;
+}
+
+struct Wendland;
+struct Spiky;
+/// Müller et al.: poly6 for density, spiky for the pressure gradient.
+struct Muller;
+
+impl KernelPair for Wendland {
+    #[inline(always)]
+    fn density(k: &Kernels, _r2: f64, r: f64) -> f64 {
+        k.wendland(r)
+    }
+    #[inline(always)]
+    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+        k.wendland_grad(d, r)
+    }
+}
+
+impl KernelPair for Spiky {
+    #[inline(always)]
+    fn density(k: &Kernels, _r2: f64, r: f64) -> f64 {
+        k.spiky(r)
+    }
+    #[inline(always)]
+    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+        k.spiky_grad(d, r)
+    }
+}
+
+impl KernelPair for Muller {
+    #[inline(always)]
+    fn density(k: &Kernels, r2: f64, _r: f64) -> f64 {
+        k.poly6(r2)
+    }
+    #[inline(always)]
+    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+        k.spiky_grad(d, r)
+    }
 }
 
 /// The equation of state, copied out of the solver so parallel passes can use it.
@@ -622,7 +681,15 @@ impl Eos {
     fn pressure(&self, rho: f64) -> f64 {
         let p = match self.state {
             StateEquation::Tait => {
-                self.stiffness * ((rho / self.rest_density).powf(self.gamma) - 1.0)
+                let x = rho / self.rest_density;
+                // γ is almost always a whole number (7): powi is a few multiplies, powf a
+                // library call that showed as 5 % of a substep.
+                let xg = if self.gamma.fract() == 0.0 {
+                    x.powi(self.gamma as i32)
+                } else {
+                    x.powf(self.gamma)
+                };
+                self.stiffness * (xg - 1.0)
             }
             StateEquation::Linear => self.stiffness * (rho - self.rest_density),
         };
@@ -648,15 +715,15 @@ fn near_wall(p: DVec2, d: [f64; 4], h: f64) -> bool {
     p.x < d[0] + h || p.y < d[1] + h || p.x > d[2] - h || p.y > d[3] - h
 }
 
-#[inline]
 fn density_w(k: &Kernels, kind: KernelSet, r2: f64) -> f64 {
     if r2 >= k.h2 {
         return 0.0;
     }
+    let r = r2.sqrt();
     match kind {
-        KernelSet::Wendland => k.wendland(r2.sqrt()),
-        KernelSet::Spiky => k.spiky(r2.sqrt()),
-        KernelSet::Muller => k.poly6(r2),
+        KernelSet::Wendland => Wendland::density(k, r2, r),
+        KernelSet::Spiky => Spiky::density(k, r2, r),
+        KernelSet::Muller => Muller::density(k, r2, r),
     }
 }
 
