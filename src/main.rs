@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 use splash::compare::{self, Tolerance};
+use splash::output::diagnostics::ExportFormat;
 use splash::output::png::{self, PngSequence};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::run::{self, RunOptions};
@@ -79,9 +80,13 @@ struct RenderArgs {
     /// density_error_mean, density_error_max).
     #[arg(long, value_name = "FILE.jsonl")]
     metrics: Option<PathBuf>,
-    /// Write the SPH particles of every frame as DIR/frame_00000.csv (x,y,vx,vy,density,pressure).
+    /// Write the SPH particles of every frame as DIR/frame_00000.csv (x,y,vx,vy,density,pressure)
+    /// and/or DIR/frame_00000.vtk (for ParaView), as --export-format says.
     #[arg(long, value_name = "DIR")]
     export_particles: Option<PathBuf>,
+    /// The files --export-particles writes per frame.
+    #[arg(long, value_enum, default_value_t, requires = "export_particles")]
+    export_format: ExportFormat,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -169,6 +174,7 @@ fn render(args: RenderArgs) -> Result<()> {
         progress: !args.quiet,
         metrics: args.metrics,
         export_particles: args.export_particles,
+        export_format: args.export_format,
     };
     let report = run::render(&scene, &opts, &mut sink)?;
     if args.stats {

@@ -31,6 +31,7 @@ pub struct RunOptions {
     pub metrics: Option<std::path::PathBuf>,
     /// Write the SPH particles of every frame as CSV into this folder.
     pub export_particles: Option<std::path::PathBuf>,
+    pub export_format: crate::output::diagnostics::ExportFormat,
 }
 
 /// What a run did and how long each stage took.
@@ -140,7 +141,7 @@ pub fn render(
     let export = opts
         .export_particles
         .as_deref()
-        .map(ParticleExport::create)
+        .map(|dir| ParticleExport::create(dir, opts.export_format))
         .transpose()?;
     let out = &scene.output;
     let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;

@@ -467,6 +467,54 @@ fn metrics_and_particle_export_for_sph() {
 }
 
 #[test]
+fn particle_export_as_vtk() {
+    let dir = tempfile::tempdir().unwrap();
+    let export = dir.path().join("vtk");
+    splash()
+        .args([
+            "render",
+            "sph-falling-square",
+            "--frames",
+            "2",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "-q",
+            "--export-format",
+            "vtk",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--export-particles")
+        .arg(&export)
+        .assert()
+        .success();
+    assert!(!export.join("frame_00001.csv").exists());
+    let vtk = std::fs::read_to_string(export.join("frame_00001.vtk")).unwrap();
+    let lines: Vec<&str> = vtk.lines().collect();
+    assert_eq!(lines[0], "# vtk DataFile Version 3.0");
+    assert_eq!(lines[4], "POINTS 900 double");
+    for section in [
+        "VERTICES 900 1800",
+        "POINT_DATA 900",
+        "VECTORS velocity double",
+        "SCALARS density double 1",
+        "SCALARS pressure double 1",
+    ] {
+        assert!(lines.contains(&section), "{section}");
+    }
+    // A format without a folder to write it to is a usage error.
+    splash()
+        .args(["render", "sph-falling-square", "--export-format", "both"])
+        .arg("--out")
+        .arg(dir.path().join("g"))
+        .assert()
+        .failure()
+        .stderr(predicates::str::contains("--export-particles"));
+}
+
+#[test]
 fn metrics_for_a_wave_scene_and_export_refused_without_sph() {
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("w.jsonl");

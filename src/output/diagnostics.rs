@@ -1,5 +1,5 @@
 //! Per-frame diagnostics beside the frames: `--metrics FILE.jsonl` (one JSON object per output
-//! frame) and `--export-particles DIR` (one CSV of the particles per output frame).
+//! frame) and `--export-particles DIR` (a CSV and/or VTK file of the particles per output frame).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -9,7 +9,7 @@ use serde_json::{Map, Value};
 
 use super::OutputError;
 use super::png::prepare_folder;
-use crate::sim::Simulation;
+use crate::sim::{ParticleFields, Simulation};
 
 /// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
 /// (shorter) file.
@@ -60,22 +60,56 @@ fn number(x: f64) -> Value {
     serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
 }
 
-/// `DIR/frame_00000.csv` per frame, written under a temporary name and renamed.
+/// The file formats `--export-particles` can write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// `frame_00000.csv`: a header `x,y,vx,vy,density,pressure`, one row per particle.
+    #[default]
+    Csv,
+    /// `frame_00000.vtk`: legacy VTK polydata (points, velocity, density, pressure) for ParaView.
+    Vtk,
+    /// Both files per frame.
+    Both,
+}
+
+/// `DIR/frame_00000.csv` and/or `.vtk` per frame, each written under a temporary name and renamed.
 pub struct ParticleExport {
     dir: PathBuf,
+    format: ExportFormat,
 }
 
 impl ParticleExport {
-    pub fn create(dir: &Path) -> Result<ParticleExport, OutputError> {
+    pub fn create(dir: &Path, format: ExportFormat) -> Result<ParticleExport, OutputError> {
         prepare_folder(dir)?;
         Ok(ParticleExport {
             dir: dir.to_path_buf(),
+            format,
         })
     }
 
     pub fn write(&self, frame: u64, sim: &dyn Simulation) -> Result<(), OutputError> {
-        let name = format!("frame_{frame:05}.csv");
-        let path = self.dir.join(&name);
+        let fields = sim.particle_fields().ok_or_else(|| OutputError::Write {
+            path: self.dir.clone(),
+            cause: std::io::Error::other("this simulation has no SPH particles to export"),
+        })?;
+        if self.format != ExportFormat::Vtk {
+            self.write_file(&format!("frame_{frame:05}.csv"), |w| write_csv(w, &fields))?;
+        }
+        if self.format != ExportFormat::Csv {
+            let title = format!("splash frame {frame}, t = {} s", sim.time());
+            self.write_file(&format!("frame_{frame:05}.vtk"), |w| {
+                write_vtk(w, &title, &fields)
+            })?;
+        }
+        Ok(())
+    }
+
+    fn write_file(
+        &self,
+        name: &str,
+        body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<(), OutputError> {
+        let path = self.dir.join(name);
         let tmp = self.dir.join(format!(".{name}.tmp"));
         let err = |cause, p: &Path| OutputError::Write {
             path: p.to_path_buf(),
@@ -83,19 +117,149 @@ impl ParticleExport {
         };
         let file = File::create(&tmp).map_err(|e| err(e, &tmp))?;
         let mut w = BufWriter::new(file);
-        let written = sim
-            .export_csv(&mut w)
-            .unwrap_or_else(|| {
-                Err(std::io::Error::other(
-                    "this simulation has no SPH particles to export",
-                ))
-            })
-            .and_then(|_| w.flush());
-        if let Err(e) = written {
+        if let Err(e) = body(&mut w).and_then(|_| w.flush()) {
             let _ = std::fs::remove_file(&tmp);
             return Err(err(e, &path));
         }
         drop(w);
         std::fs::rename(&tmp, &path).map_err(|e| err(e, &path))
+    }
+}
+
+/// A header line, then per particle `x,y,vx,vy,density,pressure`; numbers in Rust's shortest
+/// round-trip form, so reading them back gives the same f64s.
+pub fn write_csv(w: &mut dyn Write, f: &ParticleFields) -> std::io::Result<()> {
+    writeln!(w, "x,y,vx,vy,density,pressure")?;
+    for i in 0..f.pos.len() {
+        let (x, v) = (f.pos[i], f.vel[i]);
+        writeln!(
+            w,
+            "{},{},{},{},{},{}",
+            x.x, x.y, v.x, v.y, f.density[i], f.pressure[i]
+        )?;
+    }
+    Ok(())
+}
+
+/// Legacy VTK (version 3.0, ASCII) polydata: the particles as points at z = 0, one vertex cell
+/// each (so ParaView draws them without a Glyph filter), velocity as a vector field and
+/// density and pressure as scalar fields.
+pub fn write_vtk(w: &mut dyn Write, title: &str, f: &ParticleFields) -> std::io::Result<()> {
+    let n = f.pos.len();
+    // The title line must be one line of at most 256 characters.
+    let title: String = title.replace(['\n', '\r'], " ").chars().take(255).collect();
+    writeln!(
+        w,
+        "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA"
+    )?;
+    writeln!(w, "POINTS {n} double")?;
+    for p in f.pos {
+        writeln!(w, "{} {} 0", p.x, p.y)?;
+    }
+    writeln!(w, "VERTICES {n} {}", 2 * n)?;
+    for i in 0..n {
+        writeln!(w, "1 {i}")?;
+    }
+    writeln!(w, "POINT_DATA {n}\nVECTORS velocity double")?;
+    for v in f.vel {
+        writeln!(w, "{} {} 0", v.x, v.y)?;
+    }
+    for (name, values) in [("density", f.density), ("pressure", f.pressure)] {
+        writeln!(w, "SCALARS {name} double 1\nLOOKUP_TABLE default")?;
+        for x in values {
+            writeln!(w, "{x}")?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    fn fields() -> (Vec<DVec2>, Vec<DVec2>, Vec<f64>, Vec<f64>) {
+        (
+            vec![DVec2::new(0.1, 0.2), DVec2::new(0.30000000000000004, -1e-9)],
+            vec![DVec2::new(1.5, -2.0), DVec2::ZERO],
+            vec![1000.0, 1003.25],
+            vec![0.0, 12.5],
+        )
+    }
+
+    #[test]
+    fn csv_round_trips_every_value() {
+        let (pos, vel, density, pressure) = fields();
+        let f = ParticleFields {
+            pos: &pos,
+            vel: &vel,
+            density: &density,
+            pressure: &pressure,
+        };
+        let mut out = Vec::new();
+        write_csv(&mut out, &f).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("x,y,vx,vy,density,pressure"));
+        for i in 0..2 {
+            let row: Vec<f64> = lines
+                .next()
+                .unwrap()
+                .split(',')
+                .map(|x| x.parse().unwrap())
+                .collect();
+            assert_eq!(
+                row,
+                [
+                    pos[i].x,
+                    pos[i].y,
+                    vel[i].x,
+                    vel[i].y,
+                    density[i],
+                    pressure[i]
+                ]
+            );
+        }
+        assert_eq!(lines.next(), None);
+    }
+
+    /// Reads the file back section by section, as VTK's legacy reader does.
+    #[test]
+    fn vtk_has_consistent_sections_and_the_values() {
+        let (pos, vel, density, pressure) = fields();
+        let f = ParticleFields {
+            pos: &pos,
+            vel: &vel,
+            density: &density,
+            pressure: &pressure,
+        };
+        let mut out = Vec::new();
+        write_vtk(&mut out, "two\nparticles", &f).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "# vtk DataFile Version 3.0");
+        assert_eq!(lines[1], "two particles");
+        assert_eq!(
+            lines[2..5],
+            ["ASCII", "DATASET POLYDATA", "POINTS 2 double"]
+        );
+        let nums = |l: &str| -> Vec<f64> { l.split(' ').map(|x| x.parse().unwrap()).collect() };
+        assert_eq!(nums(lines[5]), [0.1, 0.2, 0.0]);
+        assert_eq!(nums(lines[6]), [0.30000000000000004, -1e-9, 0.0]);
+        assert_eq!(lines[7..10], ["VERTICES 2 4", "1 0", "1 1"]);
+        assert_eq!(lines[10..12], ["POINT_DATA 2", "VECTORS velocity double"]);
+        assert_eq!(nums(lines[12]), [1.5, -2.0, 0.0]);
+        assert_eq!(nums(lines[13]), [0.0, 0.0, 0.0]);
+        assert_eq!(
+            lines[14..16],
+            ["SCALARS density double 1", "LOOKUP_TABLE default"]
+        );
+        assert_eq!(nums(lines[16])[0], 1000.0);
+        assert_eq!(nums(lines[17])[0], 1003.25);
+        assert_eq!(
+            lines[18..20],
+            ["SCALARS pressure double 1", "LOOKUP_TABLE default"]
+        );
+        assert_eq!(lines[20..], ["0", "12.5"]);
     }
 }

@@ -60,11 +60,20 @@ pub trait Simulation: Send {
     fn metrics(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
-    /// Write the particles as CSV (`x,y,vx,vy,density,pressure`); `None` if the simulation
-    /// has no such particles.
-    fn export_csv(&self, _w: &mut dyn std::io::Write) -> Option<std::io::Result<()>> {
+    /// The fluid particles' state for `--export-particles`; `None` if the simulation has no
+    /// such particles.
+    fn particle_fields(&self) -> Option<ParticleFields<'_>> {
         None
     }
+}
+
+/// SPH particle state in SI units, one entry per particle in each slice.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleFields<'a> {
+    pub pos: &'a [glam::DVec2],
+    pub vel: &'a [glam::DVec2],
+    pub density: &'a [f64],
+    pub pressure: &'a [f64],
 }
 
 /// The simulation a scene names, and nothing else.

@@ -5,11 +5,9 @@ pub mod kernels;
 pub mod solver;
 pub mod validation;
 
-use std::io::Write;
-
 use glam::DVec2;
 
-use super::{Counters, SimError, Simulation};
+use super::{Counters, ParticleFields, SimError, Simulation};
 use crate::draw::{DrawData, PointSprite};
 use crate::scene::{self, ColourBy};
 use solver::Solver;
@@ -69,21 +67,6 @@ impl SphSim {
         if self.solver.len() as u64 >= e.max_particles as u64 {
             self.carry = 0.0;
         }
-    }
-
-    /// Per particle `x,y,vx,vy,density,pressure` in SI units, with a header line.
-    pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        let s = &self.solver;
-        writeln!(w, "x,y,vx,vy,density,pressure")?;
-        for i in 0..s.len() {
-            let (x, v) = (s.pos[i], s.vel[i]);
-            writeln!(
-                w,
-                "{},{},{},{},{},{}",
-                x.x, x.y, v.x, v.y, s.density[i], s.pressure[i]
-            )?;
-        }
-        Ok(())
     }
 }
 
@@ -155,8 +138,14 @@ impl Simulation for SphSim {
         ]
     }
 
-    fn export_csv(&self, w: &mut dyn Write) -> Option<std::io::Result<()>> {
-        Some(self.write_csv(w))
+    fn particle_fields(&self) -> Option<ParticleFields<'_>> {
+        let s = &self.solver;
+        Some(ParticleFields {
+            pos: &s.pos,
+            vel: &s.vel,
+            density: &s.density,
+            pressure: &s.pressure,
+        })
     }
 }
 
