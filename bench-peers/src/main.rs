@@ -146,7 +146,10 @@ fn main() {
         return;
     }
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
-    println!("dam-break block from rest, 0.02 s; particle-steps/s (particles × substeps / s)");
+    println!(
+        "dam-break block from rest, 0.02 s; particle-steps/s (particles × substeps / s), \
+         best of 3 interleaved runs (1 at 160k)"
+    );
     println!("(DFSPH is incompressible and takes longer substeps, so the wall time for the same");
     println!(" simulated 0.02 s is shown too)");
     println!(
@@ -159,15 +162,24 @@ fn main() {
         "splash s",
         "salva2d s"
     );
-    for particles in [10_000usize, 40_000] {
+    for particles in [10_000usize, 40_000, 160_000] {
+        // Shared machines only ever slow a run down: the best of a few interleaved repeats is
+        // the fairest figure for both (one at 160k, where a salva2d run takes a minute).
+        let repeats = if particles > 40_000 { 1 } else { 3 };
         for threads in [1, cores] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap();
             let c = block(particles);
-            let (ours, our_wall) = pool.install(|| splash_rate(&c));
-            let (theirs, their_wall) = pool.install(|| salva_rate(&c));
+            let (mut ours, mut our_wall) = (0.0f64, f64::INFINITY);
+            let (mut theirs, mut their_wall) = (0.0f64, f64::INFINITY);
+            for _ in 0..repeats {
+                let (rate, wall) = pool.install(|| splash_rate(&c));
+                (ours, our_wall) = (ours.max(rate), our_wall.min(wall));
+                let (rate, wall) = pool.install(|| salva_rate(&c));
+                (theirs, their_wall) = (theirs.max(rate), their_wall.min(wall));
+            }
             println!(
                 "{particles:>9} {threads:>7} {ours:>14.3e} {theirs:>20.3e} {:>6.2}x {our_wall:>11.2} {their_wall:>11.2}",
                 ours / theirs
