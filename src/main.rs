@@ -87,6 +87,11 @@ struct RenderArgs {
     /// The files --export-particles writes per frame.
     #[arg(long, value_enum, default_value_t, requires = "export_particles")]
     export_format: ExportFormat,
+    /// Write only every K-th frame (frame numbers keep their place: 0, K, 2K, ...); the frames
+    /// between are simulated but not drawn, read back, encoded or written to --metrics and
+    /// --export-particles.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -175,6 +180,7 @@ fn render(args: RenderArgs) -> Result<()> {
         metrics: args.metrics,
         export_particles: args.export_particles,
         export_format: args.export_format,
+        every: args.every,
     };
     let report = run::render(&scene, &opts, &mut sink)?;
     if args.stats {

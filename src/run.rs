@@ -32,6 +32,9 @@ pub struct RunOptions {
     /// Write the SPH particles of every frame as CSV into this folder.
     pub export_particles: Option<std::path::PathBuf>,
     pub export_format: crate::output::diagnostics::ExportFormat,
+    /// Write every K-th frame only (0 and 1: every frame). The others are simulated but neither
+    /// drawn, read back, encoded nor written to the metrics or particle files.
+    pub every: u64,
 }
 
 /// What a run did and how long each stage took.
@@ -104,13 +107,17 @@ impl RunReport {
             per(self.wall, f),
             self.fps()
         );
+        let c = &self.counters;
         s += &format!(
-            "work: {} steps, {} particle updates, {} frames drawn, {} read back, {} draw calls",
-            self.counters.steps,
-            self.counters.particle_steps,
+            "work: {} steps, {} particle updates, {} neighbour searches, {} surface cells ({} cell updates)\n",
+            c.steps, c.particle_steps, c.neighbour_searches, c.surface_cells, c.cells_updated
+        );
+        s += &format!(
+            "      {} frames drawn, {} draw calls, {} read back, {} encoded",
             self.render.frames_drawn,
+            self.render.draw_calls,
             self.render.frames_read,
-            self.render.draw_calls
+            self.sink.frames
         );
         s
     }
@@ -149,6 +156,7 @@ pub fn render(
     let mut simulation = sim::build(scene)?;
     let mut draw = DrawData::default();
     let frames = out.frames as u64;
+    let every = opts.every.max(1);
 
     let bar = if opts.progress && std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(frames);
@@ -175,6 +183,10 @@ pub fn render(
             }
             simulation.end_frame()?;
             simulate += t0.elapsed();
+        }
+        if index % every != 0 {
+            bar.inc(1);
+            continue;
         }
         if let Some(m) = &mut metrics {
             m.write(index, simulation.as_ref())?;

@@ -559,3 +559,33 @@ fn metrics_for_a_wave_scene_and_export_refused_without_sph() {
         .clone();
     assert!(one_line_error(&out).contains("--export-particles"));
 }
+
+#[test]
+fn every_k_writes_only_those_frames_and_zero_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f");
+    splash()
+        .args([
+            "render", "fountain", "--frames", "7", "--every", "3", "--width", "32", "--height",
+            "32", "-q",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["frame_00000.png", "frame_00003.png", "frame_00006.png"]
+    );
+    splash()
+        .args(["render", "fountain", "--every", "0", "--out"])
+        .arg(dir.path().join("g"))
+        .assert()
+        .failure()
+        .stderr(predicates::str::contains("--every"));
+}

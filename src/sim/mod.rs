@@ -31,6 +31,8 @@ pub struct Counters {
     pub particle_steps: u64,
     pub born: u64,
     pub died: u64,
+    /// Cells of the height field (0: the scene has none and none was built).
+    pub surface_cells: u64,
     /// Surface cell updates done so far (substeps × cells).
     pub cells_updated: u64,
     /// Cells touched by stroke and splash brushes.

@@ -182,6 +182,7 @@ impl Simulation for Waves {
             particle_steps: rain.map_or(0, |r| r.steps_done),
             born: rain.map_or(0, |r| r.born),
             died: rain.map_or(0, |r| r.died),
+            surface_cells: (self.field.cols * self.field.rows) as u64,
             cells_updated: self.field.cells_updated,
             brush_cells: self.brush_cells,
             drops_hit: self.drops_hit,

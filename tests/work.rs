@@ -1,0 +1,101 @@
+//! Each scene does only the work it names: the counters a run reports (the same ones `--stats`
+//! prints) show which parts of the program ran and how often.
+
+use std::sync::Mutex;
+
+use splash::output::MemorySink;
+use splash::run::{self, RunOptions, RunReport};
+use splash::scene::Scene;
+
+/// One GL context at a time (llvmpipe's threads compete for the same two cores).
+static GL: Mutex<()> = Mutex::new(());
+
+fn run(name: &str, frames: u32, every: u64) -> (RunReport, Vec<u64>) {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scene = Scene::load(name).unwrap();
+    scene.output.width = 48;
+    scene.output.height = 32;
+    scene.output.frames = frames;
+    let mut sink = MemorySink::default();
+    let opts = RunOptions {
+        every,
+        ..Default::default()
+    };
+    let report = run::render(&scene, &opts, &mut sink).unwrap();
+    let written = sink.frames.iter().map(|f| f.index).collect();
+    (report, written)
+}
+
+#[test]
+fn the_fountain_builds_no_height_field_and_no_neighbour_grid() {
+    let (r, _) = run("fountain", 12, 1);
+    let c = &r.counters;
+    assert!(c.particle_steps > 0);
+    assert_eq!(
+        (
+            c.surface_cells,
+            c.cells_updated,
+            c.neighbour_searches,
+            c.substeps
+        ),
+        (0, 0, 0, 0)
+    );
+    // One sprite batch per frame, nothing else (frame 0 is the empty fountain: no call).
+    assert_eq!(r.render.draw_calls, 11);
+}
+
+#[test]
+fn a_wave_scene_without_rain_runs_no_particle_system() {
+    let (r, _) = run("waves-drop", 6, 1);
+    let c = &r.counters;
+    assert_eq!((c.particles, c.particle_steps, c.born), (0, 0, 0));
+    assert_eq!(c.neighbour_searches, 0);
+    assert!(c.surface_cells > 0);
+    // Every substep updates every cell once, no more.
+    assert_eq!(c.cells_updated % c.surface_cells, 0);
+    assert!(c.cells_updated >= c.surface_cells * c.steps);
+    // The surface's draw calls only: the same number every frame, no sprite pass.
+    assert_eq!(r.render.draw_calls % r.render.frames_drawn, 0);
+    let (rain, _) = run("waves-rain", 6, 1);
+    assert!(rain.counters.particle_steps > 0);
+    assert!(rain.render.draw_calls > r.render.draw_calls);
+}
+
+#[test]
+fn sph_builds_no_height_field_and_searches_once_per_substep() {
+    let (r, _) = run("sph-falling-square", 4, 1);
+    let c = &r.counters;
+    assert_eq!((c.surface_cells, c.cells_updated), (0, 0));
+    assert!(c.substeps > 0);
+    assert_eq!(c.neighbour_searches, c.substeps);
+    assert_eq!(c.particle_steps, c.substeps * c.particles);
+}
+
+#[test]
+fn every_k_draws_reads_and_encodes_only_the_frames_it_writes() {
+    let (all, _) = run("fountain", 10, 1);
+    let (r, written) = run("fountain", 10, 3);
+    assert_eq!(written, [0, 3, 6, 9]);
+    assert_eq!(r.render.frames_drawn, 4);
+    assert_eq!(r.render.frames_read, 4);
+    assert_eq!(r.sink.frames, 4);
+    assert_eq!(r.frames, 4);
+    // The simulation itself still runs every step.
+    assert_eq!(r.counters.steps, all.counters.steps);
+    assert_eq!(r.simulated_seconds, all.simulated_seconds);
+}
+
+#[test]
+fn frames_a_sink_does_not_want_are_neither_drawn_nor_read() {
+    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scene = Scene::load("waves-rain").unwrap();
+    scene.output.width = 48;
+    scene.output.height = 32;
+    scene.output.frames = 8;
+    let mut sink = MemorySink {
+        keep: vec![2, 7],
+        frames: Vec::new(),
+    };
+    let r = run::render(&scene, &RunOptions::default(), &mut sink).unwrap();
+    assert_eq!((r.render.frames_drawn, r.render.frames_read), (2, 2));
+}
