@@ -3,6 +3,7 @@
 //! Data flows one way: scene file → [`scene::Scene`] → [`sim`] → [`draw::DrawData`] →
 //! [`render`] (headless GL) → [`output`] frame sinks.
 
+pub mod bench;
 pub mod camera;
 pub mod compare;
 pub mod draw;

@@ -41,6 +41,22 @@ enum Command {
     Scenes,
     /// Compare two images with tolerances; exit 0 if they match, 1 if not, 2 on error.
     Compare(CompareArgs),
+    /// Run time against error: sweep the settings that trade speed for accuracy, print a table
+    /// and write OUT/<simulation>.csv and OUT/<simulation>.png (error vs wall time, log-log,
+    /// Pareto front ringed).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// The simulation to study [default: all three].
+    simulation: Option<splash::bench::Which>,
+    /// Folder for the CSV files and plots (created if missing).
+    #[arg(long, short, default_value = "bench")]
+    out: PathBuf,
+    /// A smaller sweep (seconds instead of about a minute).
+    #[arg(long)]
+    quick: bool,
 }
 
 #[derive(clap::Args)]
@@ -119,6 +135,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render(args).map(|_| ExitCode::SUCCESS),
         Command::Info { device } => info(device).map(|_| ExitCode::SUCCESS),
+        Command::Bench(args) => bench(args).map(|_| ExitCode::SUCCESS),
         Command::Scenes => {
             for (name, about, _) in scene::BUILTIN {
                 println!("{name:<20} {about}");
@@ -188,6 +205,29 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     if !args.quiet {
         eprintln!("{} → {}", report.summary(), args.out.display());
+    }
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    use splash::bench::{self, Which};
+    // Checked before minutes of work.
+    png::prepare_folder(&args.out)?;
+    let which = match args.simulation {
+        Some(w) => vec![w],
+        None => vec![Which::Fountain, Which::Surface, Which::Sph],
+    };
+    for w in which {
+        eprintln!("splash bench: {} ...", w.name());
+        let study = w.study(args.quick);
+        println!("{}", study.table());
+        let written = bench::write(&study, &args.out)
+            .with_context(|| format!("writing the {} study to {}", w.name(), args.out.display()))?;
+        println!(
+            "wrote {} and {}\n",
+            written.csv.display(),
+            written.plot.display()
+        );
     }
     Ok(())
 }

@@ -589,3 +589,43 @@ fn every_k_writes_only_those_frames_and_zero_is_refused() {
         .failure()
         .stderr(predicates::str::contains("--every"));
 }
+
+#[test]
+fn bench_writes_a_table_a_csv_and_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = splash()
+        .args(["bench", "fountain", "--quick", "--out"])
+        .arg(dir.path())
+        .assert()
+        .success()
+        .get_output()
+        .clone();
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(table.contains("semi-implicit Euler"), "{table}");
+    assert!(table.contains("default: "), "{table}");
+    let csv = std::fs::read_to_string(dir.path().join("fountain.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(
+        rows.next(),
+        Some("method,setting,wall_s,error,error2,pareto")
+    );
+    assert_eq!(rows.count(), 6);
+    let plot = image::open(dir.path().join("fountain.png")).unwrap();
+    assert!(plot.width() > 100 && plot.height() > 100);
+}
+
+#[test]
+fn bench_refuses_an_unwritable_folder_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let out = splash()
+        .args(["bench", "sph", "--out"])
+        .arg(file.join("sub"))
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .failure()
+        .get_output()
+        .clone();
+    assert!(one_line_error(&out).contains("a-file"));
+}

@@ -37,11 +37,23 @@ impl Particle {
     }
 }
 
+/// How a step moves the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// `x += v·dt + ½·g·dt²; v += g·dt`: exact for constant gravity, whatever the step.
+    #[default]
+    Exact,
+    /// `v += g·dt; x += v·dt`: first order, off by ½·g·dt·t in position. Kept to show (in
+    /// `splash bench fountain`) what the exact update buys.
+    SemiImplicitEuler,
+}
+
 #[derive(Debug, Clone)]
 pub struct ParticleSystem {
     particles: Vec<Particle>,
     /// Acceleration, m/s².
     gravity: DVec3,
+    pub integrator: Integrator,
     /// Particles with `pos.y` below this die.
     floor: f64,
     /// Particle-steps integrated so far (a work counter, not physics).
@@ -55,6 +67,7 @@ impl ParticleSystem {
         Self {
             particles: Vec::new(),
             gravity,
+            integrator: Integrator::Exact,
             floor,
             steps_done: 0,
             born: 0,
@@ -89,9 +102,15 @@ impl ParticleSystem {
         let g = self.gravity;
         let half_g_dt2 = 0.5 * g * dt * dt;
         let g_dt = g * dt;
+        let euler = self.integrator == Integrator::SemiImplicitEuler;
         let advance = |p: &mut Particle| {
-            p.pos += p.vel * dt + half_g_dt2;
-            p.vel += g_dt;
+            if euler {
+                p.vel += g_dt;
+                p.pos += p.vel * dt;
+            } else {
+                p.pos += p.vel * dt + half_g_dt2;
+                p.vel += g_dt;
+            }
             p.age += dt;
         };
         if self.particles.len() >= PARALLEL_MIN {

@@ -1,0 +1,266 @@
+//! `splash bench`: run time against error. For each simulation a sweep over the settings that
+//! trade speed for accuracy, each run timed and compared with a reference that does not come
+//! from the thing measured (an analytic solution, an experiment, or a converged run). The result
+//! is a table, a CSV file and a plot (error against wall time, log–log, one curve per method,
+//! the Pareto front ringed).
+
+pub mod fountain;
+mod plot;
+pub mod sph;
+pub mod surface;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One timed, measured run.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// The curve it belongs to (the method, or the setting held fixed along the curve).
+    pub method: String,
+    /// What was varied along the curve, for this point.
+    pub setting: String,
+    /// Wall time of the simulation work, s (best of a few repeats for short runs).
+    pub wall: f64,
+    /// Relative error against the study's reference; NaN when the run blew up or was refused.
+    pub error: f64,
+    /// Error against a second reference where the study has one (else NaN).
+    pub error2: f64,
+    /// On the Pareto front: no other run is both faster and more accurate.
+    pub pareto: bool,
+}
+
+impl Sample {
+    pub fn new(method: &str, setting: String, wall: f64, error: f64) -> Sample {
+        Sample {
+            method: method.into(),
+            setting,
+            wall,
+            error,
+            error2: f64::NAN,
+            pareto: false,
+        }
+    }
+}
+
+/// The sweep of one simulation.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub name: &'static str,
+    pub title: String,
+    /// What `error` measures, against what.
+    pub error_label: String,
+    /// What `error2` measures, if the study has a second reference.
+    pub error2_label: Option<String>,
+    pub samples: Vec<Sample>,
+    /// Which setting the built-in scenes use, and why, from these numbers.
+    pub conclusion: String,
+}
+
+impl Study {
+    /// The run of `method` at `setting`, if the sweep had it.
+    pub fn find(&self, method: &str, setting: &str) -> Option<&Sample> {
+        self.samples
+            .iter()
+            .find(|s| s.method == method && s.setting == setting)
+    }
+
+    /// Mark the runs no other run beats on both wall time and error.
+    pub fn mark_pareto(&mut self) {
+        let valid: Vec<(f64, f64)> = self
+            .samples
+            .iter()
+            .filter(|s| s.error.is_finite())
+            .map(|s| (s.wall, s.error))
+            .collect();
+        for s in &mut self.samples {
+            s.pareto = s.error.is_finite()
+                && !valid
+                    .iter()
+                    .any(|&(w, e)| w <= s.wall && e <= s.error && (w < s.wall || e < s.error));
+        }
+    }
+
+    /// The runs as an aligned text table.
+    pub fn table(&self) -> String {
+        let mut t = format!("{}\nerror: {}\n", self.title, self.error_label);
+        if let Some(l) = &self.error2_label {
+            t += &format!("error 2: {l}\n");
+        }
+        t += &format!(
+            "{:<28} {:<26} {:>10} {:>11} {:>11}  pareto\n",
+            "method", "setting", "wall s", "error", "error 2"
+        );
+        for s in &self.samples {
+            t += &format!(
+                "{:<28} {:<26} {:>10.3e} {:>11} {:>11}  {}\n",
+                s.method,
+                s.setting,
+                s.wall,
+                fmt_error(s.error),
+                fmt_error(s.error2),
+                if s.pareto { "*" } else { "" }
+            );
+        }
+        t + &format!("default: {}\n", self.conclusion)
+    }
+
+    /// `method,setting,wall_s,error,error2,pareto`, one row per run.
+    pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        writeln!(w, "method,setting,wall_s,error,error2,pareto")?;
+        for s in &self.samples {
+            writeln!(
+                w,
+                "{},{},{},{},{},{}",
+                csv_field(&s.method),
+                csv_field(&s.setting),
+                s.wall,
+                s.error,
+                s.error2,
+                s.pareto
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn fmt_error(e: f64) -> String {
+    if e.is_nan() {
+        "-".into()
+    } else {
+        format!("{e:.3e}")
+    }
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.into()
+    }
+}
+
+/// The simulations `splash bench` can study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Which {
+    Fountain,
+    Surface,
+    Sph,
+}
+
+impl Which {
+    pub fn name(self) -> &'static str {
+        match self {
+            Which::Fountain => "fountain",
+            Which::Surface => "surface",
+            Which::Sph => "sph",
+        }
+    }
+
+    pub fn study(self, quick: bool) -> Study {
+        let mut s = match self {
+            Which::Fountain => fountain::study(quick),
+            Which::Surface => surface::study(quick),
+            Which::Sph => sph::study(quick),
+        };
+        s.mark_pareto();
+        s
+    }
+}
+
+/// Where a study's files went.
+pub struct Written {
+    pub csv: PathBuf,
+    pub plot: PathBuf,
+}
+
+/// `DIR/<name>.csv` and `DIR/<name>.png`, each written under a temporary name and renamed.
+pub fn write(study: &Study, dir: &Path) -> std::io::Result<Written> {
+    std::fs::create_dir_all(dir)?;
+    let csv = dir.join(format!("{}.csv", study.name));
+    let mut text = Vec::new();
+    study.write_csv(&mut text)?;
+    write_atomic(&csv, &text)?;
+    let plot = dir.join(format!("{}.png", study.name));
+    let png = plot::render(study).map_err(std::io::Error::other)?;
+    write_atomic(&plot, &png)?;
+    Ok(Written { csv, plot })
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .map_or("out".into(), |n| n.to_string_lossy());
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// The best wall time of `f` (and its last result): runs under 0.1 s are repeated, up to 0.3 s
+/// in all, since a shared machine only ever makes a run slower.
+pub fn timed<T>(mut f: impl FnMut() -> T) -> (f64, T) {
+    let (mut best, mut total) = (f64::INFINITY, 0.0);
+    loop {
+        let t0 = Instant::now();
+        let out = f();
+        let t = t0.elapsed().as_secs_f64();
+        best = best.min(t);
+        total += t;
+        if t >= 0.1 || total >= 0.3 {
+            return (best, out);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study(points: &[(f64, f64)]) -> Study {
+        Study {
+            name: "t",
+            title: "t".into(),
+            error_label: "e".into(),
+            error2_label: None,
+            samples: points
+                .iter()
+                .map(|&(w, e)| Sample::new("m", format!("{w}"), w, e))
+                .collect(),
+            conclusion: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_pareto_front_is_the_runs_nothing_beats_on_both_counts() {
+        let mut s = study(&[
+            (1.0, 0.1),
+            (2.0, 0.01),
+            (2.0, 0.05), // slower than (1, 0.1)? no: same time as (2, 0.01), worse error
+            (3.0, 0.01), // as accurate as (2, 0.01), slower
+            (0.5, f64::NAN),
+            (4.0, 0.001),
+        ]);
+        s.mark_pareto();
+        let front: Vec<bool> = s.samples.iter().map(|s| s.pareto).collect();
+        assert_eq!(front, [true, true, false, false, false, true]);
+    }
+
+    #[test]
+    fn csv_quotes_fields_with_commas() {
+        let mut s = study(&[(1.0, 0.5)]);
+        s.samples[0].setting = "a, b".into();
+        let mut out = Vec::new();
+        s.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert_eq!(text.lines().nth(1), Some("m,\"a, b\",1,0.5,NaN,false"));
+    }
+
+    #[test]
+    fn the_plot_is_a_png_of_the_chosen_size() {
+        let mut s = study(&[(0.01, 0.1), (0.1, 0.01), (1.0, 1e-17), (2.0, f64::NAN)]);
+        s.mark_pareto();
+        let png = plot::render(&s).unwrap();
+        let img = image::load_from_memory(&png).unwrap();
+        assert_eq!((img.width(), img.height()), (plot::WIDTH, plot::HEIGHT));
+    }
+}
