@@ -49,7 +49,7 @@ enum Command {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// The simulation to study [default: all three].
+    /// What to study [default: all].
     simulation: Option<splash::bench::Which>,
     /// Folder for the CSV files and plots (created if missing).
     #[arg(long, short, default_value = "bench")]
@@ -215,11 +215,28 @@ fn bench(args: BenchArgs) -> Result<()> {
     png::prepare_folder(&args.out)?;
     let which = match args.simulation {
         Some(w) => vec![w],
-        None => vec![Which::Fountain, Which::Surface, Which::Sph],
+        None => vec![
+            Which::Fountain,
+            Which::Surface,
+            Which::Sph,
+            Which::Stability,
+        ],
     };
     for w in which {
         eprintln!("splash bench: {} ...", w.name());
-        let study = w.study(args.quick);
+        let Some(study) = w.study(args.quick) else {
+            for map in bench::stability::maps(args.quick) {
+                println!("{}", map.table());
+                let written = bench::write_map(&map, &args.out)
+                    .with_context(|| format!("writing {} to {}", map.name, args.out.display()))?;
+                println!(
+                    "wrote {} and {}\n",
+                    written.csv.display(),
+                    written.plot.display()
+                );
+            }
+            continue;
+        };
         println!("{}", study.table());
         let written = bench::write(&study, &args.out)
             .with_context(|| format!("writing the {} study to {}", w.name(), args.out.display()))?;

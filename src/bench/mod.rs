@@ -7,6 +7,7 @@
 pub mod fountain;
 mod plot;
 pub mod sph;
+pub mod stability;
 pub mod surface;
 
 use std::io::Write;
@@ -140,12 +141,14 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-/// The simulations `splash bench` can study.
+/// What `splash bench` can study: a simulation's run time against error, or the stability maps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Which {
     Fountain,
     Surface,
     Sph,
+    /// Stability maps (height field: Courant × damping; SPH: stiffness × dt, mass × h).
+    Stability,
 }
 
 impl Which {
@@ -154,18 +157,33 @@ impl Which {
             Which::Fountain => "fountain",
             Which::Surface => "surface",
             Which::Sph => "sph",
+            Which::Stability => "stability",
         }
     }
 
-    pub fn study(self, quick: bool) -> Study {
+    /// The run time against error study (`None` for the stability maps).
+    pub fn study(self, quick: bool) -> Option<Study> {
         let mut s = match self {
             Which::Fountain => fountain::study(quick),
             Which::Surface => surface::study(quick),
             Which::Sph => sph::study(quick),
+            Which::Stability => return None,
         };
         s.mark_pareto();
-        s
+        Some(s)
     }
+}
+
+/// `DIR/<map>.csv` and `DIR/<map>.png`.
+pub fn write_map(map: &stability::Map, dir: &Path) -> std::io::Result<Written> {
+    std::fs::create_dir_all(dir)?;
+    let csv = dir.join(format!("{}.csv", map.name));
+    let mut text = Vec::new();
+    map.write_csv(&mut text)?;
+    write_atomic(&csv, &text)?;
+    let plot = dir.join(format!("{}.png", map.name));
+    write_atomic(&plot, &map.render().map_err(std::io::Error::other)?)?;
+    Ok(Written { csv, plot })
 }
 
 /// Where a study's files went.

@@ -15,7 +15,7 @@ const FLOOR: f64 = 1e-16;
 
 /// plotters draws text with a font we hand it; the binary carries its own (no font config on
 /// a server).
-fn register_font() {
+pub(super) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         plotters::style::register_font(
@@ -124,7 +124,11 @@ pub fn render(study: &Study) -> Result<Vec<u8>, String> {
             .map_err(e)?;
         root.present().map_err(e)?;
     }
-    let img = image::RgbImage::from_raw(WIDTH, HEIGHT, rgb).ok_or("plot buffer size")?;
+    encode(WIDTH, HEIGHT, rgb)
+}
+
+pub(super) fn encode(width: u32, height: u32, rgb: Vec<u8>) -> Result<Vec<u8>, String> {
+    let img = image::RgbImage::from_raw(width, height, rgb).ok_or("plot buffer size")?;
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .map_err(|e| e.to_string())?;

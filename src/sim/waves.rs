@@ -109,8 +109,9 @@ impl Simulation for Waves {
         Ok(())
     }
 
-    /// The blow-up guard, once per output frame: heights must stay finite and, without input,
-    /// the energy must not grow.
+    /// The blow-up guard, once per output frame: heights must stay finite and within the linear
+    /// model's reach (under half the basin's smaller side), and, without input, the energy must
+    /// not grow.
     fn end_frame(&mut self) -> Result<(), SimError> {
         let e = self.field.energy();
         self.energy = e;
@@ -142,6 +143,26 @@ impl Simulation for Waves {
         } else {
             // Damping lowers the reference, so a later growth is measured from where it starts.
             self.energy_ref = e.abs();
+        }
+        // Input may add energy without bound (a strong enough rain keeps pumping); the height
+        // field is a small-amplitude model, so waves as tall as the basin are garbage frames.
+        let f = &self.field;
+        let reach = 0.5 * f.h * f.cols.min(f.rows) as f64;
+        let tallest = f.heights().iter().fold(0.0f32, |m, &u| m.max(u.abs())) as f64;
+        if tallest > reach {
+            return Err(SimError::BlowUp {
+                time: self.time(),
+                what: format!(
+                    "a wave {tallest:.3} m high by step {}, over half the basin's smaller side \
+                     ({reach:.3} m), beyond what a height field models",
+                    self.steps
+                ),
+                fix: format!(
+                    "lower rain.impact or rain.rate, the stroke strengths (surface.strokes) or \
+                     the initial amplitude, or use more or larger cells (surface.cols, \
+                     surface.cell_size); or {fix}"
+                ),
+            });
         }
         Ok(())
     }
