@@ -224,7 +224,7 @@ fn bench(args: BenchArgs) -> Result<()> {
     };
     for w in which {
         eprintln!("splash bench: {} ...", w.name());
-        let Some(study) = w.study(args.quick) else {
+        if w == Which::Stability {
             for map in bench::stability::maps(args.quick) {
                 println!("{}", map.table());
                 let written = bench::write_map(&map, &args.out)
@@ -236,15 +236,18 @@ fn bench(args: BenchArgs) -> Result<()> {
                 );
             }
             continue;
-        };
-        println!("{}", study.table());
-        let written = bench::write(&study, &args.out)
-            .with_context(|| format!("writing the {} study to {}", w.name(), args.out.display()))?;
-        println!(
-            "wrote {} and {}\n",
-            written.csv.display(),
-            written.plot.display()
-        );
+        }
+        for study in w.studies(args.quick) {
+            println!("{}", study.table());
+            let written = bench::write(&study, &args.out).with_context(|| {
+                format!("writing the {} study to {}", study.name, args.out.display())
+            })?;
+            println!(
+                "wrote {} and {}\n",
+                written.csv.display(),
+                written.plot.display()
+            );
+        }
     }
     Ok(())
 }

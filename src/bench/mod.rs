@@ -161,16 +161,16 @@ impl Which {
         }
     }
 
-    /// The run time against error study (`None` for the stability maps).
-    pub fn study(self, quick: bool) -> Option<Study> {
-        let mut s = match self {
-            Which::Fountain => fountain::study(quick),
-            Which::Surface => surface::study(quick),
-            Which::Sph => sph::study(quick),
-            Which::Stability => return None,
+    /// The run time against error studies (none for the stability maps).
+    pub fn studies(self, quick: bool) -> Vec<Study> {
+        let mut v = match self {
+            Which::Fountain => vec![fountain::study(quick)],
+            Which::Surface => vec![surface::study(quick)],
+            Which::Sph => vec![sph::study(quick), sph::hydrostatic_study(quick)],
+            Which::Stability => Vec::new(),
         };
-        s.mark_pareto();
-        Some(s)
+        v.iter_mut().for_each(Study::mark_pareto);
+        v
     }
 }
 

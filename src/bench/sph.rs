@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::{Sample, Study};
 use crate::scene::{self, KernelSet, Scene, StateEquation};
-use crate::sim::sph::validation::{MARTIN_MOYCE, dam_break_front, front_error};
+use crate::sim::sph::validation::{MARTIN_MOYCE, dam_break_front, front_error, hydrostatic};
 
 fn dam_break() -> scene::Sph {
     Scene::load("sph-dam-break")
@@ -155,4 +155,93 @@ fn conclusion(s: &Study) -> String {
         .map(|x| format!("{} / {}", x.method, x.setting))
         .collect();
     text + &front.join("; ")
+}
+
+/// A 0.5 m column at rest in a 0.5 m wide tank, gravity eased in over 0.5 s, settled for 3 s:
+/// pressure against ρ0·g·d (error 1) and the interior density error (error 2), across spacing,
+/// equation of state and kernel.
+pub fn hydrostatic_study(quick: bool) -> Study {
+    let mut base = dam_break();
+    base.domain = [0.0, 0.0, 0.5, 0.7];
+    base.blocks = vec![[0.0, 0.0, 0.5, 0.5]];
+    base.gravity_ramp = 0.5;
+    base.sound_speed = 0.0;
+    let seconds = if quick { 2.0 } else { 3.0 };
+    let spacings: &[f64] = if quick {
+        &[0.025, 0.0167]
+    } else {
+        &[0.025, 0.0167, 0.0125, 0.01]
+    };
+    let mut samples = Vec::new();
+    for (method, state, kernel) in [
+        ("Tait, Wendland", StateEquation::Tait, KernelSet::Wendland),
+        (
+            "linear EOS, Wendland",
+            StateEquation::Linear,
+            KernelSet::Wendland,
+        ),
+        ("Tait, spiky", StateEquation::Tait, KernelSet::Spiky),
+    ] {
+        for &dx in spacings {
+            let mut c = base.clone();
+            (c.spacing, c.state, c.kernel) = (dx, state, kernel);
+            let n = (0.5 / dx).round() as usize;
+            let t0 = Instant::now();
+            let run = hydrostatic(&c, seconds);
+            let wall = t0.elapsed().as_secs_f64();
+            samples.push(match run {
+                Ok(r) => {
+                    let mut s = Sample::new(
+                        method,
+                        format!("{} particles", n * n),
+                        wall,
+                        r.pressure_error,
+                    );
+                    s.error2 = r.density_error;
+                    s
+                }
+                Err(_) => Sample::new(method, format!("{} (blew up)", n * n), wall, f64::NAN),
+            });
+        }
+    }
+    let mut study = Study {
+        name: "sph-hydrostatic",
+        title: format!("SPH resting tank 0.5 m: pressure vs ρ0·g·d after {seconds} s"),
+        error_label: "worst depth-band error of pressure vs ρ0·g·d".into(),
+        error2_label: Some("largest interior |ρ/ρ0 − 1|".into()),
+        samples,
+        conclusion: String::new(),
+    };
+    study.mark_pareto();
+    let front: Vec<String> = study
+        .samples
+        .iter()
+        .filter(|x| x.pareto)
+        .map(|x| format!("{} / {}", x.method, x.setting))
+        .collect();
+    let tait: Vec<&Sample> = study
+        .samples
+        .iter()
+        .filter(|x| x.method == "Tait, Wendland" && x.error.is_finite())
+        .collect();
+    let range = |f: fn(&Sample) -> f64| {
+        let v = tait.iter().map(|x| f(x));
+        (
+            v.clone().fold(f64::INFINITY, f64::min),
+            v.fold(0.0f64, f64::max),
+        )
+    };
+    let (p0, p1) = range(|x| x.error);
+    let (d0, d1) = range(|x| x.error2);
+    study.conclusion = format!(
+        "the SPH scenes use Tait with Wendland C2 (support 3 spacings, c0 = 10·v_max): pressure \
+         within {:.1}–{:.1} % of ρ0·g·d and density within {:.2}–{:.2} % of rest across the \
+         spacings tried; Pareto front: {}",
+        100.0 * p0,
+        100.0 * p1,
+        100.0 * d0,
+        100.0 * d1,
+        front.join("; ")
+    );
+    study
 }

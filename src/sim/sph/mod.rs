@@ -252,62 +252,22 @@ mod tests {
         let c = cfg(
             "[sph]\ndomain = [0, 0, 0.5, 0.7]\nblocks = [[0, 0, 0.5, 0.5]]\nspacing = 0.0125\ngravity_ramp = 0.5\n",
         );
-        let mut s = Solver::new(&c);
-        s.advance_to(0.8, 10_000_000).unwrap();
-        let early = s.kinetic_energy();
-        s.advance_to(4.0, 10_000_000).unwrap();
-        let late = s.kinetic_energy();
-        s.evaluate();
-        let (rho0, g) = (c.rest_density, c.gravity);
-        // The default walls bring the fluid to rest: kinetic energy decays to near zero (against
-        // the column's potential energy ρ0·g·H²/2 per metre of width, ×0.5 m).
-        let potential = 0.5 * rho0 * g * 0.5 * 0.5 * 0.5;
+        let r = validation::hydrostatic(&c, 4.0).unwrap();
         eprintln!(
-            "tank: KE {early:.2e} J/m at 0.8 s, {late:.2e} J/m at 4 s ({:.1e} of the potential energy)",
-            late / potential
+            "hydrostatic: worst band error {:.4}, interior density error max {:.4}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
+            r.pressure_error,
+            r.density_error,
+            r.kinetic_early,
+            r.kinetic_late,
+            r.kinetic_late / r.potential
         );
+        // The default walls bring the fluid to rest: kinetic energy decays to near zero.
         assert!(
-            late < 0.2 * early && late < 1e-4 * potential,
-            "{early} → {late}"
+            r.kinetic_late < 0.2 * r.kinetic_early && r.kinetic_late < 1e-4 * r.potential,
+            "{r:?}"
         );
-        let h = s.kernels.h;
-        let top = s.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
-        // Mean pressure in depth bands, away from the free surface and the side walls.
-        let mut worst = 0.0f64;
-        for band in 0..4 {
-            let (d0, d1) = (
-                2.0 * h + band as f64 * 0.08,
-                2.0 * h + (band + 1) as f64 * 0.08,
-            );
-            let (mut sum, mut expected, mut n) = (0.0, 0.0, 0);
-            for i in 0..s.len() {
-                let d = top - s.pos[i].y;
-                if d >= d0 && d < d1 && s.pos[i].x > 2.0 * h && s.pos[i].x < 0.5 - 2.0 * h {
-                    sum += s.pressure[i];
-                    expected += rho0 * g * d;
-                    n += 1;
-                }
-            }
-            assert!(n > 20);
-            let e = sum / expected - 1.0;
-            eprintln!(
-                "depth {d0:.3}–{d1:.3} m: pressure {:.0} Pa vs ρ0·g·d {:.0} Pa ({e:+.4})",
-                sum / n as f64,
-                expected / n as f64
-            );
-            worst = worst.max(e.abs());
-        }
-        let interior: Vec<f64> = (0..s.len())
-            .filter(|&i| top - s.pos[i].y > 2.0 * h)
-            .map(|i| (s.density[i] / rho0 - 1.0).abs())
-            .collect();
-        let density_error = interior.iter().cloned().fold(0.0, f64::max);
-        eprintln!(
-            "hydrostatic: worst band error {worst:.4}, interior density error max {density_error:.4}, KE {:.2e}",
-            s.kinetic_energy()
-        );
-        assert!(worst < 0.05, "pressure vs depth off by {worst}");
-        assert!(density_error < 0.01, "density error {density_error}");
+        assert!(r.pressure_error < 0.05, "pressure vs depth off: {r:?}");
+        assert!(r.density_error < 0.01, "density error: {r:?}");
     }
 
     #[test]

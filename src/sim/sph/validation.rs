@@ -86,3 +86,69 @@ pub fn front_error(front: &[(f64, f64)], reference: impl Fn(usize) -> f64) -> (f
     }
     (worst, sum / n.max(1) as f64)
 }
+
+/// How a resting tank compares with hydrostatics after settling.
+#[derive(Debug, Clone, Copy)]
+pub struct Hydrostatic {
+    pub particles: usize,
+    /// Worst |p̄/(ρ0·g·d̄) − 1| over four depth bands, away from the surface and the side walls.
+    pub pressure_error: f64,
+    /// Largest |ρ/ρ0 − 1| below the surface layer.
+    pub density_error: f64,
+    /// Kinetic energy at a fifth of the settling time and at its end, J per metre of depth.
+    pub kinetic_early: f64,
+    pub kinetic_late: f64,
+    /// ρ0·g·H²/2 times the tank width: the column's potential energy scale.
+    pub potential: f64,
+}
+
+/// Settle the fluid of `c` (one block filling the tank's width from the floor) for `seconds`
+/// and measure pressure against depth.
+pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError> {
+    let mut s = Solver::new(c);
+    let frame = 0.02;
+    let mut early = 0.0;
+    let frames = (seconds / frame).ceil() as usize;
+    for k in 1..=frames {
+        s.advance_to(k as f64 * frame, c.max_substeps)?;
+        s.check()?;
+        if k == frames / 5 {
+            early = s.kinetic_energy();
+        }
+    }
+    let late = s.kinetic_energy();
+    s.evaluate();
+    let (rho0, g, h) = (c.rest_density, c.gravity, s.kernels.h);
+    let [x0, _, x1, _] = c.domain;
+    let b = c.blocks[0];
+    let depth = b[3] - b[1];
+    let top = s.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+    let band = (depth - 4.0 * h) / 4.0;
+    let mut worst = 0.0f64;
+    for k in 0..4 {
+        let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
+        let (mut sum, mut expected) = (0.0, 0.0);
+        for i in 0..s.len() {
+            let (x, d) = (s.pos[i].x, top - s.pos[i].y);
+            if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
+                sum += s.pressure[i];
+                expected += rho0 * g * d;
+            }
+        }
+        if expected > 0.0 {
+            worst = worst.max((sum / expected - 1.0).abs());
+        }
+    }
+    let density_error = (0..s.len())
+        .filter(|&i| top - s.pos[i].y > 2.0 * h)
+        .map(|i| (s.density[i] / rho0 - 1.0).abs())
+        .fold(0.0, f64::max);
+    Ok(Hydrostatic {
+        particles: s.len(),
+        pressure_error: worst,
+        density_error,
+        kinetic_early: early,
+        kinetic_late: late,
+        potential: 0.5 * rho0 * g * depth * depth * (x1 - x0),
+    })
+}
