@@ -174,18 +174,6 @@ impl Which {
     }
 }
 
-/// `DIR/<map>.csv` and `DIR/<map>.png`.
-pub fn write_map(map: &stability::Map, dir: &Path) -> std::io::Result<Written> {
-    std::fs::create_dir_all(dir)?;
-    let csv = dir.join(format!("{}.csv", map.name));
-    let mut text = Vec::new();
-    map.write_csv(&mut text)?;
-    write_atomic(&csv, &text)?;
-    let plot = dir.join(format!("{}.png", map.name));
-    write_atomic(&plot, &map.render().map_err(std::io::Error::other)?)?;
-    Ok(Written { csv, plot })
-}
-
 /// Where a study's files went.
 pub struct Written {
     pub csv: PathBuf,
@@ -194,15 +182,32 @@ pub struct Written {
 
 /// `DIR/<name>.csv` and `DIR/<name>.png`, each written under a temporary name and renamed.
 pub fn write(study: &Study, dir: &Path) -> std::io::Result<Written> {
+    let mut csv = Vec::new();
+    study.write_csv(&mut csv)?;
+    write_pair(dir, study.name, &csv, plot::render(study))
+}
+
+/// `DIR/<map>.csv` and `DIR/<map>.png`.
+pub fn write_map(map: &stability::Map, dir: &Path) -> std::io::Result<Written> {
+    let mut csv = Vec::new();
+    map.write_csv(&mut csv)?;
+    write_pair(dir, map.name, &csv, map.render())
+}
+
+fn write_pair(
+    dir: &Path,
+    name: &str,
+    csv: &[u8],
+    png: Result<Vec<u8>, String>,
+) -> std::io::Result<Written> {
     std::fs::create_dir_all(dir)?;
-    let csv = dir.join(format!("{}.csv", study.name));
-    let mut text = Vec::new();
-    study.write_csv(&mut text)?;
-    write_atomic(&csv, &text)?;
-    let plot = dir.join(format!("{}.png", study.name));
-    let png = plot::render(study).map_err(std::io::Error::other)?;
-    write_atomic(&plot, &png)?;
-    Ok(Written { csv, plot })
+    let written = Written {
+        csv: dir.join(format!("{name}.csv")),
+        plot: dir.join(format!("{name}.png")),
+    };
+    write_atomic(&written.csv, csv)?;
+    write_atomic(&written.plot, &png.map_err(std::io::Error::other)?)?;
+    Ok(written)
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {

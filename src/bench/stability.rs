@@ -299,6 +299,17 @@ fn sph_stays_bounded(c: &scene::Sph, seconds: f64) -> bool {
     true
 }
 
+/// Whether the falling-square scene with `c` validates, and whether `c` runs bounded anyway.
+fn sph_cell(c: scene::Sph, seconds: f64) -> Cell {
+    let stable = sph_stays_bounded(&c, seconds);
+    let mut s = Scene::load("sph-falling-square").expect("built-in scene");
+    s.sph = Some(c);
+    Cell {
+        accepted: s.validate("stability map").is_ok(),
+        stable,
+    }
+}
+
 fn falling_square(quick: bool) -> scene::Sph {
     let mut c = Scene::load("sph-falling-square")
         .expect("built-in scene")
@@ -327,13 +338,7 @@ pub fn sph_stiffness_map(quick: bool) -> Map {
             let mut c = base.clone();
             c.sound_speed = c0;
             c.fixed_dt = Some(dt);
-            let mut s = Scene::load("sph-falling-square").expect("built-in scene");
-            s.sph = Some(c.clone());
-            let accepted = s.validate("stability map").is_ok();
-            Cell {
-                accepted,
-                stable: sph_stays_bounded(&c, seconds),
-            }
+            sph_cell(c, seconds)
         },
     )
 }
@@ -356,13 +361,7 @@ pub fn sph_mass_map(quick: bool) -> Map {
             let mut c = base.clone();
             c.spacing = (mass / 1000.0).sqrt();
             c.support = support;
-            let mut s = Scene::load("sph-falling-square").expect("built-in scene");
-            s.sph = Some(c.clone());
-            let accepted = s.validate("stability map").is_ok();
-            Cell {
-                accepted,
-                stable: sph_stays_bounded(&c, seconds),
-            }
+            sph_cell(c, seconds)
         },
     )
 }
