@@ -165,7 +165,7 @@ impl Which {
     pub fn studies(self, quick: bool) -> Vec<Study> {
         let mut v = match self {
             Which::Fountain => vec![fountain::study(quick)],
-            Which::Surface => vec![surface::study(quick)],
+            Which::Surface => vec![surface::study(quick), surface::ring_study(quick)],
             Which::Sph => vec![sph::study(quick), sph::hydrostatic_study(quick)],
             Which::Stability => Vec::new(),
         };

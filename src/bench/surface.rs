@@ -6,6 +6,7 @@ use std::f64::consts::{PI, TAU};
 use std::time::Instant;
 
 use super::{Sample, Study};
+use crate::scene::Initial;
 use crate::sim::heightfield::{HeightField, standing_mode};
 
 /// The basin, m, and the wave speed, m/s (the built-in wave scenes' speed).
@@ -112,9 +113,173 @@ pub fn study(quick: bool) -> Study {
     }
 }
 
+/// Bessel J0 (Abramowitz & Stegun 9.4.1 and 9.4.3; absolute error under 5e-8).
+fn bessel_j0(x: f64) -> f64 {
+    let x = x.abs();
+    if x <= 3.0 {
+        let y = (x / 3.0).powi(2);
+        1.0 + y
+            * (-2.2499997
+                + y * (1.2656208
+                    + y * (-0.3163866 + y * (0.0444479 + y * (-0.0039444 + y * 0.00021)))))
+    } else {
+        let y = 3.0 / x;
+        let f0 = 0.79788456
+            + y * (-0.00000077
+                + y * (-0.00552740
+                    + y * (-0.00009512 + y * (0.00137237 + y * (-0.00072805 + y * 0.00014476)))));
+        let t0 = x - 0.78539816
+            + y * (-0.04166397
+                + y * (-0.00003954
+                    + y * (0.00262573 + y * (-0.00054125 + y * (-0.00029333 + y * 0.00013558)))));
+        f0 * t0.cos() / x.sqrt()
+    }
+}
+
+/// The continuum wave equation's solution from a Gaussian bump `exp(−r²/2σ²)` at rest, by its
+/// Hankel transform: `u(r, t) = σ² ∫ exp(−k²σ²/2)·cos(c·k·t)·J0(k·r)·k dk`.
+fn ring_exact(r: f64, t: f64, sigma: f64) -> f64 {
+    let (n, k_max) = (3000, 9.0 / sigma);
+    let dk = k_max / n as f64;
+    (1..n)
+        .map(|i| {
+            let k = i as f64 * dk;
+            (-0.5 * (k * sigma).powi(2)).exp() * (C * k * t).cos() * bessel_j0(k * r) * k
+        })
+        .sum::<f64>()
+        * dk
+        * sigma
+        * sigma
+}
+
+/// The outgoing ring's peak radius at time t in the continuum, to 1e-6 σ.
+fn ring_exact_peak(t: f64, sigma: f64) -> f64 {
+    let (mut lo, mut hi) = (C * t - 3.0 * sigma, C * t + 3.0 * sigma);
+    let samples = 120;
+    for _ in 0..4 {
+        let step = (hi - lo) / samples as f64;
+        let best = (0..=samples)
+            .map(|i| lo + i as f64 * step)
+            .max_by(|&a, &b| ring_exact(a, t, sigma).total_cmp(&ring_exact(b, t, sigma)))
+            .expect("samples");
+        (lo, hi) = (best - step, best + step);
+    }
+    0.5 * (lo + hi)
+}
+
+/// The ring's peak radius along the row through the centre, sub-cell by a parabola.
+fn ring_peak(f: &HeightField) -> f64 {
+    let n = f.cols;
+    let row = &f.heights()[(f.rows / 2) * n..(f.rows / 2 + 1) * n];
+    let (j, _) = row[n / 2..n - 2]
+        .iter()
+        .enumerate()
+        .skip(3)
+        .fold((0, f32::MIN), |b, (j, &u)| if u > b.1 { (j, u) } else { b });
+    let j = j + n / 2;
+    let (a, b, c) = (row[j - 1] as f64, row[j] as f64, row[j + 1] as f64);
+    let x = j as f64 + 0.5 * (a - c) / (a - 2.0 * b + c);
+    (x + 0.5 - n as f64 / 2.0) * f.h
+}
+
+/// Ring times, s, and width, m.
+const RING_T: (f64, f64) = (1.2, 2.0);
+const RING_SIGMA: f64 = 0.04;
+
+/// Seconds spent stepping, and the ring's speed between the two times relative to the exact one.
+fn ring(h: f64, courant: f64, exact_speed: f64) -> (f64, f64) {
+    // Room for the ring to reach C·t2 + 3σ before the edges reflect it.
+    let n = (2.0 * (C * RING_T.1 + 6.0 * RING_SIGMA) / h).ceil() as usize / 2 * 2;
+    let dt = courant * h / C;
+    let mut f = HeightField::with_parameters(n, n, h, C, dt, 1.0);
+    f.set_initial(&Initial::Bump {
+        amplitude: 1.0,
+        centre: [0.0, 0.0],
+        width: RING_SIGMA,
+    });
+    let steps = |t: f64| (t / dt).round() as usize;
+    let t0 = Instant::now();
+    (0..steps(RING_T.0)).for_each(|_| f.step());
+    let mut stepping = t0.elapsed().as_secs_f64();
+    let r1 = ring_peak(&f);
+    let t1 = Instant::now();
+    (steps(RING_T.0)..steps(RING_T.1)).for_each(|_| f.step());
+    stepping += t1.elapsed().as_secs_f64();
+    let r2 = ring_peak(&f);
+    let elapsed = (steps(RING_T.1) - steps(RING_T.0)) as f64 * dt;
+    (stepping, ((r2 - r1) / elapsed / exact_speed - 1.0).abs())
+}
+
+pub fn ring_study(quick: bool) -> Study {
+    let exact_speed = (ring_exact_peak(RING_T.1, RING_SIGMA)
+        - ring_exact_peak(RING_T.0, RING_SIGMA))
+        / (RING_T.1 - RING_T.0);
+    let cells: &[f64] = if quick {
+        &[0.02, 0.01]
+    } else {
+        &[0.02, 0.01, 0.005, 0.0025]
+    };
+    let mut samples = Vec::new();
+    for courant in [0.25, 0.5, 0.7] {
+        for &h in cells {
+            let (wall, error) = ring(h, courant, exact_speed);
+            samples.push(Sample::new(
+                &format!("Courant r = {courant}"),
+                format!("cell {:.1} mm (σ/h = {:.0})", 1e3 * h, RING_SIGMA / h),
+                wall,
+                error,
+            ));
+        }
+    }
+    let at = |r: f64, h: f64| {
+        samples
+            .iter()
+            .find(|s| {
+                s.method == format!("Courant r = {r}")
+                    && s.setting.starts_with(&format!("cell {:.1} mm", 1e3 * h))
+            })
+            .map_or(f64::NAN, |s| s.error)
+    };
+    let conclusion = format!(
+        "the wave scenes' 0.01 m cells at r = 0.5 put a ring of σ = 4 cells within {:.2} % of \
+         the continuum's speed ({exact_speed:.5} m/s between t = {} and {} s, from the Hankel \
+         transform); the grid's dispersion slows short waves: the error falls with finer cells \
+         and with larger r, as for the standing wave",
+        100.0 * at(0.5, 0.01),
+        RING_T.0,
+        RING_T.1
+    );
+    Study {
+        name: "surface-ring",
+        title: format!(
+            "Height field: Gaussian ring (σ = {RING_SIGMA} m) speed vs the continuum solution"
+        ),
+        error_label: "relative error of the ring's speed".into(),
+        error2_label: None,
+        samples,
+        conclusion,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bessel_j0_matches_known_values() {
+        // J0(0) = 1, first zero 2.404825557695773, J0(10) = -0.245935764451348.
+        assert!((bessel_j0(0.0) - 1.0).abs() < 1e-7);
+        assert!(bessel_j0(2.404825557695773).abs() < 1e-7);
+        assert!((bessel_j0(10.0) + 0.245935764451348).abs() < 1e-7);
+    }
+
+    #[test]
+    fn the_exact_ring_starts_as_the_gaussian() {
+        for r in [0.0, 0.02, 0.05, 0.1] {
+            let g = (-0.5 * (r / RING_SIGMA).powi(2)).exp();
+            assert!((ring_exact(r, 0.0, RING_SIGMA) - g).abs() < 1e-6, "r {r}");
+        }
+    }
 
     #[test]
     fn the_period_error_falls_with_resolution_at_second_order() {
