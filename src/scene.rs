@@ -769,11 +769,12 @@ impl Scene {
     /// Non-fatal advice: settings that work but sit close to a limit.
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        if let Some((s, fixed)) = self.sph.as_ref().and_then(|s| s.fixed_dt.map(|f| (s, f))) {
-            let limit = s.dt_limit();
-            if fixed > limit {
+        if let Some(s) = self.sph.as_ref().filter(|s| s.sound_speed > 0.0) {
+            let v = s.expected_max_speed();
+            if s.sound_speed < 10.0 * v {
                 w.push(format!(
-                    "sph.fixed_dt = {fixed} s is above the stability limit {limit:.3e} s; the run may blow up (the guard will stop it)"
+                    "sph.sound_speed = {} m/s is under 10× the expected top speed {v:.2} m/s: expect density errors of several per cent (0 picks 10×)",
+                    s.sound_speed
                 ));
             }
         }
@@ -891,14 +892,27 @@ fn validate_sph(v: &mut Validator, s: &Sph) {
             "hold no particle at this spacing: make them larger or the spacing smaller",
         );
     }
+    // Measured (`splash bench stability`, SPH stiffness × time step): on the falling square a
+    // fixed step 1.8× the limit blew up, and so did every speed of sound under the top speed.
+    let top = s.expected_max_speed();
+    if s.sound_speed > 0.0 && s.sound_speed < 2.0 * top {
+        v.fail(
+            "sph.sound_speed",
+            &format!(
+                "is {} m/s, under twice the expected top speed {top:.2} m/s (√(2·g·H) of the fluid's height): the fluid would be supersonic and blow up; use at least {:.1} m/s, 10× for density errors under 1 %, or 0 for 10× automatically",
+                s.sound_speed,
+                2.0 * top
+            ),
+        );
+    }
     if let Some(fixed) = s.fixed_dt {
         v.positive("sph.fixed_dt", fixed);
         let limit = s.dt_limit();
-        if fixed > 2.0 * limit {
+        if fixed > limit {
             v.fail(
                 "sph.fixed_dt",
                 &format!(
-                    "is {fixed} s, more than twice the stability limit {limit:.3e} s (CFL {} with c0 = {:.2} m/s and h = {} m, viscous and force limits); lower it, or remove it to let the step adapt",
+                    "is {fixed} s, above the stability limit {limit:.3e} s (CFL {} with c0 = {:.2} m/s and h = {} m, viscous and force limits); lower it, or remove it to let the step adapt",
                     s.cfl,
                     s.sound_speed(),
                     s.support * s.spacing
@@ -1359,15 +1373,17 @@ mod tests {
         }
         let e = parse("[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 2, 0.5]]\n").unwrap_err();
         assert!(e.to_string().contains("sph.blocks[0]"), "{e}");
-        // Just over the limit is allowed with a warning; the message names the limit.
+        // Over the limit is refused, naming it; at the limit it runs.
         let limit = parse(base).unwrap().sph.unwrap().dt_limit();
-        let s = parse(&format!("{base}fixed_dt = {}\n", 1.5 * limit)).unwrap();
+        let e = parse(&format!("{base}fixed_dt = {}\n", 1.2 * limit)).unwrap_err();
+        assert!(e.to_string().contains("stability limit"), "{e}");
+        assert!(parse(&format!("{base}fixed_dt = {}\n", 0.99 * limit)).is_ok());
+        // A slow speed of sound: under 2× the top speed refused, under 10× a warning.
+        let top = parse(base).unwrap().sph.unwrap().expected_max_speed();
+        let e = parse(&format!("{base}sound_speed = {}\n", 1.5 * top)).unwrap_err();
+        assert!(e.to_string().contains("sph.sound_speed"), "{e}");
+        let s = parse(&format!("{base}sound_speed = {}\n", 5.0 * top)).unwrap();
         assert_eq!(s.warnings().len(), 1, "{:?}", s.warnings());
-        assert!(
-            s.warnings()[0].contains("stability limit"),
-            "{:?}",
-            s.warnings()
-        );
         assert!(parse(base).unwrap().warnings().is_empty());
     }
 

@@ -326,7 +326,7 @@ fn falling_square(quick: bool) -> scene::Sph {
 /// SPH: speed of sound (stiffness k = c0²) × fixed time step, on the falling square.
 pub fn sph_stiffness_map(quick: bool) -> Map {
     let base = falling_square(quick);
-    let seconds = if quick { 0.3 } else { 0.8 };
+    let seconds = 0.8;
     let c0s = geometric(2.0, 60.0, if quick { 4 } else { 7 });
     let dts = geometric(2e-5, 2e-2, if quick { 6 } else { 10 });
     Map::sweep(
@@ -346,7 +346,7 @@ pub fn sph_stiffness_map(quick: bool) -> Map {
 /// SPH: particle spacing (mass m = ρ0·dx² per metre of depth) × support h/dx, adaptive steps.
 pub fn sph_mass_map(quick: bool) -> Map {
     let base = falling_square(quick);
-    let seconds = if quick { 0.3 } else { 0.8 };
+    let seconds = 0.8;
     let spacings = geometric(0.01, 0.04, if quick { 3 } else { 5 });
     let supports = geometric(0.6, 6.0, if quick { 5 } else { 9 });
     Map::sweep(
