@@ -8,6 +8,7 @@ pub mod camera;
 pub mod compare;
 pub mod draw;
 pub mod output;
+pub mod overrides;
 pub mod render;
 pub mod run;
 pub mod scene;

@@ -66,6 +66,10 @@ struct RenderArgs {
     /// Output folder for the PNG frames (created if missing).
     #[arg(long, short)]
     out: PathBuf,
+    /// Override a scene value, checked like the file (repeatable): --set sph.spacing=0.01
+    /// --set camera.eye=[0,2,5] --set sph.state=linear. Applied before the flags below.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Number of frames to write [default: the scene's output.frames].
     #[arg(long)]
     frames: Option<u32>,
@@ -158,7 +162,7 @@ fn main() -> ExitCode {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
-    let mut scene = Scene::load(&args.scene)?;
+    let mut scene = Scene::load_with(&args.scene, &args.set)?;
     let o = &mut scene.output;
     o.frames = args.frames.unwrap_or(o.frames);
     o.width = args.width.unwrap_or(o.width);

@@ -662,8 +662,47 @@ impl Scene {
 
     /// A built-in scene by name, or a `.toml` file by path.
     pub fn load(spec: &str) -> Result<Scene, SceneError> {
+        Scene::load_with(spec, &[])
+    }
+
+    /// `load`, with `key.path=value` overrides (`--set`) applied to the document before it is
+    /// read, so they pass the same checks as the file. A value is TOML (`0.01`, `[0, 2, 5]`,
+    /// `true`, `"text"`); a bare word is taken as a string (`sph.state=linear`). Tables that do
+    /// not exist are created (`--set rain.rate=50` adds rain).
+    pub fn load_with(spec: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+        let (text, origin, stem) = Scene::source(spec)?;
+        if overrides.is_empty() {
+            return Scene::from_toml(&text, &origin, &stem);
+        }
+        let parse_err = |origin: &str, message: String| SceneError::Parse {
+            origin: origin.to_string(),
+            message,
+        };
+        let mut doc: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| parse_err(&origin, e.to_string().trim_end().into()))?;
+        for o in overrides {
+            crate::overrides::apply(&mut doc, o)
+                .map_err(|problem| parse_err(&format!("--set {o}"), problem))?;
+        }
+        let origin = format!("{origin} with --set {}", overrides.join(" --set "));
+        let mut scene = Scene::deserialize(toml::Value::Table(doc))
+            .map_err(|e| parse_err(&origin, e.to_string().trim_end().replace('\n', " ")))?;
+        if scene.name.is_empty() {
+            scene.name = stem;
+        }
+        scene.validate(&origin)?;
+        Ok(scene)
+    }
+
+    /// The text of a built-in scene or a file, how errors name it, and its default name.
+    fn source(spec: &str) -> Result<(String, String, String), SceneError> {
         if let Some((name, _, text)) = BUILTIN.iter().find(|(n, _, _)| *n == spec) {
-            return Scene::from_toml(text, &format!("built-in scene `{name}`"), name);
+            return Ok((
+                text.to_string(),
+                format!("built-in scene `{name}`"),
+                name.to_string(),
+            ));
         }
         let path = Path::new(spec);
         if !path.exists() {
@@ -677,7 +716,7 @@ impl Scene {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
-        Scene::from_toml(&text, spec, &stem)
+        Ok((text, spec.to_string(), stem))
     }
 
     /// Check every value; the error names the key and what would be accepted.

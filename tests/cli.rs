@@ -629,3 +629,51 @@ fn bench_refuses_an_unwritable_folder_before_any_work() {
         .clone();
     assert!(one_line_error(&out).contains("a-file"));
 }
+
+#[test]
+fn set_overrides_scene_values_through_the_same_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let metrics = dir.path().join("m.jsonl");
+    splash()
+        .args([
+            "render",
+            "sph-falling-square",
+            "--frames",
+            "1",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "-q",
+            "--set",
+            "sph.spacing=0.02",
+            "--set",
+            "camera.eye=[0, 0.5, 3]",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--metrics")
+        .arg(&metrics)
+        .assert()
+        .success();
+    let line: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(&metrics).unwrap().trim()).unwrap();
+    // The 0.3 m block at 0.02 m spacing.
+    assert_eq!(line["particles"], 225);
+    for (set, says) in [
+        ("sph.spacin=0.02", "unknown field `spacin`"),
+        ("sph.spacing=-1", "`sph.spacing` must be"),
+        ("sph.blocks[4][0]=1", "past the end"),
+        ("sph.spacing", "key.path=value"),
+    ] {
+        let out = splash()
+            .args(["render", "sph-falling-square", "--set", set, "--out"])
+            .arg(dir.path().join("g"))
+            .assert()
+            .failure()
+            .get_output()
+            .clone();
+        let err = one_line_error(&out);
+        assert!(err.contains(says), "{set}: {err}");
+    }
+}
