@@ -112,6 +112,10 @@ struct RenderArgs {
     /// --export-particles.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
+    /// Print the run summary as one JSON object on stdout (scene, frames, times per stage,
+    /// counters, output folder, GL renderer), for scripts and CI.
+    #[arg(long)]
+    json: bool,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -209,6 +213,9 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     if !args.quiet {
         eprintln!("{} → {}", report.summary(), args.out.display());
+    }
+    if args.json {
+        println!("{}", report.to_json(&args.out));
     }
     Ok(())
 }

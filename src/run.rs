@@ -59,6 +59,46 @@ impl RunReport {
         self.frames as f64 / self.wall.as_secs_f64().max(1e-9)
     }
 
+    /// The run as one JSON object (`--json`): what a script or CI needs to check a render.
+    pub fn to_json(&self, out: &std::path::Path) -> serde_json::Value {
+        let ms = |d: Duration, n: u64| 1e3 * d.as_secs_f64() / n.max(1) as f64;
+        serde_json::json!({
+            "scene": self.scene,
+            "frames": self.frames,
+            "width": self.width,
+            "height": self.height,
+            "samples": self.samples,
+            "wall_s": self.wall.as_secs_f64(),
+            "frames_per_s": self.fps(),
+            "simulated_s": self.simulated_seconds,
+            "ms_per_frame": {
+                "simulate": ms(self.simulate, self.frames),
+                "draw": ms(self.render.draw, self.render.frames_drawn),
+                "readback": ms(self.render.readback, self.render.frames_read),
+                "encode_cpu": ms(self.sink.encode, self.sink.frames),
+                "wall": ms(self.wall, self.frames),
+            },
+            "counters": self.counters,
+            "render": {
+                "frames_drawn": self.render.frames_drawn,
+                "frames_read": self.render.frames_read,
+                "draw_calls": self.render.draw_calls,
+            },
+            "output": {
+                "folder": out.display().to_string(),
+                "frames_written": self.sink.frames,
+                "bytes": self.sink.bytes,
+                "encoder_threads": self.sink.workers,
+            },
+            "gl": {
+                "renderer": self.info.gl_renderer,
+                "version": self.info.gl_version,
+                "vendor": self.info.gl_vendor,
+                "device": self.info.device,
+            },
+        })
+    }
+
     /// One line for the end of a run.
     pub fn summary(&self) -> String {
         format!(

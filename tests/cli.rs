@@ -677,3 +677,32 @@ fn set_overrides_scene_values_through_the_same_checks() {
         assert!(err.contains(says), "{set}: {err}");
     }
 }
+
+#[test]
+fn json_prints_the_run_summary_as_one_object() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = splash()
+        .args([
+            "render", "fountain", "--frames", "4", "--every", "2", "--width", "32", "--height",
+            "32", "-q", "--json",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .assert()
+        .success()
+        .get_output()
+        .clone();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.trim_end().lines().count(), 1, "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["scene"], "fountain");
+    assert_eq!(v["frames"], 2);
+    assert_eq!(v["output"]["frames_written"], 2);
+    assert_eq!(v["render"]["frames_read"], 2);
+    assert!(v["counters"]["particle_steps"].as_u64().unwrap() > 0);
+    assert!(v["gl"]["renderer"].as_str().is_some_and(|r| !r.is_empty()));
+    for stage in ["simulate", "draw", "readback", "encode_cpu", "wall"] {
+        assert!(v["ms_per_frame"][stage].is_number(), "{stage}");
+    }
+    assert!(v["output"]["folder"].as_str().unwrap().ends_with("f"));
+}

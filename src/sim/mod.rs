@@ -22,7 +22,7 @@ pub enum SimError {
 
 /// Work a simulation has done: what the `--stats` flag and the "skip what a scene does not need"
 /// tests read.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Counters {
     pub steps: u64,
     /// Particles alive now.
