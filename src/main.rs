@@ -116,6 +116,13 @@ struct RenderArgs {
     /// counters, output folder, GL renderer), for scripts and CI.
     #[arg(long)]
     json: bool,
+    /// First frame to write (frames before it are simulated, not drawn) [default: 0].
+    #[arg(long, value_name = "N")]
+    start: Option<u64>,
+    /// Last frame to write, inclusive; the run stops after it [default: the scene's last].
+    /// With --start, splits a render over a job array: --start 0 --end 99, --start 100 ...
+    #[arg(long, value_name = "M")]
+    end: Option<u64>,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -177,6 +184,23 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     // Flags go through the same checks as the file.
     scene.validate("command-line flags")?;
+    let last_frame = scene.output.frames as u64 - 1;
+    let range = match (args.start, args.end) {
+        (None, None) => None,
+        (start, end) => {
+            let (first, last) = (start.unwrap_or(0), end.unwrap_or(last_frame));
+            if last > last_frame {
+                bail!(
+                    "--end {last} is past the scene's last frame {last_frame} (it has {} frames; raise --frames)",
+                    last_frame + 1
+                );
+            }
+            if first > last {
+                bail!("--start {first} is after --end {last}: the range would write no frame");
+            }
+            Some((first, last))
+        }
+    };
     for w in scene.warnings() {
         eprintln!("splash: warning: {w}");
     }
@@ -206,6 +230,7 @@ fn render(args: RenderArgs) -> Result<()> {
         export_particles: args.export_particles,
         export_format: args.export_format,
         every: args.every,
+        range,
     };
     let report = run::render(&scene, &opts, &mut sink)?;
     if args.stats {

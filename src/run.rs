@@ -35,6 +35,9 @@ pub struct RunOptions {
     /// Write every K-th frame only (0 and 1: every frame). The others are simulated but neither
     /// drawn, read back, encoded nor written to the metrics or particle files.
     pub every: u64,
+    /// Write only frames `first..=last` (the simulation still runs from t = 0 and stops after
+    /// `last`); `None` writes all.
+    pub range: Option<(u64, u64)>,
 }
 
 /// What a run did and how long each stage took.
@@ -197,9 +200,11 @@ pub fn render(
     let mut draw = DrawData::default();
     let frames = out.frames as u64;
     let every = opts.every.max(1);
+    let (first, last) = opts.range.unwrap_or((0, u64::MAX));
+    let last = last.min(frames.saturating_sub(1));
 
     let bar = if opts.progress && std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(frames);
+        let bar = indicatif::ProgressBar::new(last + 1);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{prefix} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
@@ -215,7 +220,7 @@ pub fn render(
 
     let mut simulate = Duration::ZERO;
     let mut written = 0u64;
-    for index in 0..frames {
+    for index in 0..=last {
         if index > 0 {
             let t0 = Instant::now();
             for _ in 0..out.steps_per_frame {
@@ -224,7 +229,7 @@ pub fn render(
             simulation.end_frame()?;
             simulate += t0.elapsed();
         }
-        if index % every != 0 {
+        if index % every != 0 || index < first {
             bar.inc(1);
             continue;
         }

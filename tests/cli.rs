@@ -706,3 +706,63 @@ fn json_prints_the_run_summary_as_one_object() {
     }
     assert!(v["output"]["folder"].as_str().unwrap().ends_with("f"));
 }
+
+#[test]
+fn start_and_end_write_the_same_frames_as_a_full_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let render = |out: &str, extra: &[&str]| {
+        splash()
+            .args([
+                "render",
+                "waves-rain",
+                "--frames",
+                "6",
+                "--width",
+                "48",
+                "--height",
+                "32",
+                "-q",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(dir.path().join(out))
+            .assert()
+            .success();
+    };
+    render("all", &[]);
+    render("part", &["--start", "2", "--end", "4"]);
+    let mut names: Vec<String> = std::fs::read_dir(dir.path().join("part"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["frame_00002.png", "frame_00003.png", "frame_00004.png"]
+    );
+    for name in &names {
+        assert!(
+            std::fs::read(dir.path().join("all").join(name)).unwrap()
+                == std::fs::read(dir.path().join("part").join(name)).unwrap(),
+            "{name} differs from the full run's"
+        );
+    }
+    for (args, says) in [
+        (["--start", "4", "--end", "2"], "--start 4 is after --end 2"),
+        (
+            ["--start", "0", "--end", "6"],
+            "past the scene's last frame 5",
+        ),
+    ] {
+        let out = splash()
+            .args(["render", "waves-rain", "--frames", "6"])
+            .args(args)
+            .arg("--out")
+            .arg(dir.path().join("bad"))
+            .assert()
+            .failure()
+            .get_output()
+            .clone();
+        assert!(one_line_error(&out).contains(says));
+    }
+}
