@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 use splash::compare::{self, Tolerance};
+use splash::output::apng::{Apng, Tee};
 use splash::output::diagnostics::ExportFormat;
 use splash::output::png::{self, PngSequence};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
@@ -123,6 +124,10 @@ struct RenderArgs {
     /// With --start, splits a render over a job array: --start 0 --end 99, --start 100 ...
     #[arg(long, value_name = "M")]
     end: Option<u64>,
+    /// Also write the frames as one animated PNG (APNG, played at the scene's output.fps), for
+    /// reports and browsers; pure Rust, no ffmpeg needed.
+    #[arg(long, value_name = "FILE.png")]
+    apng: Option<PathBuf>,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -232,7 +237,27 @@ fn render(args: RenderArgs) -> Result<()> {
         every: args.every,
         range,
     };
-    let report = run::render(&scene, &opts, &mut sink)?;
+    // The animation announces its frame count up front: the frames this run will write.
+    let (first, last) = range.unwrap_or((0, last_frame));
+    let count = (first..=last).filter(|i| i % args.every == 0).count() as u32;
+    let mut apng = args
+        .apng
+        .as_deref()
+        .map(|p| {
+            let o = &scene.output;
+            Apng::create(p, o.width, o.height, count, o.fps)
+        })
+        .transpose()?;
+    let report = match apng.as_mut() {
+        Some(a) => run::render(
+            &scene,
+            &opts,
+            &mut Tee {
+                sinks: vec![&mut sink, a],
+            },
+        )?,
+        None => run::render(&scene, &opts, &mut sink)?,
+    };
     if args.stats {
         eprintln!("{}", report.stage_table());
     }

@@ -766,3 +766,49 @@ fn start_and_end_write_the_same_frames_as_a_full_run() {
         assert!(one_line_error(&out).contains(says));
     }
 }
+
+#[test]
+fn apng_holds_every_written_frame_beside_the_png_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let anim = dir.path().join("report/anim.png");
+    splash()
+        .args([
+            "render", "fountain", "--frames", "9", "--every", "2", "--width", "40", "--height",
+            "30", "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--apng")
+        .arg(&anim)
+        .assert()
+        .success();
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&anim).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let control = reader.info().animation_control.unwrap();
+    assert_eq!(control.num_frames, 5);
+    let (w, h) = (reader.info().width, reader.info().height);
+    assert_eq!((w, h), (40, 30));
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let mut frames = 0;
+    while reader.next_frame(&mut buf).is_ok() {
+        frames += 1;
+        // The same pixels as the frame file of that number.
+        let file = image::open(
+            dir.path()
+                .join(format!("f/frame_{:05}.png", 2 * (frames - 1))),
+        )
+        .unwrap()
+        .to_rgba8();
+        assert!(file.as_raw()[..] == buf[..], "frame {frames}");
+    }
+    assert_eq!(frames, 5);
+    // fountain plays at 50 frames/s.
+    let fc = reader.info().frame_control.unwrap();
+    assert_eq!((fc.delay_num, fc.delay_den), (1, 50));
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("report"))
+            .unwrap()
+            .count(),
+        1
+    );
+}

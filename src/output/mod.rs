@@ -1,5 +1,6 @@
 //! Frame sinks: where read-back frames go (a PNG sequence; in tests, memory).
 
+pub mod apng;
 pub mod diagnostics;
 pub mod png;
 
