@@ -7,6 +7,7 @@ pub mod bench;
 pub mod camera;
 pub mod compare;
 pub mod draw;
+pub mod font;
 pub mod output;
 pub mod overrides;
 pub mod render;

@@ -8,9 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 use splash::compare::{self, Tolerance};
+use splash::output::FrameSink;
 use splash::output::apng::{Apng, Tee};
 use splash::output::diagnostics::ExportFormat;
 use splash::output::png::{self, PngSequence};
+use splash::output::sheet::{self, ContactSheet};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::run::{self, RunOptions};
 use splash::scene::{self, Scene};
@@ -30,7 +32,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a scene and write its frames as OUT/frame_00000.png, frame_00001.png, …
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Print the EGL and OpenGL implementation splash would render with, and every EGL device.
     Info {
         /// EGL device: auto, hardware, software, surfaceless or an index from this list
@@ -128,6 +130,14 @@ struct RenderArgs {
     /// reports and browsers; pure Rust, no ffmpeg needed.
     #[arg(long, value_name = "FILE.png")]
     apng: Option<PathBuf>,
+    /// Also write one image of --sheet-frames evenly spaced frames in a grid, each labelled
+    /// with its frame number and simulated time, for a printed report.
+    #[arg(long, value_name = "FILE.png")]
+    contact_sheet: Option<PathBuf>,
+    /// Frames on the contact sheet (first and last included).
+    #[arg(long, value_name = "N", default_value_t = 12, requires = "contact_sheet",
+          value_parser = clap::value_parser!(u64).range(1..=400))]
+    sheet_frames: u64,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -153,7 +163,7 @@ struct CompareArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render(args) => render(args).map(|_| ExitCode::SUCCESS),
+        Command::Render(args) => render(*args).map(|_| ExitCode::SUCCESS),
         Command::Info { device } => info(device).map(|_| ExitCode::SUCCESS),
         Command::Bench(args) => bench(args).map(|_| ExitCode::SUCCESS),
         Command::Scenes => {
@@ -239,7 +249,13 @@ fn render(args: RenderArgs) -> Result<()> {
     };
     // The animation announces its frame count up front: the frames this run will write.
     let (first, last) = range.unwrap_or((0, last_frame));
-    let count = (first..=last).filter(|i| i % args.every == 0).count() as u32;
+    let to_write: Vec<u64> = (first..=last).filter(|i| i % args.every == 0).collect();
+    let count = to_write.len() as u32;
+    let mut sheet = args
+        .contact_sheet
+        .as_deref()
+        .map(|p| ContactSheet::new(p, sheet::pick(&to_write, args.sheet_frames as usize)))
+        .transpose()?;
     let mut apng = args
         .apng
         .as_deref()
@@ -248,16 +264,14 @@ fn render(args: RenderArgs) -> Result<()> {
             Apng::create(p, o.width, o.height, count, o.fps)
         })
         .transpose()?;
-    let report = match apng.as_mut() {
-        Some(a) => run::render(
-            &scene,
-            &opts,
-            &mut Tee {
-                sinks: vec![&mut sink, a],
-            },
-        )?,
-        None => run::render(&scene, &opts, &mut sink)?,
-    };
+    let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut sink];
+    if let Some(a) = apng.as_mut() {
+        sinks.push(a);
+    }
+    if let Some(s) = sheet.as_mut() {
+        sinks.push(s);
+    }
+    let report = run::render(&scene, &opts, &mut Tee { sinks })?;
     if args.stats {
         eprintln!("{}", report.stage_table());
     }

@@ -812,3 +812,44 @@ fn apng_holds_every_written_frame_beside_the_png_sequence() {
         1
     );
 }
+
+#[test]
+fn contact_sheet_tiles_evenly_spaced_frames_in_a_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let sheet = dir.path().join("sheet.png");
+    splash()
+        .args([
+            "render",
+            "fountain",
+            "--frames",
+            "20",
+            "--width",
+            "64",
+            "--height",
+            "32",
+            "-q",
+            "--sheet-frames",
+            "5",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--contact-sheet")
+        .arg(&sheet)
+        .assert()
+        .success();
+    let img = image::open(&sheet).unwrap();
+    // 5 tiles: 3 columns × 2 rows of 64×32 frames, each under a 22 px label, 6 px gaps.
+    assert_eq!(
+        (img.width(), img.height()),
+        (3 * (64 + 6) + 6, 2 * (32 + 22 + 6) + 6)
+    );
+    // The PNG sequence is unaffected: all 20 frames.
+    assert_eq!(std::fs::read_dir(dir.path().join("f")).unwrap().count(), 20);
+    // A sheet needs a file to go to.
+    splash()
+        .args(["render", "fountain", "--sheet-frames", "4", "--out"])
+        .arg(dir.path().join("g"))
+        .assert()
+        .failure()
+        .stderr(predicates::str::contains("--contact-sheet"));
+}

@@ -1,8 +1,6 @@
 //! The study as a log–log plot of error against wall time (plotters, drawn into memory and
 //! encoded as PNG by `image`).
 
-use std::sync::Once;
-
 use plotters::prelude::*;
 
 use super::Study;
@@ -13,22 +11,8 @@ pub const HEIGHT: u32 = 640;
 /// Errors below this (an exact method's round-off, or zero) are drawn on it.
 const FLOOR: f64 = 1e-16;
 
-/// plotters draws text with a font we hand it; the binary carries its own (no font config on
-/// a server).
-pub(super) fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            include_bytes!("../../assets/DejaVuSans.ttf"),
-        )
-        .unwrap_or_else(|_| panic!("the embedded font is a valid TrueType file"));
-    });
-}
-
 pub fn render(study: &Study) -> Result<Vec<u8>, String> {
-    register_font();
+    crate::font::register();
     let points: Vec<(f64, f64)> = study
         .samples
         .iter()

@@ -121,7 +121,7 @@ impl Map {
 
     /// The map as coloured cells (log axes: the cell edges are geometric midpoints).
     pub fn render(&self) -> Result<Vec<u8>, String> {
-        super::plot::register_font();
+        crate::font::register();
         let (w, h) = (super::plot::WIDTH, super::plot::HEIGHT);
         let edges = |v: &[f64]| -> Vec<f64> {
             let n = v.len();

@@ -147,15 +147,15 @@ impl FrameSink for Tee<'_> {
             .unwrap_or_default()
     }
     fn write(&mut self, frame: Frame) -> Result<(), OutputError> {
-        let n = self.sinks.len();
-        for (k, s) in self.sinks.iter_mut().enumerate() {
-            if !s.wants(frame.index) {
-                continue;
+        let wanting: Vec<usize> = (0..self.sinks.len())
+            .filter(|&k| self.sinks[k].wants(frame.index))
+            .collect();
+        // Copies for all but the last sink that wants the frame, which takes it.
+        if let Some((&last, rest)) = wanting.split_last() {
+            for &k in rest {
+                self.sinks[k].write(frame.clone())?;
             }
-            if k + 1 == n {
-                return s.write(frame);
-            }
-            s.write(frame.clone())?;
+            self.sinks[last].write(frame)?;
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 pub mod apng;
 pub mod diagnostics;
 pub mod png;
+pub mod sheet;
 
 use std::path::PathBuf;
 use std::time::Duration;
