@@ -167,21 +167,6 @@ fn ring_exact_peak(t: f64, sigma: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// The ring's peak radius along the row through the centre, sub-cell by a parabola.
-fn ring_peak(f: &HeightField) -> f64 {
-    let n = f.cols;
-    let row = &f.heights()[(f.rows / 2) * n..(f.rows / 2 + 1) * n];
-    let (j, _) = row[n / 2..n - 2]
-        .iter()
-        .enumerate()
-        .skip(3)
-        .fold((0, f32::MIN), |b, (j, &u)| if u > b.1 { (j, u) } else { b });
-    let j = j + n / 2;
-    let (a, b, c) = (row[j - 1] as f64, row[j] as f64, row[j + 1] as f64);
-    let x = j as f64 + 0.5 * (a - c) / (a - 2.0 * b + c);
-    (x + 0.5 - n as f64 / 2.0) * f.h
-}
-
 /// Ring times, s, and width, m.
 const RING_T: (f64, f64) = (1.2, 2.0);
 const RING_SIGMA: f64 = 0.04;
@@ -201,11 +186,11 @@ fn ring(h: f64, courant: f64, exact_speed: f64) -> (f64, f64) {
     let t0 = Instant::now();
     (0..steps(RING_T.0)).for_each(|_| f.step());
     let mut stepping = t0.elapsed().as_secs_f64();
-    let r1 = ring_peak(&f);
+    let r1 = f.ring_radius();
     let t1 = Instant::now();
     (steps(RING_T.0)..steps(RING_T.1)).for_each(|_| f.step());
     stepping += t1.elapsed().as_secs_f64();
-    let r2 = ring_peak(&f);
+    let r2 = f.ring_radius();
     let elapsed = (steps(RING_T.1) - steps(RING_T.0)) as f64 * dt;
     (stepping, ((r2 - r1) / elapsed / exact_speed - 1.0).abs())
 }

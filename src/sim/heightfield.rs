@@ -103,6 +103,23 @@ impl HeightField {
         }
     }
 
+    /// The radius of an outgoing ring's crest from the grid centre, along the centre row to the
+    /// right, sub-cell by a parabola through the top three samples (the ring tests and
+    /// `splash bench surface` measure its speed with it).
+    pub fn ring_radius(&self) -> f64 {
+        let n = self.cols;
+        let row = &self.u[(self.rows / 2) * n..(self.rows / 2 + 1) * n];
+        let (j, _) = row[n / 2..n - 2]
+            .iter()
+            .enumerate()
+            .skip(3)
+            .fold((0, f32::MIN), |b, (j, &u)| if u > b.1 { (j, u) } else { b });
+        let j = j + n / 2;
+        let (a, b, c) = (row[j - 1] as f64, row[j] as f64, row[j + 1] as f64);
+        let x = j as f64 + 0.5 * (a - c) / (a - 2.0 * b + c);
+        (x + 0.5 - n as f64 / 2.0) * self.h
+    }
+
     /// Courant number of one substep.
     pub fn courant(&self) -> f64 {
         self.c * self.dt / self.h
@@ -679,25 +696,12 @@ mod tests {
         // speed on the grid is (2/(k·c·dt))·asin(r·sin(k·h/2)).
         let k = 1.0 / sigma;
         let predicted = discrete_omega(k, 0.0, C, H, f.dt) / k;
-        let peak_radius = |f: &HeightField| {
-            let row = &f.heights()[(n / 2) * n..(n / 2 + 1) * n];
-            let (j, _) = row[n / 2..n - 2]
-                .iter()
-                .enumerate()
-                .skip(3)
-                .fold((0, f32::MIN), |b, (j, &u)| if u > b.1 { (j, u) } else { b });
-            let j = j + n / 2;
-            // Parabola through the top three samples for a sub-cell position.
-            let (a, b, c) = (row[j - 1] as f64, row[j] as f64, row[j + 1] as f64);
-            let x = j as f64 + 0.5 * (a - c) / (a - 2.0 * b + c);
-            (x + 0.5 - n as f64 / 2.0) * H
-        };
         let dt = f.dt;
         let steps = |t: f64| (t / dt).round() as usize;
         (0..steps(1.2)).for_each(|_| f.step());
-        let r1 = peak_radius(&f);
+        let r1 = f.ring_radius();
         (0..steps(2.0) - steps(1.2)).for_each(|_| f.step());
-        let r2 = peak_radius(&f);
+        let r2 = f.ring_radius();
         let measured = (r2 - r1) / 0.8;
         let error = measured / predicted - 1.0;
         eprintln!(
