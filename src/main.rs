@@ -8,11 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 use splash::compare::{self, Tolerance};
-use splash::output::FrameSink;
-use splash::output::apng::{Apng, Tee};
+use splash::output::apng::Apng;
 use splash::output::diagnostics::ExportFormat;
 use splash::output::png::{self, PngSequence};
 use splash::output::sheet::{self, ContactSheet};
+use splash::output::{FrameSink, Tee};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::run::{self, RunOptions};
 use splash::scene::{self, Scene};

@@ -89,7 +89,7 @@ pub fn study(quick: bool) -> Study {
         let t0 = Instant::now();
         let run = dam_break_front(&v.cfg);
         let wall = t0.elapsed().as_secs_f64();
-        let mut s = match run {
+        samples.push(match run {
             Ok((_, front)) => {
                 let mut s = Sample::new(
                     v.method,
@@ -101,19 +101,17 @@ pub fn study(quick: bool) -> Study {
                 s
             }
             Err(_) => Sample::new(v.method, format!("{} (blew up)", v.setting), wall, f64::NAN),
-        };
-        s.pareto = false;
-        samples.push(s);
+        });
     }
+    // The reference is the yardstick, not a contender: listed (with its own distance from the
+    // experiment) but neither plotted nor on the front.
     let mut reference_row = Sample::new(
         "reference",
         format!("{ref_particles} particles"),
         ref_wall,
-        0.0,
+        f64::NAN,
     );
     reference_row.error2 = front_error(&reference, |k| MARTIN_MOYCE[k].1).0;
-    // The reference is the yardstick, not a contender: it is listed but not plotted.
-    reference_row.error = f64::NAN;
     samples.push(reference_row);
 
     let mut study = Study {

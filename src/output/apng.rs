@@ -131,47 +131,6 @@ impl Drop for Apng {
     }
 }
 
-/// Hands every frame to each of its sinks (PNG frames and an animation in one run).
-pub struct Tee<'a> {
-    pub sinks: Vec<&'a mut dyn FrameSink>,
-}
-
-impl FrameSink for Tee<'_> {
-    fn wants(&self, index: u64) -> bool {
-        self.sinks.iter().any(|s| s.wants(index))
-    }
-    fn buffer(&mut self) -> Vec<u8> {
-        self.sinks
-            .first_mut()
-            .map(|s| s.buffer())
-            .unwrap_or_default()
-    }
-    fn write(&mut self, frame: Frame) -> Result<(), OutputError> {
-        let wanting: Vec<usize> = (0..self.sinks.len())
-            .filter(|&k| self.sinks[k].wants(frame.index))
-            .collect();
-        // Copies for all but the last sink that wants the frame, which takes it.
-        if let Some((&last, rest)) = wanting.split_last() {
-            for &k in rest {
-                self.sinks[k].write(frame.clone())?;
-            }
-            self.sinks[last].write(frame)?;
-        }
-        Ok(())
-    }
-    fn finish(&mut self) -> Result<SinkStats, OutputError> {
-        let mut total = SinkStats::default();
-        for s in &mut self.sinks {
-            let st = s.finish()?;
-            total.frames = total.frames.max(st.frames);
-            total.encode += st.encode;
-            total.bytes += st.bytes;
-            total.workers += st.workers;
-        }
-        Ok(total)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
