@@ -12,6 +12,7 @@ use splash::output::apng::Apng;
 use splash::output::diagnostics::ExportFormat;
 use splash::output::png::{self, PngSequence};
 use splash::output::sheet::{self, ContactSheet};
+use splash::output::video::{self, Video, VideoError};
 use splash::output::{FrameSink, Tee};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::run::{self, RunOptions};
@@ -21,8 +22,7 @@ use splash::scene::{self, Scene};
 #[command(
     name = "splash",
     version,
-    about = "Particle-based fluid simulations rendered off-screen (headless EGL/OpenGL) into PNG sequences",
-    after_help = "Make a video from the frames:\n  ffmpeg -framerate 50 -i OUT/frame_%05d.png -c:v libx264 -pix_fmt yuv420p out.mp4"
+    about = "Particle-based fluid simulations rendered off-screen (headless EGL/OpenGL) into PNG sequences"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -130,6 +130,14 @@ struct RenderArgs {
     /// reports and browsers; pure Rust, no ffmpeg needed.
     #[arg(long, value_name = "FILE.png")]
     apng: Option<PathBuf>,
+    /// Also write the frames as an H.264 MP4 (yuv420p, odd sizes padded by a pixel) through
+    /// ffmpeg, which must be installed (`apt-get install ffmpeg`; checked before any work;
+    /// [env: SPLASH_FFMPEG] names another executable). The PNG frames are written too.
+    #[arg(long, value_name = "FILE.mp4")]
+    video: Option<PathBuf>,
+    /// Frame rate of --video and --apng [default: the scene's output.fps].
+    #[arg(long)]
+    fps: Option<f64>,
     /// Also write one image of --sheet-frames evenly spaced frames in a grid, each labelled
     /// with its frame number and simulated time, for a printed report.
     #[arg(long, value_name = "FILE.png")]
@@ -194,6 +202,7 @@ fn render(args: RenderArgs) -> Result<()> {
     o.width = args.width.unwrap_or(o.width);
     o.height = args.height.unwrap_or(o.height);
     o.samples = args.samples.unwrap_or(o.samples);
+    o.fps = args.fps.unwrap_or(o.fps);
     if let Some(seed) = args.seed {
         scene.set_seed(seed);
     }
@@ -218,6 +227,13 @@ fn render(args: RenderArgs) -> Result<()> {
     };
     for w in scene.warnings() {
         eprintln!("splash: warning: {w}");
+    }
+
+    if let Some(v) = &args.video {
+        if v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4")) {
+            return Err(VideoError::Extension { path: v.clone() }.into());
+        }
+        video::check_ffmpeg(&video::ffmpeg_program())?;
     }
 
     let device = DeviceChoice::resolve(args.device)?;
@@ -264,7 +280,18 @@ fn render(args: RenderArgs) -> Result<()> {
             Apng::create(p, o.width, o.height, count, o.fps)
         })
         .transpose()?;
+    let mut video = args
+        .video
+        .as_deref()
+        .map(|p| {
+            let o = &scene.output;
+            Video::create(&video::ffmpeg_program(), p, o.width, o.height, o.fps)
+        })
+        .transpose()?;
     let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut sink];
+    if let Some(v) = video.as_mut() {
+        sinks.push(v);
+    }
     if let Some(a) = apng.as_mut() {
         sinks.push(a);
     }

@@ -326,6 +326,15 @@ fn help_documents_every_render_flag() {
         "--jobs",
         "--stats",
         "--quiet",
+        "--set",
+        "--json",
+        "--start",
+        "--end",
+        "--apng",
+        "--video",
+        "--fps",
+        "--contact-sheet",
+        "--sheet-frames",
     ] {
         assert!(help.contains(flag), "{flag} missing from:\n{help}");
     }

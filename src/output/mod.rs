@@ -1,10 +1,11 @@
-//! Frame sinks: where read-back frames go (a PNG sequence, an animated PNG, a contact sheet, several
-//! at once through a tee; in tests, memory).
+//! Frame sinks: where read-back frames go (a PNG sequence, an MP4 through ffmpeg, an animated PNG,
+//! a contact sheet, several at once through a tee; in tests, memory).
 
 pub mod apng;
 pub mod diagnostics;
 pub mod png;
 pub mod sheet;
+pub mod video;
 
 use std::path::PathBuf;
 use std::time::Duration;
