@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The scenes shipped inside the binary, so `splash render fountain` works from any folder.
 pub const BUILTIN: &[(&str, &str, &str)] = &[
@@ -76,7 +76,7 @@ pub enum SceneError {
     Unknown(String),
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     /// Human-readable name; defaults to the file stem or built-in name.
@@ -94,7 +94,7 @@ pub struct Scene {
     pub sph: Option<Sph>,
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Output {
     /// Frame width in pixels.
@@ -127,7 +127,7 @@ impl Default for Output {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Camera {
     /// Eye position, metres.
@@ -157,7 +157,7 @@ impl Default for Camera {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Fountain {
     /// Seed of the random generator (azimuths, speed and angle variances).
@@ -211,7 +211,7 @@ impl Default for Fountain {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Layer {
     /// Relative share of each batch (integer weight; 2 and 1 give the thesis's 2/3 : 1/3).
@@ -238,7 +238,7 @@ impl Default for Layer {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Surface {
     /// Cells along x.
@@ -323,7 +323,7 @@ impl Surface {
 }
 
 /// The initial surface, chosen by `shape` (the thesis chose them with keys 1..n).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Initial {
     /// Calm water. (A struct variant, so serde refuses keys given with it.)
@@ -373,7 +373,7 @@ fn default_seed() -> u64 {
 
 /// A scripted mouse drag: the pointer moves along `points` at constant screen speed from
 /// `start` for `duration` seconds, disturbing every cell it passes.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Stroke {
     /// Polyline in normalised screen coordinates: [0, 0] top left, [1, 1] bottom right.
@@ -401,7 +401,7 @@ impl Default for Stroke {
 }
 
 /// Rain: particles (the fountain's particle system) falling onto the surface.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Rain {
     pub seed: u64,
@@ -447,7 +447,7 @@ impl Default for Rain {
 }
 
 /// How the SPH fluid meets the box walls.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum WallRule {
     /// Layers of boundary particles behind each wall that take part in density and pressure
@@ -462,7 +462,7 @@ pub enum WallRule {
 }
 
 /// The equation of state.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum StateEquation {
     /// The thesis's `p = k·(ρ − ρ0)`, with k = c0² (c0 the speed of sound).
@@ -472,7 +472,7 @@ pub enum StateEquation {
 }
 
 /// The kernels for density and pressure gradient (viscosity always uses Müller's Laplacian).
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum KernelSet {
     /// Wendland quintic C2 for both: smooth at the origin, the most accurate pressure
@@ -485,7 +485,7 @@ pub enum KernelSet {
 }
 
 /// What the particle colour shows.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum ColourBy {
     Speed,
@@ -493,7 +493,7 @@ pub enum ColourBy {
     Pressure,
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sph {
     /// Seed (the emitter's jitter).
@@ -616,7 +616,7 @@ impl Sph {
 }
 
 /// Particles emitted one at a time from a nozzle.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Emitter {
     /// Nozzle position [x, y], m.

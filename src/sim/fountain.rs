@@ -4,7 +4,7 @@ use glam::DVec3;
 
 use super::particles::{Particle, ParticleSystem};
 use super::rng::SimRng;
-use super::{Counters, SimError, Simulation};
+use super::{Counters, SimError, Simulation, StateError};
 use crate::draw::{DrawData, PointSprite};
 use crate::scene;
 
@@ -58,7 +58,44 @@ impl Fountain {
     }
 }
 
+/// What changes as a fountain runs.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct FountainState {
+    system: ParticleSystem,
+    rng: SimRng,
+    steps: u64,
+    split: BatchSplit,
+    born_per_layer: Vec<u64>,
+}
+
 impl Simulation for Fountain {
+    fn save_state(&self) -> Vec<u8> {
+        super::encode(&FountainState {
+            system: self.system.clone(),
+            rng: self.rng.clone(),
+            steps: self.steps,
+            split: self.split.clone(),
+            born_per_layer: self.born_per_layer.clone(),
+        })
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
+        let s: FountainState = super::decode(bytes)?;
+        if s.born_per_layer.len() != self.cfg.layers.len() || s.split.shares != self.split.shares {
+            return Err(StateError(format!(
+                "the saved fountain has {} layers with other shares; this scene has {}",
+                s.born_per_layer.len(),
+                self.cfg.layers.len()
+            )));
+        }
+        self.system = s.system;
+        self.rng = s.rng;
+        self.steps = s.steps;
+        self.split = s.split;
+        self.born_per_layer = s.born_per_layer;
+        Ok(())
+    }
+
     fn step(&mut self) -> Result<(), SimError> {
         if self.steps.is_multiple_of(self.cfg.batch_every as u64) {
             self.emit_batch();
@@ -98,7 +135,7 @@ impl Simulation for Fountain {
 /// each batch has exactly `n`, and after any number of batches each layer's total is within one
 /// particle of its exact share (after 3 batches of 80 at 2 : 1, exactly 160 : 80). A Bresenham
 /// accumulator per layer carries the fractions from batch to batch instead of rounding them away.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BatchSplit {
     n: u64,
     shares: Vec<u64>,

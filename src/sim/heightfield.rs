@@ -31,7 +31,7 @@ const ROWS_PER_TASK: usize = 16;
 /// waking workers that share two cores with the rasteriser and the PNG encoders.
 const PARALLEL_MIN_CELLS: usize = 1 << 18;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeightField {
     pub cols: usize,
     pub rows: usize,

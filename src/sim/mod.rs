@@ -20,6 +20,22 @@ pub enum SimError {
     },
 }
 
+/// Why a saved state could not be restored into a simulation.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct StateError(pub String);
+
+/// A state as bytes (postcard: floats bit for bit, little-endian, compact).
+pub(crate) fn encode<T: serde::Serialize>(state: &T) -> Vec<u8> {
+    // Serialising plain structs of numbers and vectors into memory has no failure mode.
+    postcard::to_stdvec(state).expect("serialising a simulation state into memory")
+}
+
+pub(crate) fn decode<'a, T: serde::Deserialize<'a>>(bytes: &'a [u8]) -> Result<T, StateError> {
+    postcard::from_bytes(bytes)
+        .map_err(|e| StateError(format!("the saved state does not decode: {e}")))
+}
+
 /// Work a simulation has done: what the `--stats` flag and the "skip what a scene does not need"
 /// tests read.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -67,6 +83,11 @@ pub trait Simulation: Send {
     fn particle_fields(&self) -> Option<ParticleFields<'_>> {
         None
     }
+    /// Everything that changes as the simulation runs (what a checkpoint holds): loaded into a
+    /// simulation built from the same scene, it continues bit for bit as the saved one would.
+    fn save_state(&self) -> Vec<u8>;
+    /// Restore what `save_state` wrote (from a simulation of the same scene).
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError>;
 }
 
 /// SPH particle state in SI units, one entry per particle in each slice.
@@ -91,5 +112,69 @@ pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
                 "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])"
                     .into(),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Step `frames` frames of `scene`'s simulation.
+    fn run(sim: &mut dyn Simulation, scene: &Scene, frames: u32) {
+        for _ in 0..frames {
+            for _ in 0..scene.output.steps_per_frame {
+                sim.step().unwrap();
+            }
+            sim.end_frame().unwrap();
+        }
+    }
+
+    /// Saved midway and restored into a fresh simulation of the same scene, every built-in scene
+    /// ends in exactly the state of the run that never stopped (its saved bytes and its draw
+    /// data). The emitter is stopped while it still emits; waves-rain has drops in flight.
+    #[test]
+    fn a_restored_state_continues_bit_for_bit() {
+        for (name, _, _) in crate::scene::BUILTIN {
+            let scene = Scene::load(name).unwrap();
+            let (before, after) = match *name {
+                n if n.starts_with("sph") => (12, 6),
+                _ => (30, 20),
+            };
+            let mut whole = build(&scene).unwrap();
+            run(whole.as_mut(), &scene, before);
+            let saved = whole.save_state();
+            run(whole.as_mut(), &scene, after);
+
+            let mut resumed = build(&scene).unwrap();
+            resumed.load_state(&saved).unwrap();
+            assert_eq!(resumed.save_state(), saved, "{name}: state round trip");
+            run(resumed.as_mut(), &scene, after);
+            assert_eq!(resumed.time(), whole.time(), "{name}");
+            assert_eq!(resumed.counters(), whole.counters(), "{name}");
+            assert!(
+                resumed.save_state() == whole.save_state(),
+                "{name}: final state"
+            );
+            let (mut a, mut b) = (DrawData::default(), DrawData::default());
+            whole.draw(&mut a);
+            resumed.draw(&mut b);
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name}: draw data");
+        }
+    }
+
+    #[test]
+    fn a_state_from_another_scene_or_garbage_is_refused() {
+        let fountain = Scene::load("fountain").unwrap();
+        let drop = Scene::load("waves-drop").unwrap();
+        let rain = Scene::load("waves-rain").unwrap();
+        let mut sim = build(&drop).unwrap();
+        let e = sim
+            .load_state(&build(&rain).unwrap().save_state())
+            .unwrap_err();
+        assert!(e.to_string().contains("not this scene"), "{e}");
+        let e = sim.load_state(&[1, 2, 3]).unwrap_err();
+        assert!(e.to_string().contains("does not decode"), "{e}");
+        let mut f = build(&fountain).unwrap();
+        assert!(f.load_state(&sim.save_state()).is_err());
     }
 }

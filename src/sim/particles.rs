@@ -10,7 +10,7 @@ use rayon::prelude::*;
 /// Below this many particles a parallel update costs more in scheduling than it saves.
 const PARALLEL_MIN: usize = 8192;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particle {
     /// Position, metres.
     pub pos: DVec3,
@@ -38,7 +38,7 @@ impl Particle {
 }
 
 /// How a step moves the particles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Integrator {
     /// `x += v·dt + ½·g·dt²; v += g·dt`: exact for constant gravity, whatever the step.
     #[default]
@@ -48,7 +48,7 @@ pub enum Integrator {
     SemiImplicitEuler,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ParticleSystem {
     particles: Vec<Particle>,
     /// Acceleration, m/s².

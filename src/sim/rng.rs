@@ -7,6 +7,9 @@
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 
+/// Serialised as ChaCha's key, stream and word position: a restored generator continues the
+/// same stream.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct SimRng(ChaCha8Rng);
 
 impl SimRng {

@@ -9,7 +9,7 @@ use glam::DVec3;
 use super::heightfield::HeightField;
 use super::particles::{Particle, ParticleSystem};
 use super::rng::SimRng;
-use super::{Counters, SimError, Simulation};
+use super::{Counters, SimError, Simulation, StateError};
 use crate::camera::Camera;
 use crate::draw::{DrawData, PointSprite, SurfaceDraw};
 use crate::scene::{self, Scene, SceneError};
@@ -87,7 +87,76 @@ impl Waves {
     }
 }
 
+/// What changes as a wave scene runs: the surface, the pointers' last cells, the rain and the
+/// guard's reference energy.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct WavesState {
+    field: HeightField,
+    steps: u64,
+    stroke_last: Vec<Option<(i64, i64)>>,
+    rain: Option<(ParticleSystem, SimRng, f64)>,
+    energy_ref: f64,
+    energy: f64,
+    input_since_check: bool,
+    brush_cells: u64,
+    drops_hit: u64,
+}
+
 impl Simulation for Waves {
+    fn save_state(&self) -> Vec<u8> {
+        super::encode(&WavesState {
+            field: self.field.clone(),
+            steps: self.steps,
+            stroke_last: self.strokes.iter().map(|s| s.last).collect(),
+            rain: self
+                .rain
+                .as_ref()
+                .map(|r| (r.system.clone(), r.rng.clone(), r.carry)),
+            energy_ref: self.energy_ref,
+            energy: self.energy,
+            input_since_check: self.input_since_check,
+            brush_cells: self.brush_cells,
+            drops_hit: self.drops_hit,
+        })
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
+        let s: WavesState = super::decode(bytes)?;
+        let f = &s.field;
+        if (f.cols, f.rows) != (self.field.cols, self.field.rows)
+            || s.stroke_last.len() != self.strokes.len()
+            || s.rain.is_some() != self.rain.is_some()
+        {
+            return Err(StateError(format!(
+                "the saved surface ({}×{} cells, {} strokes, rain: {}) is not this scene's ({}×{}, {}, {})",
+                f.cols,
+                f.rows,
+                s.stroke_last.len(),
+                s.rain.is_some(),
+                self.field.cols,
+                self.field.rows,
+                self.strokes.len(),
+                self.rain.is_some()
+            )));
+        }
+        self.field = s.field;
+        self.steps = s.steps;
+        for (stroke, last) in self.strokes.iter_mut().zip(s.stroke_last) {
+            stroke.last = last;
+        }
+        if let (Some(rain), Some((system, rng, carry))) = (&mut self.rain, s.rain) {
+            rain.system = system;
+            rain.rng = rng;
+            rain.carry = carry;
+        }
+        self.energy_ref = s.energy_ref;
+        self.energy = s.energy;
+        self.input_since_check = s.input_since_check;
+        self.brush_cells = s.brush_cells;
+        self.drops_hit = s.drops_hit;
+        Ok(())
+    }
+
     fn step(&mut self) -> Result<(), SimError> {
         if !self.strokes.is_empty() {
             self.apply_strokes();

@@ -7,7 +7,7 @@ pub mod validation;
 
 use glam::DVec2;
 
-use super::{Counters, ParticleFields, SimError, Simulation};
+use super::{Counters, ParticleFields, SimError, Simulation, StateError};
 use crate::draw::{DrawData, PointSprite};
 use crate::scene::{self, ColourBy};
 use solver::Solver;
@@ -70,7 +70,37 @@ impl SphSim {
     }
 }
 
+/// What changes as an SPH scene runs.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SphState {
+    solver: solver::SolverState,
+    steps: u64,
+    emitted: u64,
+    carry: f64,
+    last_substeps: u32,
+}
+
 impl Simulation for SphSim {
+    fn save_state(&self) -> Vec<u8> {
+        super::encode(&SphState {
+            solver: self.solver.state(),
+            steps: self.steps,
+            emitted: self.emitted,
+            carry: self.carry,
+            last_substeps: self.last_substeps,
+        })
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
+        let s: SphState = super::decode(bytes)?;
+        self.solver.restore(s.solver)?;
+        self.steps = s.steps;
+        self.emitted = s.emitted;
+        self.carry = s.carry;
+        self.last_substeps = s.last_substeps;
+        Ok(())
+    }
+
     fn step(&mut self) -> Result<(), SimError> {
         let t0 = self.solver.time;
         let t1 = (self.steps + 1) as f64 * self.cfg.dt;

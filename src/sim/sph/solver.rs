@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use super::grid::Grid;
 use super::kernels::Kernels;
 use crate::scene::{self, KernelSet, StateEquation, WallRule};
-use crate::sim::SimError;
+use crate::sim::{SimError, StateError};
 
 /// Particles per parallel task.
 const CHUNK: usize = 256;
@@ -89,7 +89,61 @@ pub struct Solver {
     pub clamps: u64,
 }
 
+/// The solver's dynamic state. Neighbour lists, grids, accelerations and wall pressures are
+/// left out: every substep rebuilds them from positions and velocities before reading them.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct SolverState {
+    pos: Vec<DVec2>,
+    vel: Vec<DVec2>,
+    density: Vec<f64>,
+    pressure: Vec<f64>,
+    time: f64,
+    substeps: u64,
+    substeps_particles: u64,
+    last_dt: f64,
+    grid_builds: u64,
+    clamps: u64,
+}
+
 impl Solver {
+    pub fn state(&self) -> SolverState {
+        SolverState {
+            pos: self.pos.clone(),
+            vel: self.vel.clone(),
+            density: self.density.clone(),
+            pressure: self.pressure.clone(),
+            time: self.time,
+            substeps: self.substeps,
+            substeps_particles: self.substeps_particles,
+            last_dt: self.last_dt,
+            grid_builds: self.grid_builds,
+            clamps: self.clamps,
+        }
+    }
+
+    pub fn restore(&mut self, s: SolverState) -> Result<(), StateError> {
+        let n = s.pos.len();
+        if [s.vel.len(), s.density.len(), s.pressure.len()] != [n; 3] {
+            return Err(StateError(
+                "the saved SPH particle arrays have different lengths".into(),
+            ));
+        }
+        self.pos = s.pos;
+        self.vel = s.vel;
+        self.density = s.density;
+        self.pressure = s.pressure;
+        self.p_term = vec![0.0; n];
+        self.inv_rho = vec![0.0; n];
+        self.acc = vec![DVec2::ZERO; n];
+        self.time = s.time;
+        self.substeps = s.substeps;
+        self.substeps_particles = s.substeps_particles;
+        self.last_dt = s.last_dt;
+        self.grid_builds = s.grid_builds;
+        self.clamps = s.clamps;
+        Ok(())
+    }
+
     pub fn new(cfg: &scene::Sph) -> Solver {
         let h = cfg.support * cfg.spacing;
         let kernels = Kernels::new(h);
