@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod camera;
+pub mod checkpoint;
 pub mod compare;
 pub mod draw;
 pub mod font;

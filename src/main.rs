@@ -1,8 +1,10 @@
 //! The `splash` command line: parse flags, call the library, map errors to one line and an exit
 //! code (1 for errors; `compare` exits 1 when images differ and 2 when it cannot compare).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -15,7 +17,8 @@ use splash::output::sheet::{self, ContactSheet};
 use splash::output::video::{self, Video, VideoError};
 use splash::output::{FrameSink, Tee};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
-use splash::run::{self, RunOptions};
+use splash::checkpoint;
+use splash::run::{self, CheckpointPlan, Resume, RunOptions, RunReport};
 use splash::scene::{self, Scene};
 
 #[derive(Parser)]
@@ -64,8 +67,11 @@ struct BenchArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// A built-in scene name (see `splash scenes`) or a path to a scene .toml file.
-    scene: String,
+    /// Built-in scene names (see `splash scenes`) or paths to scene .toml files. With several,
+    /// each renders into OUT/<scene name>/ and file flags (--video, --apng, --contact-sheet,
+    /// --metrics) get "-<scene name>" before their extension (--export-particles: DIR/<name>).
+    #[arg(required = true, value_name = "SCENE")]
+    scenes: Vec<String>,
     /// Output folder for the PNG frames (created if missing).
     #[arg(long, short)]
     out: PathBuf,
@@ -146,6 +152,23 @@ struct RenderArgs {
     #[arg(long, value_name = "N", default_value_t = 12, requires = "contact_sheet",
           value_parser = clap::value_parser!(u64).range(1..=400))]
     sheet_frames: u64,
+    /// Write the complete simulation state every K frames into OUT/checkpoints/ (versioned,
+    /// checksummed, written atomically), so --resume can continue a stopped run.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    checkpoint_every: Option<u64>,
+    /// Checkpoints kept (the newest); 0 keeps all.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    keep_checkpoints: usize,
+    /// Continue the render in --out from its newest valid checkpoint (the frames are
+    /// byte-identical to an uninterrupted run's; video, APNG and contact sheet are rebuilt
+    /// whole). Run the same command with --resume added; without a checkpoint it starts at 0.
+    #[arg(long, conflicts_with = "from_checkpoint")]
+    resume: bool,
+    /// Start the simulation from this checkpoint file instead of t = 0 (with --start, a job of a
+    /// job array need not simulate the frames before its own) [default --start: the frame after
+    /// the checkpoint's].
+    #[arg(long, value_name = "FILE")]
+    from_checkpoint: Option<PathBuf>,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     quiet: bool,
@@ -168,10 +191,28 @@ struct CompareArgs {
     diff: Option<PathBuf>,
 }
 
+/// A flag SIGINT and SIGTERM set, so a render stops after the frame in flight and finishes its
+/// files; a second signal ends the process at once (frames and checkpoints are renamed into
+/// place whole, so even that leaves nothing truncated).
+fn stop_on_signal() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    let installed = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nsplash: stopping after the frame in flight (again to quit at once)");
+    });
+    if let Err(e) = installed {
+        eprintln!("splash: warning: cannot catch Ctrl-C ({e}); an interrupt stops the run at once");
+    }
+    stop
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render(args) => render(*args).map(|_| ExitCode::SUCCESS),
+        Command::Render(args) => render(*args, stop_on_signal()),
         Command::Info { device } => info(device).map(|_| ExitCode::SUCCESS),
         Command::Bench(args) => bench(args).map(|_| ExitCode::SUCCESS),
         Command::Scenes => {
@@ -195,8 +236,108 @@ fn main() -> ExitCode {
     })
 }
 
-fn render(args: RenderArgs) -> Result<()> {
-    let mut scene = Scene::load_with(&args.scene, &args.set)?;
+/// One scene of a `render` call, checked and ready: every scene of the call is checked before
+/// any renders.
+struct Job {
+    scene: Scene,
+    out: PathBuf,
+    range: Option<(u64, u64)>,
+    /// The frames this run writes (from the range and --every).
+    to_write: Vec<u64>,
+    video: Option<PathBuf>,
+    apng: Option<PathBuf>,
+    contact_sheet: Option<PathBuf>,
+    metrics: Option<PathBuf>,
+    export_particles: Option<PathBuf>,
+    resume: Option<Resume>,
+}
+
+/// `report/video.mp4` → `report/video-<name>.mp4`: one file per scene of a several-scene call.
+fn per_scene(path: &Path, name: &str) -> PathBuf {
+    let stem = path.file_stem().map_or("out".into(), |s| s.to_string_lossy());
+    let file = match path.extension() {
+        Some(ext) => format!("{stem}-{name}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{name}"),
+    };
+    path.with_file_name(file)
+}
+
+/// A scene name as one path component.
+fn folder_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn render(args: RenderArgs, stop: Arc<AtomicBool>) -> Result<ExitCode> {
+    let several = args.scenes.len() > 1;
+    if several && args.from_checkpoint.is_some() {
+        bail!("--from-checkpoint holds one scene's state: give it with one scene");
+    }
+    let mut jobs: Vec<Job> = Vec::new();
+    for spec in &args.scenes {
+        let job = prepare(spec, &args, several)?;
+        if let Some(other) = jobs.iter().find(|j| j.out == job.out) {
+            bail!(
+                "scenes `{}` and `{}` would both render into {}: give one another `name` in its file",
+                other.scene.name,
+                job.scene.name,
+                job.out.display()
+            );
+        }
+        jobs.push(job);
+    }
+    if args.video.is_some() {
+        video::check_ffmpeg(&video::ffmpeg_program())?;
+    }
+    let device = DeviceChoice::resolve(args.device)?;
+    let workers = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    if workers == 0 {
+        bail!("--jobs must be at least 1");
+    }
+    for job in jobs {
+        let out = job.out.clone();
+        let report = render_job(&args, job, device, workers, &stop)?;
+        if args.stats {
+            eprintln!("{}", report.stage_table());
+        }
+        if !args.quiet {
+            eprintln!("{} → {}", report.summary(), out.display());
+        }
+        if args.json {
+            println!("{}", report.to_json(&out));
+        }
+        if let Some(frame) = report.interrupted {
+            let how = if args.checkpoint_every.is_some() {
+                "run the same command with --resume to finish"
+            } else {
+                "add --checkpoint-every K to a render to be able to --resume it"
+            };
+            eprintln!(
+                "splash: interrupted after frame {frame}: the frames up to it are written{}; {how}",
+                if args.video.is_some() {
+                    " and the video holds them"
+                } else {
+                    ""
+                }
+            );
+            return Ok(ExitCode::from(130));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Load a scene, apply the flags, check everything, and find where it starts.
+fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
+    let mut scene = Scene::load_with(spec, &args.set)?;
     let o = &mut scene.output;
     o.frames = args.frames.unwrap_or(o.frames);
     o.width = args.width.unwrap_or(o.width);
@@ -208,8 +349,40 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     // Flags go through the same checks as the file.
     scene.validate("command-line flags")?;
+    if let Some(v) = &args.video
+        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
+    {
+        return Err(VideoError::Extension { path: v.clone() }.into());
+    }
+    let name = folder_name(&scene.name);
+    let file = |p: &Option<PathBuf>| {
+        p.as_ref()
+            .map(|p| if several { per_scene(p, &name) } else { p.clone() })
+    };
+    let out = if several {
+        args.out.join(&name)
+    } else {
+        args.out.clone()
+    };
+
     let last_frame = scene.output.frames as u64 - 1;
-    let range = match (args.start, args.end) {
+    let from = args
+        .from_checkpoint
+        .as_deref()
+        .map(|path| -> Result<Resume> {
+            let mut c = checkpoint::read(path)?;
+            checkpoint::check_scene(path, &c, &checkpoint::fingerprint(&scene))?;
+            // Frames before this run's start belong to another job.
+            c.written.clear();
+            Ok(Resume {
+                path: path.to_path_buf(),
+                checkpoint: c,
+                replay_from: None,
+            })
+        })
+        .transpose()?;
+    let after_checkpoint = from.as_ref().map(|r| r.checkpoint.frame + 1);
+    let range = match (args.start.or(after_checkpoint), args.end) {
         (None, None) => None,
         (start, end) => {
             let (first, last) = (start.unwrap_or(0), end.unwrap_or(last_frame));
@@ -222,71 +395,135 @@ fn render(args: RenderArgs) -> Result<()> {
             if first > last {
                 bail!("--start {first} is after --end {last}: the range would write no frame");
             }
+            if let Some(r) = &from
+                && first <= r.checkpoint.frame
+            {
+                bail!(
+                    "--start {first} is not after frame {} of checkpoint {}: a run from a checkpoint writes the frames after it",
+                    r.checkpoint.frame,
+                    r.path.display()
+                );
+            }
             Some((first, last))
         }
     };
+    let (first, last) = range.unwrap_or((0, last_frame));
+    let to_write: Vec<u64> = (first..=last).filter(|i| i % args.every == 0).collect();
+
+    let mut resume = from;
+    if args.resume {
+        let dir = checkpoint::folder(&out);
+        checkpoint::remove_temporaries(&dir, "ckpt_");
+        checkpoint::remove_temporaries(&out, "frame_");
+        let every = args.every;
+        let (found, notes) = checkpoint::newest_usable(
+            &dir,
+            &checkpoint::fingerprint(&scene),
+            |i| i >= first && i <= last && i % every == 0,
+            |i| png::is_complete(&out, i),
+            last,
+        )?;
+        for n in notes {
+            eprintln!("splash: note: {n}");
+        }
+        match found {
+            Some((path, c)) => {
+                if !args.quiet {
+                    eprintln!(
+                        "splash: {}: resuming after frame {} from {}",
+                        scene.name,
+                        c.frame,
+                        path.display()
+                    );
+                }
+                resume = Some(Resume {
+                    path,
+                    checkpoint: c,
+                    replay_from: Some(out.clone()),
+                });
+            }
+            None => eprintln!(
+                "splash: note: {}: no usable checkpoint in {}; starting from frame 0",
+                scene.name,
+                dir.display()
+            ),
+        }
+    }
+    Ok(Job {
+        range,
+        to_write,
+        video: file(&args.video),
+        apng: file(&args.apng),
+        contact_sheet: file(&args.contact_sheet),
+        metrics: file(&args.metrics),
+        export_particles: args.export_particles.as_ref().map(|d| {
+            if several {
+                d.join(&name)
+            } else {
+                d.clone()
+            }
+        }),
+        resume,
+        scene,
+        out,
+    })
+}
+
+fn render_job(
+    args: &RenderArgs,
+    job: Job,
+    device: DeviceChoice,
+    workers: usize,
+    stop: &Arc<AtomicBool>,
+) -> Result<RunReport> {
+    let scene = &job.scene;
     for w in scene.warnings() {
         eprintln!("splash: warning: {w}");
     }
-
-    if let Some(v) = &args.video {
-        if v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4")) {
-            return Err(VideoError::Extension { path: v.clone() }.into());
-        }
-        video::check_ffmpeg(&video::ffmpeg_program())?;
-    }
-
-    let device = DeviceChoice::resolve(args.device)?;
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-    if jobs == 0 {
-        bail!("--jobs must be at least 1");
-    }
     // The folder is checked before any simulation or GL work.
     let frame_bytes = scene.output.width as usize * scene.output.height as usize * 4;
-    let mut sink = PngSequence::new(&args.out, jobs, frame_bytes)?;
-    let stale = png::stale_frames(&args.out, scene.output.frames as u64);
+    let mut sink = PngSequence::new(&job.out, workers, frame_bytes)?;
+    let stale = png::stale_frames(&job.out, scene.output.frames as u64);
     if stale > 0 {
         eprintln!(
             "splash: warning: {} holds {stale} frame file(s) numbered {} or above from an earlier run; they are not part of this one",
-            args.out.display(),
+            job.out.display(),
             scene.output.frames
         );
     }
     let opts = RunOptions {
         device,
         progress: !args.quiet,
-        metrics: args.metrics,
-        export_particles: args.export_particles,
+        metrics: job.metrics,
+        export_particles: job.export_particles,
         export_format: args.export_format,
         every: args.every,
-        range,
+        range: job.range,
+        checkpoints: args.checkpoint_every.map(|every| CheckpointPlan {
+            dir: checkpoint::folder(&job.out),
+            every,
+            keep: args.keep_checkpoints,
+        }),
+        resume: job.resume,
+        stop: Some(Arc::clone(stop)),
     };
     // The animation announces its frame count up front: the frames this run will write.
-    let (first, last) = range.unwrap_or((0, last_frame));
-    let to_write: Vec<u64> = (first..=last).filter(|i| i % args.every == 0).collect();
-    let count = to_write.len() as u32;
-    let mut sheet = args
+    let count = job.to_write.len() as u32;
+    let o = &scene.output;
+    let mut sheet = job
         .contact_sheet
         .as_deref()
-        .map(|p| ContactSheet::new(p, sheet::pick(&to_write, args.sheet_frames as usize)))
+        .map(|p| ContactSheet::new(p, sheet::pick(&job.to_write, args.sheet_frames as usize)))
         .transpose()?;
-    let mut apng = args
+    let mut apng = job
         .apng
         .as_deref()
-        .map(|p| {
-            let o = &scene.output;
-            Apng::create(p, o.width, o.height, count, o.fps)
-        })
+        .map(|p| Apng::create(p, o.width, o.height, count, o.fps))
         .transpose()?;
-    let mut video = args
+    let mut video = job
         .video
         .as_deref()
-        .map(|p| {
-            let o = &scene.output;
-            Video::create(&video::ffmpeg_program(), p, o.width, o.height, o.fps)
-        })
+        .map(|p| Video::create(&video::ffmpeg_program(), p, o.width, o.height, o.fps))
         .transpose()?;
     let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut sink];
     if let Some(v) = video.as_mut() {
@@ -298,17 +535,7 @@ fn render(args: RenderArgs) -> Result<()> {
     if let Some(s) = sheet.as_mut() {
         sinks.push(s);
     }
-    let report = run::render(&scene, &opts, &mut Tee { sinks })?;
-    if args.stats {
-        eprintln!("{}", report.stage_table());
-    }
-    if !args.quiet {
-        eprintln!("{} → {}", report.summary(), args.out.display());
-    }
-    if args.json {
-        println!("{}", report.to_json(&args.out));
-    }
-    Ok(())
+    Ok(run::render(scene, &opts, &mut Tee { sinks })?)
 }
 
 fn bench(args: BenchArgs) -> Result<()> {

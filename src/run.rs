@@ -1,7 +1,12 @@
 //! The render loop: simulate, draw, read back and hand frames to a sink, with timing.
 
 use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+use crate::checkpoint::{self, Checkpoint, CheckpointError};
 
 use crate::draw::DrawData;
 use crate::output::diagnostics::{MetricsWriter, ParticleExport};
@@ -20,6 +25,30 @@ pub enum RunError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Scene(#[from] SceneError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(
+        "cannot resume from {path}: {problem}; delete {path} (or its folder) to start over"
+    )]
+    Resume { path: PathBuf, problem: String },
+}
+
+/// `--checkpoint-every K`: the state every K frames into `dir`, the newest `keep` kept (0: all).
+#[derive(Debug, Clone)]
+pub struct CheckpointPlan {
+    pub dir: PathBuf,
+    pub every: u64,
+    pub keep: usize,
+}
+
+/// Where a run starts when it does not start at t = 0.
+#[derive(Debug, Clone)]
+pub struct Resume {
+    pub path: PathBuf,
+    pub checkpoint: Checkpoint,
+    /// The folder of the earlier run's PNG frames, handed again to the sinks that rebuild a
+    /// whole file (video, animation, contact sheet); `None` replays nothing.
+    pub replay_from: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -38,6 +67,10 @@ pub struct RunOptions {
     /// Write only frames `first..=last` (the simulation still runs from t = 0 and stops after
     /// `last`); `None` writes all.
     pub range: Option<(u64, u64)>,
+    pub checkpoints: Option<CheckpointPlan>,
+    pub resume: Option<Resume>,
+    /// Set (by a signal handler) to stop after the frame in flight.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 /// What a run did and how long each stage took.
@@ -55,6 +88,11 @@ pub struct RunReport {
     pub counters: Counters,
     pub info: ContextInfo,
     pub simulated_seconds: f64,
+    /// The checkpoint frame this run continued from.
+    pub resumed_from: Option<u64>,
+    /// The last frame done, when a stop request ended the run early.
+    pub interrupted: Option<u64>,
+    pub checkpoints_written: u64,
 }
 
 impl RunReport {
@@ -93,6 +131,9 @@ impl RunReport {
                 "bytes": self.sink.bytes,
                 "encoder_threads": self.sink.workers,
             },
+            "resumed_from": self.resumed_from,
+            "interrupted_after": self.interrupted,
+            "checkpoints_written": self.checkpoints_written,
             "gl": {
                 "renderer": self.info.gl_renderer,
                 "version": self.info.gl_version,
@@ -183,10 +224,18 @@ pub fn render(
         }));
     }
     // Output files are checked before any GL or simulation work.
+    let continued = opts
+        .resume
+        .as_ref()
+        .filter(|r| r.replay_from.is_some())
+        .map(|r| r.checkpoint.frame);
     let mut metrics = opts
         .metrics
         .as_deref()
-        .map(MetricsWriter::create)
+        .map(|p| match continued {
+            Some(after) => MetricsWriter::resume(p, after),
+            None => MetricsWriter::create(p),
+        })
         .transpose()?;
     let export = opts
         .export_particles
@@ -203,8 +252,53 @@ pub fn render(
     let (first, last) = opts.range.unwrap_or((0, u64::MAX));
     let last = last.min(frames.saturating_sub(1));
 
+    // Frames written so far with their times: what a checkpoint records and a resume replays.
+    let mut log: Vec<(u64, f64)> = Vec::new();
+    let mut begin = 0;
+    if let Some(r) = &opts.resume {
+        let failed = |problem: String| RunError::Resume {
+            path: r.path.clone(),
+            problem,
+        };
+        let c = &r.checkpoint;
+        simulation
+            .load_state(&c.state)
+            .map_err(|e| failed(e.to_string()))?;
+        begin = c.frame + 1;
+        log = c.written.clone();
+        if let Some(dir) = &r.replay_from {
+            for &(index, time) in &c.written {
+                if index < first || index > last || !sink.wants_replay(index) {
+                    continue;
+                }
+                let (width, height, rgba) = crate::output::png::read_frame(dir, index)
+                    .map_err(|e| failed(format!("the earlier run's frame {e}")))?;
+                if (width, height) != (out.width, out.height) {
+                    return Err(failed(format!(
+                        "frame {index} of the earlier run is {width}×{height}, this run is {}×{}",
+                        out.width, out.height
+                    )));
+                }
+                sink.replay(Frame {
+                    index,
+                    time,
+                    width,
+                    height,
+                    rgba,
+                })?;
+            }
+        }
+    }
+    let fingerprint = opts
+        .checkpoints
+        .as_ref()
+        .map(|_| checkpoint::fingerprint(scene));
+    let mut checkpoints_written = 0;
+    let mut interrupted = None;
+
     let bar = if opts.progress && std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(last + 1);
+        bar.set_position(begin);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{prefix} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
@@ -220,7 +314,7 @@ pub fn render(
 
     let mut simulate = Duration::ZERO;
     let mut written = 0u64;
-    for index in 0..=last {
+    for index in begin..=last {
         if index > 0 {
             let t0 = Instant::now();
             for _ in 0..out.steps_per_frame {
@@ -229,32 +323,53 @@ pub fn render(
             simulation.end_frame()?;
             simulate += t0.elapsed();
         }
-        if index % every != 0 || index < first {
-            bar.inc(1);
-            continue;
-        }
-        if let Some(m) = &mut metrics {
-            m.write(index, simulation.as_ref())?;
-        }
-        if let Some(e) = &export {
-            e.write(index, simulation.as_ref())?;
-        }
-        if sink.wants(index) {
-            draw.clear();
-            simulation.draw(&mut draw);
-            renderer.draw(&draw, &camera, out.background)?;
-            let mut rgba = sink.buffer();
-            renderer.read(&mut rgba)?;
-            sink.write(Frame {
-                index,
-                time: simulation.time(),
-                width: out.width,
-                height: out.height,
-                rgba,
-            })?;
-            written += 1;
+        if index % every == 0 && index >= first {
+            if let Some(m) = &mut metrics {
+                m.write(index, simulation.as_ref())?;
+            }
+            if let Some(e) = &export {
+                e.write(index, simulation.as_ref())?;
+            }
+            if sink.wants(index) {
+                draw.clear();
+                simulation.draw(&mut draw);
+                renderer.draw(&draw, &camera, out.background)?;
+                let mut rgba = sink.buffer();
+                renderer.read(&mut rgba)?;
+                let time = simulation.time();
+                sink.write(Frame {
+                    index,
+                    time,
+                    width: out.width,
+                    height: out.height,
+                    rgba,
+                })?;
+                log.push((index, time));
+                written += 1;
+            }
         }
         bar.inc(1);
+        // Checked after the frame in flight, so a stop request loses no finished work.
+        let stop = index < last && opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+        if let (Some(plan), Some(fingerprint)) = (&opts.checkpoints, &fingerprint)
+            && ((index > 0 && index % plan.every == 0) || stop)
+        {
+            // Only frames already on disk may be counted as done.
+            sink.flush()?;
+            let c = Checkpoint {
+                frame: index,
+                scene: fingerprint.clone(),
+                written: log.clone(),
+                state: simulation.save_state(),
+            };
+            checkpoint::write(&plan.dir, &c, plan.keep)?;
+            checkpoints_written += 1;
+        }
+        if stop {
+            interrupted = Some(index);
+            sink.stopped_early();
+            break;
+        }
     }
     let sink_stats = sink.finish()?;
     bar.finish_and_clear();
@@ -271,5 +386,8 @@ pub fn render(
         counters: simulation.counters(),
         info: renderer.info().clone(),
         simulated_seconds: simulation.time(),
+        resumed_from: opts.resume.as_ref().map(|r| r.checkpoint.frame),
+        interrupted,
+        checkpoints_written,
     })
 }

@@ -99,6 +99,14 @@ impl FrameSink for Apng {
         Ok(())
     }
 
+    /// An APNG announces its frame count up front, so a short one would be invalid: dropped
+    /// (a `--resume` rebuilds it whole).
+    fn stopped_early(&mut self) {
+        if self.writer.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+
     fn finish(&mut self) -> Result<SinkStats, OutputError> {
         if let Some(w) = self.writer.take() {
             if self.written != self.frames {

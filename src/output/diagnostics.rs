@@ -36,6 +36,28 @@ impl MetricsWriter {
         })
     }
 
+    /// Continue the file of an earlier run: its lines for frames up to `after` are kept (a
+    /// later or half-written line of a killed run is dropped), new ones are appended.
+    pub fn resume(path: &Path, after: u64) -> Result<MetricsWriter, OutputError> {
+        let kept: String = std::fs::read_to_string(path)
+            .unwrap_or_default()
+            .lines()
+            .filter(|line| {
+                serde_json::from_str::<Value>(line)
+                    .ok()
+                    .and_then(|v| v.get("frame")?.as_u64())
+                    .is_some_and(|f| f <= after)
+            })
+            .map(|line| format!("{line}\n"))
+            .collect();
+        let mut w = MetricsWriter::create(path)?;
+        w.out.write_all(kept.as_bytes()).map_err(|cause| OutputError::Write {
+            path: path.to_path_buf(),
+            cause,
+        })?;
+        Ok(w)
+    }
+
     /// `frame`, `time`, `particles`, then the simulation's own keys. Non-finite numbers are
     /// written as null (JSON has no NaN).
     pub fn write(&mut self, frame: u64, sim: &dyn Simulation) -> Result<(), OutputError> {

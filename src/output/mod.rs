@@ -64,11 +64,40 @@ pub trait FrameSink {
     fn write(&mut self, frame: Frame) -> Result<(), OutputError>;
     /// Wait for everything submitted to be written.
     fn finish(&mut self) -> Result<SinkStats, OutputError>;
+    /// Wait until every frame handed over so far is on disk (before a checkpoint says so).
+    fn flush(&mut self) -> Result<(), OutputError> {
+        Ok(())
+    }
+    /// Whether a resumed run must hand this sink frame `index` again, read from the earlier
+    /// run's PNG file: a video or an animation is rebuilt whole, the PNG files are the source.
+    fn wants_replay(&self, index: u64) -> bool {
+        self.wants(index)
+    }
+    /// Frame `index` of the earlier run, for a sink that `wants_replay` it.
+    fn replay(&mut self, frame: Frame) -> Result<(), OutputError> {
+        self.write(frame)
+    }
+    /// The run stops before its last frame (an interrupt): keep what is playable, drop what
+    /// would be wrong.
+    fn stopped_early(&mut self) {}
 }
 
 /// Hands every frame to each of its sinks (PNG frames and an animation in one run).
 pub struct Tee<'a> {
     pub sinks: Vec<&'a mut dyn FrameSink>,
+}
+
+impl Tee<'_> {
+    /// Copies for all but the last of `to`, which takes the frame.
+    fn hand(&mut self, frame: Frame, to: Vec<usize>) -> Result<(), OutputError> {
+        if let Some((&last, rest)) = to.split_last() {
+            for &k in rest {
+                self.sinks[k].write(frame.clone())?;
+            }
+            self.sinks[last].write(frame)?;
+        }
+        Ok(())
+    }
 }
 
 impl FrameSink for Tee<'_> {
@@ -82,17 +111,25 @@ impl FrameSink for Tee<'_> {
             .unwrap_or_default()
     }
     fn write(&mut self, frame: Frame) -> Result<(), OutputError> {
-        let wanting: Vec<usize> = (0..self.sinks.len())
+        let to = (0..self.sinks.len())
             .filter(|&k| self.sinks[k].wants(frame.index))
             .collect();
-        // Copies for all but the last sink that wants the frame, which takes it.
-        if let Some((&last, rest)) = wanting.split_last() {
-            for &k in rest {
-                self.sinks[k].write(frame.clone())?;
-            }
-            self.sinks[last].write(frame)?;
-        }
-        Ok(())
+        self.hand(frame, to)
+    }
+    fn replay(&mut self, frame: Frame) -> Result<(), OutputError> {
+        let to = (0..self.sinks.len())
+            .filter(|&k| self.sinks[k].wants_replay(frame.index))
+            .collect();
+        self.hand(frame, to)
+    }
+    fn flush(&mut self) -> Result<(), OutputError> {
+        self.sinks.iter_mut().try_for_each(|s| s.flush())
+    }
+    fn wants_replay(&self, index: u64) -> bool {
+        self.sinks.iter().any(|s| s.wants_replay(index))
+    }
+    fn stopped_early(&mut self) {
+        self.sinks.iter_mut().for_each(|s| s.stopped_early());
     }
     fn finish(&mut self) -> Result<SinkStats, OutputError> {
         let mut total = SinkStats::default();

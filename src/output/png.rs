@@ -47,6 +47,29 @@ pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
     Ok(())
 }
 
+/// Whether `dir` holds a complete frame file `index` (it ends with PNG's IEND chunk). Frames are
+/// renamed into place only when written, so this fails only for a damaged or foreign file.
+pub fn is_complete(dir: &Path, index: u64) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
+    let mut tail = [0u8; 12];
+    File::open(dir.join(frame_name(index)))
+        .and_then(|mut f| {
+            f.seek(SeekFrom::End(-12))?;
+            f.read_exact(&mut tail)
+        })
+        .is_ok_and(|_| tail == IEND)
+}
+
+/// The RGBA pixels of frame file `index` in `dir`, with its size.
+pub fn read_frame(dir: &Path, index: u64) -> Result<(u32, u32, Vec<u8>), String> {
+    let path = dir.join(frame_name(index));
+    let img = image::open(&path)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .to_rgba8();
+    Ok((img.width(), img.height(), img.into_raw()))
+}
+
 /// How many `frame_NNNNN.png` files in `dir` have `NNNNN >= frames`: left from an earlier, longer
 /// run, they would be mistaken for part of this one.
 pub fn stale_frames(dir: &Path, frames: u64) -> usize {
@@ -219,6 +242,19 @@ impl FrameSink for PngSequence {
         queue.send(frame).map_err(|_| OutputError::PoolGone)?;
         self.in_flight += 1;
         Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), OutputError> {
+        while self.in_flight > 0 {
+            let r = self.results.recv().map_err(|_| OutputError::PoolGone)?;
+            self.collect(r)?;
+        }
+        Ok(())
+    }
+
+    /// The files are what a resumed run replays from: never written twice.
+    fn wants_replay(&self, _index: u64) -> bool {
+        false
     }
 
     fn finish(&mut self) -> Result<SinkStats, OutputError> {

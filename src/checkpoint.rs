@@ -1,0 +1,331 @@
+//! Checkpoints: the complete simulation state at a frame, so a long render can stop and go on.
+//!
+//! A file `OUT/checkpoints/ckpt_00000120.splash` holds, for frame 120: the scene it was made
+//! from (as JSON, so a resume with other settings is refused naming the key), the frames written
+//! so far with their simulated times, and the simulation's own state bytes. Layout:
+//!
+//! ```text
+//! "SPLASHCK"  version: u32 LE  body length: u64 LE  body (postcard)  CRC-32 of the body: u32 LE
+//! ```
+//!
+//! A checkpoint is written after every frame up to it is on disk, under a temporary name, synced
+//! and renamed, so a run killed at any moment leaves only complete checkpoints. A file that is
+//! short, of another version, or fails its checksum is skipped with a note, never trusted.
+
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 8] = b"SPLASHCK";
+/// Bumped whenever the body or any simulation's state layout changes.
+pub const VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8;
+
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("cannot write checkpoint {path}: {cause}")]
+    Write {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
+    #[error("cannot read checkpoint {path}: {cause}")]
+    Read {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
+    #[error("checkpoint {path} is not valid: {problem}")]
+    Invalid { path: PathBuf, problem: String },
+    #[error(
+        "checkpoint {path} was made with other settings ({difference}); run with the scene and flags it was made with, or delete {} to start over",
+        path.parent().unwrap_or(Path::new(".")).display()
+    )]
+    Mismatch { path: PathBuf, difference: String },
+}
+
+/// What a checkpoint holds.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    /// The frame whose state this is (the frame has been written, if it was to be).
+    pub frame: u64,
+    /// The scene as JSON, without `output.frames` (a longer run may continue a shorter one).
+    pub scene: String,
+    /// Frames written up to `frame`, with the simulated time each shows.
+    pub written: Vec<(u64, f64)>,
+    /// `Simulation::save_state`.
+    pub state: Vec<u8>,
+}
+
+/// The scene as a checkpoint records it: everything that decides the frames, except how many.
+pub fn fingerprint(scene: &crate::scene::Scene) -> String {
+    let mut v = serde_json::to_value(scene).expect("a scene serialises to JSON");
+    if let Some(o) = v.get_mut("output").and_then(|o| o.as_object_mut()) {
+        o.remove("frames");
+    }
+    v.to_string()
+}
+
+/// The first setting that differs between two fingerprints, as `key: saved → now`.
+pub fn difference(saved: &str, now: &str) -> Option<String> {
+    fn walk(path: &str, a: &serde_json::Value, b: &serde_json::Value) -> Option<String> {
+        use serde_json::Value::Object;
+        match (a, b) {
+            (Object(x), Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                keys.into_iter().find_map(|k| {
+                    let null = serde_json::Value::Null;
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(&p, x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null))
+                })
+            }
+            _ if a == b => None,
+            _ => Some(format!("{path}: {a} in the checkpoint, {b} now")),
+        }
+    }
+    let a: serde_json::Value = serde_json::from_str(saved).ok()?;
+    let b: serde_json::Value = serde_json::from_str(now).ok()?;
+    walk("", &a, &b)
+}
+
+/// `OUT/checkpoints`.
+pub fn folder(out: &Path) -> PathBuf {
+    out.join("checkpoints")
+}
+
+pub fn file_name(frame: u64) -> String {
+    format!("ckpt_{frame:08}.splash")
+}
+
+fn frame_of(name: &str) -> Option<u64> {
+    name.strip_prefix("ckpt_")?
+        .strip_suffix(".splash")?
+        .parse()
+        .ok()
+}
+
+pub fn encode(c: &Checkpoint) -> Vec<u8> {
+    let body = postcard::to_stdvec(c).expect("serialising a checkpoint into memory");
+    let mut bytes = Vec::with_capacity(HEADER + body.len() + 4);
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    bytes.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+    bytes
+}
+
+pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
+    let invalid = |problem: String| CheckpointError::Invalid {
+        path: path.to_path_buf(),
+        problem,
+    };
+    if bytes.len() < HEADER + 4 || &bytes[..8] != MAGIC {
+        return Err(invalid("not a splash checkpoint (no header)".into()));
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != VERSION {
+        return Err(invalid(format!(
+            "format version {version}; this splash reads version {VERSION}"
+        )));
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    if len != (bytes.len() - HEADER - 4) as u64 {
+        return Err(invalid(format!(
+            "{} bytes long, the header says {}: truncated or padded",
+            bytes.len(),
+            HEADER as u64 + len + 4
+        )));
+    }
+    let (body, crc) = bytes[HEADER..].split_at(len as usize);
+    if crc32fast::hash(body).to_le_bytes() != crc {
+        return Err(invalid("checksum mismatch: the file is damaged".into()));
+    }
+    postcard::from_bytes(body).map_err(|e| invalid(format!("the body does not decode: {e}")))
+}
+
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let bytes = fs::read(path).map_err(|cause| CheckpointError::Read {
+        path: path.to_path_buf(),
+        cause,
+    })?;
+    decode(path, &bytes)
+}
+
+/// Write `c` into `dir` atomically (temporary file, fsync, rename, fsync of the folder) and
+/// delete all but the newest `keep` checkpoints there (0 keeps all).
+pub fn write(dir: &Path, c: &Checkpoint, keep: usize) -> Result<PathBuf, CheckpointError> {
+    let path = dir.join(file_name(c.frame));
+    let tmp = dir.join(format!(".{}.tmp", file_name(c.frame)));
+    let err = |cause| CheckpointError::Write {
+        path: path.clone(),
+        cause,
+    };
+    let result = fs::create_dir_all(dir)
+        .and_then(|_| File::create(&tmp))
+        .and_then(|mut f| {
+            f.write_all(&encode(c))?;
+            f.sync_all()
+        })
+        .and_then(|_| fs::rename(&tmp, &path))
+        .and_then(|_| File::open(dir)?.sync_all());
+    if let Err(e) = result {
+        let _ = fs::remove_file(&tmp);
+        return Err(err(e));
+    }
+    if keep > 0 {
+        for (_, old) in list(dir).into_iter().skip(keep) {
+            let _ = fs::remove_file(old);
+        }
+    }
+    Ok(path)
+}
+
+/// The checkpoints in `dir`, newest (highest frame) first; temporaries are not listed.
+pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut found: Vec<(u64, PathBuf)> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| Some((frame_of(e.file_name().to_str()?)?, e.path())))
+        .collect();
+    found.sort_by(|a, b| b.0.cmp(&a.0));
+    found
+}
+
+/// Check that `c` (read from `path`) was made from the scene with this `fingerprint`.
+pub fn check_scene(path: &Path, c: &Checkpoint, fingerprint: &str) -> Result<(), CheckpointError> {
+    if c.scene == fingerprint {
+        return Ok(());
+    }
+    Err(CheckpointError::Mismatch {
+        path: path.to_path_buf(),
+        difference: difference(&c.scene, fingerprint)
+            .unwrap_or_else(|| "the scene differs".into()),
+    })
+}
+
+/// The checkpoint `--resume` continues from: the newest in `dir` that is valid, at or before
+/// `last`, and whose frames are all done — every frame `needed` up to it is in its log and
+/// `complete` on disk. Others are passed over with a note saying why (a damaged file, a frame
+/// deleted since); a valid checkpoint of another scene is an error. `None`: start from frame 0.
+pub fn newest_usable(
+    dir: &Path,
+    fingerprint: &str,
+    needed: impl Fn(u64) -> bool,
+    complete: impl Fn(u64) -> bool,
+    last: u64,
+) -> Result<(Option<(PathBuf, Checkpoint)>, Vec<String>), CheckpointError> {
+    let mut notes = Vec::new();
+    for (frame, path) in list(dir) {
+        if frame > last {
+            notes.push(format!(
+                "{} is past this run's last frame {last}; not used",
+                path.display()
+            ));
+            continue;
+        }
+        let c = match read(&path) {
+            Ok(c) => c,
+            Err(e) => {
+                notes.push(format!("{e}; not used"));
+                continue;
+            }
+        };
+        check_scene(&path, &c, fingerprint)?;
+        let logged: std::collections::HashSet<u64> = c.written.iter().map(|w| w.0).collect();
+        let missing = (0..=c.frame).find(|&i| needed(i) && (!logged.contains(&i) || !complete(i)));
+        if let Some(i) = missing {
+            notes.push(format!(
+                "{}: frame {i} is not complete on disk; not used",
+                path.display()
+            ));
+            continue;
+        }
+        return Ok((Some((path, c)), notes));
+    }
+    Ok((None, notes))
+}
+
+/// Remove the temporaries `.<prefix>….tmp` a killed run left in `dir` (never renamed into
+/// place, so never part of the output).
+pub fn remove_temporaries(dir: &Path, prefix: &str) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    let start = format!(".{prefix}");
+    for e in entries.filter_map(|e| e.ok()) {
+        if e.file_name().to_str().is_some_and(|n| n.starts_with(&start) && n.ends_with(".tmp")) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(frame: u64) -> Checkpoint {
+        Checkpoint {
+            frame,
+            scene: r#"{"a":1}"#.into(),
+            written: vec![(0, 0.0), (frame, 0.1 + frame as f64)],
+            state: (0..1000u32).map(|i| (i * 31 % 251) as u8).collect(),
+        }
+    }
+
+    #[test]
+    fn round_trip_and_every_damage_is_detected() {
+        let c = sample(7);
+        let bytes = encode(&c);
+        let p = Path::new("x");
+        assert_eq!(decode(p, &bytes).unwrap(), c);
+        // Any single flipped byte, anywhere, is caught.
+        for i in (0..bytes.len()).step_by(37) {
+            let mut b = bytes.clone();
+            b[i] ^= 0x10;
+            assert!(decode(p, &b).is_err(), "byte {i}");
+        }
+        // Every truncation is caught.
+        for n in 0..bytes.len() {
+            assert!(decode(p, &bytes[..n]).is_err(), "length {n}");
+        }
+        let mut other = bytes.clone();
+        other[8] = 99;
+        let e = decode(p, &other).unwrap_err().to_string();
+        assert!(e.contains("version 99"), "{e}");
+    }
+
+    #[test]
+    fn written_atomically_listed_newest_first_and_pruned() {
+        let dir = tempfile::tempdir().unwrap();
+        for f in [5, 10, 15, 20] {
+            write(dir.path(), &sample(f), 2).unwrap();
+        }
+        let frames: Vec<u64> = list(dir.path()).iter().map(|c| c.0).collect();
+        assert_eq!(frames, [20, 15]);
+        assert_eq!(read(&list(dir.path())[0].1).unwrap(), sample(20));
+        // Nothing but the two checkpoints is left.
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 2);
+        fs::write(dir.path().join(".ckpt_00000025.splash.tmp"), b"half").unwrap();
+        assert_eq!(list(dir.path()).len(), 2);
+        remove_temporaries(dir.path(), "ckpt_");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn the_first_differing_setting_is_named() {
+        let a = r#"{"sph":{"spacing":0.01,"gamma":7},"seed":1}"#;
+        let b = r#"{"sph":{"spacing":0.02,"gamma":7},"seed":1}"#;
+        assert_eq!(
+            difference(a, b).unwrap(),
+            "sph.spacing: 0.01 in the checkpoint, 0.02 now"
+        );
+        assert_eq!(difference(a, a), None);
+    }
+}
