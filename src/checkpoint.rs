@@ -194,7 +194,7 @@ pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
         .filter_map(|e| e.ok())
         .filter_map(|e| Some((frame_of(e.file_name().to_str()?)?, e.path())))
         .collect();
-    found.sort_by(|a, b| b.0.cmp(&a.0));
+    found.sort_by_key(|c| std::cmp::Reverse(c.0));
     found
 }
 
@@ -205,10 +205,12 @@ pub fn check_scene(path: &Path, c: &Checkpoint, fingerprint: &str) -> Result<(),
     }
     Err(CheckpointError::Mismatch {
         path: path.to_path_buf(),
-        difference: difference(&c.scene, fingerprint)
-            .unwrap_or_else(|| "the scene differs".into()),
+        difference: difference(&c.scene, fingerprint).unwrap_or_else(|| "the scene differs".into()),
     })
 }
+
+/// The checkpoint chosen (with its path), and why newer ones were passed over.
+pub type Choice = (Option<(PathBuf, Checkpoint)>, Vec<String>);
 
 /// The checkpoint `--resume` continues from: the newest in `dir` that is valid, at or before
 /// `last`, and whose frames are all done — every frame `needed` up to it is in its log and
@@ -220,7 +222,7 @@ pub fn newest_usable(
     needed: impl Fn(u64) -> bool,
     complete: impl Fn(u64) -> bool,
     last: u64,
-) -> Result<(Option<(PathBuf, Checkpoint)>, Vec<String>), CheckpointError> {
+) -> Result<Choice, CheckpointError> {
     let mut notes = Vec::new();
     for (frame, path) in list(dir) {
         if frame > last {
@@ -260,7 +262,10 @@ pub fn remove_temporaries(dir: &Path, prefix: &str) {
     };
     let start = format!(".{prefix}");
     for e in entries.filter_map(|e| e.ok()) {
-        if e.file_name().to_str().is_some_and(|n| n.starts_with(&start) && n.ends_with(".tmp")) {
+        if e.file_name()
+            .to_str()
+            .is_some_and(|n| n.starts_with(&start) && n.ends_with(".tmp"))
+        {
             let _ = fs::remove_file(e.path());
         }
     }

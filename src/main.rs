@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+use splash::checkpoint;
 use splash::compare::{self, Tolerance};
 use splash::output::apng::Apng;
 use splash::output::diagnostics::ExportFormat;
@@ -17,7 +18,6 @@ use splash::output::sheet::{self, ContactSheet};
 use splash::output::video::{self, Video, VideoError};
 use splash::output::{FrameSink, Tee};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
-use splash::checkpoint;
 use splash::run::{self, CheckpointPlan, Resume, RunOptions, RunReport};
 use splash::scene::{self, Scene};
 
@@ -254,7 +254,9 @@ struct Job {
 
 /// `report/video.mp4` → `report/video-<name>.mp4`: one file per scene of a several-scene call.
 fn per_scene(path: &Path, name: &str) -> PathBuf {
-    let stem = path.file_stem().map_or("out".into(), |s| s.to_string_lossy());
+    let stem = path
+        .file_stem()
+        .map_or("out".into(), |s| s.to_string_lossy());
     let file = match path.extension() {
         Some(ext) => format!("{stem}-{name}.{}", ext.to_string_lossy()),
         None => format!("{stem}-{name}"),
@@ -356,8 +358,13 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
     }
     let name = folder_name(&scene.name);
     let file = |p: &Option<PathBuf>| {
-        p.as_ref()
-            .map(|p| if several { per_scene(p, &name) } else { p.clone() })
+        p.as_ref().map(|p| {
+            if several {
+                per_scene(p, &name)
+            } else {
+                p.clone()
+            }
+        })
     };
     let out = if several {
         args.out.join(&name)
@@ -456,13 +463,10 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
         apng: file(&args.apng),
         contact_sheet: file(&args.contact_sheet),
         metrics: file(&args.metrics),
-        export_particles: args.export_particles.as_ref().map(|d| {
-            if several {
-                d.join(&name)
-            } else {
-                d.clone()
-            }
-        }),
+        export_particles: args
+            .export_particles
+            .as_ref()
+            .map(|d| if several { d.join(&name) } else { d.clone() }),
         resume,
         scene,
         out,

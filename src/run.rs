@@ -27,9 +27,7 @@ pub enum RunError {
     Scene(#[from] SceneError),
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
-    #[error(
-        "cannot resume from {path}: {problem}; delete {path} (or its folder) to start over"
-    )]
+    #[error("cannot resume from {path}: {problem}; delete {path} (or its folder) to start over")]
     Resume { path: PathBuf, problem: String },
 }
 

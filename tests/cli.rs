@@ -335,6 +335,10 @@ fn help_documents_every_render_flag() {
         "--fps",
         "--contact-sheet",
         "--sheet-frames",
+        "--checkpoint-every",
+        "--keep-checkpoints",
+        "--resume",
+        "--from-checkpoint",
     ] {
         assert!(help.contains(flag), "{flag} missing from:\n{help}");
     }

@@ -51,10 +51,12 @@ impl MetricsWriter {
             .map(|line| format!("{line}\n"))
             .collect();
         let mut w = MetricsWriter::create(path)?;
-        w.out.write_all(kept.as_bytes()).map_err(|cause| OutputError::Write {
-            path: path.to_path_buf(),
-            cause,
-        })?;
+        w.out
+            .write_all(kept.as_bytes())
+            .map_err(|cause| OutputError::Write {
+                path: path.to_path_buf(),
+                cause,
+            })?;
         Ok(w)
     }
 

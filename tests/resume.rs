@@ -1,0 +1,470 @@
+//! Long renders: checkpoints, --resume, --from-checkpoint, SIGKILL and SIGINT at random points,
+//! a disk that fills during a run, and several scenes per call. Every resumed run is compared
+//! byte for byte with an uninterrupted one.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command as Std, Stdio};
+use std::time::{Duration, Instant};
+
+use assert_cmd::Command;
+use assert_cmd::cargo::cargo_bin;
+use predicates::str::contains;
+
+fn splash() -> Command {
+    let mut c = Command::cargo_bin("splash").unwrap();
+    c.env_remove("SPLASH_DEVICE").env_remove("SPLASH_FFMPEG");
+    c
+}
+
+/// The same render as `splash()` but as a plain child process, to be killed.
+fn spawn(args: &[&str], out: &Path) -> std::process::Child {
+    Std::new(cargo_bin("splash"))
+        .env_remove("SPLASH_DEVICE")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The files of a folder (not subfolders), sorted by name.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().path())
+                .filter(|p| p.is_file())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Every file of `a` has a byte-identical twin in `b` and the other way round.
+fn assert_same_frames(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    let names = |v: &[PathBuf]| -> Vec<String> {
+        v.iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    };
+    assert_eq!(names(&fa), names(&fb), "{} vs {}", a.display(), b.display());
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!(
+            std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
+            "{} differs from {}",
+            x.display(),
+            y.display()
+        );
+    }
+}
+
+/// What a killed run may leave: complete PNGs (they decode), valid checkpoints (they load
+/// through `--resume`'s reader), and temporaries under hidden names only.
+fn assert_only_complete_files(out: &Path) {
+    for f in files(out) {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with('.') {
+            assert!(name.ends_with(".tmp"), "{name}");
+            continue;
+        }
+        assert!(
+            name.starts_with("frame_") && name.ends_with(".png"),
+            "{name}"
+        );
+        image::open(&f).unwrap_or_else(|e| panic!("{name} is not a complete PNG: {e}"));
+    }
+    for (_, c) in splash::checkpoint::list(&out.join("checkpoints")) {
+        splash::checkpoint::read(&c).unwrap();
+    }
+}
+
+const DAM: &[&str] = &[
+    "render",
+    "sph-dam-break",
+    "--frames",
+    "40",
+    "--width",
+    "96",
+    "--height",
+    "72",
+];
+
+fn reference(dir: &Path, args: &[&str]) -> PathBuf {
+    let out = dir.join("reference");
+    splash()
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    out
+}
+
+#[test]
+fn resumed_runs_write_the_same_bytes_as_an_uninterrupted_one() {
+    // Each simulation: the fountain's RNG, rain drops in flight, the emitter mid-stream.
+    for (scene, frames, stop) in [
+        ("fountain", "30", "13"),
+        ("waves-rain", "30", "17"),
+        ("sph-emitter", "24", "11"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let base = [
+            "render", scene, "--frames", frames, "--width", "80", "--height", "60", "-q",
+        ];
+        let whole = dir.path().join("whole");
+        splash()
+            .args(base)
+            .arg("--out")
+            .arg(&whole)
+            .arg("--metrics")
+            .arg(dir.path().join("whole.jsonl"))
+            .assert()
+            .success();
+        let out = dir.path().join("parts");
+        let metrics = dir.path().join("parts.jsonl");
+        let run = |extra: &[&str]| {
+            splash()
+                .args(base)
+                .args(["--checkpoint-every", "4"])
+                .args(extra)
+                .arg("--out")
+                .arg(&out)
+                .arg("--metrics")
+                .arg(&metrics)
+                .assert()
+                .success()
+        };
+        // Stopped after frame `stop` (checkpoints at 4, 8, 12, …), then resumed.
+        run(&["--end", stop]);
+        let o = run(&["--resume", "--json"]).get_output().stdout.clone();
+        let report: serde_json::Value = serde_json::from_slice(&o).unwrap();
+        let newest = stop.parse::<u64>().unwrap() / 4 * 4;
+        assert_eq!(report["resumed_from"], newest, "{scene}: {report}");
+        assert_same_frames(&whole, &out);
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("whole.jsonl")).unwrap(),
+            std::fs::read_to_string(&metrics).unwrap(),
+            "{scene}: metrics"
+        );
+    }
+}
+
+#[test]
+fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let args: Vec<&str> = DAM
+        .iter()
+        .copied()
+        .chain(["--checkpoint-every", "3"])
+        .collect();
+    let whole = reference(dir.path(), &args);
+    let out = dir.path().join("killed");
+    // Fixed "random" moments (xorshift from a constant), from before the first frame to
+    // the middle of the render; each run resumes where the last was killed.
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut kills = 0;
+    for _ in 0..6 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let delay = Duration::from_millis(50 + x % 700);
+        let mut args = args.clone();
+        args.extend(["--resume", "-q"]);
+        let mut child = spawn(&args, &out);
+        std::thread::sleep(delay);
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+        assert_only_complete_files(&out);
+    }
+    assert!(
+        kills >= 3,
+        "only {kills} of the runs were still going when killed"
+    );
+    let mut args = args.clone();
+    args.extend(["--resume", "-q"]);
+    splash()
+        .args(&args)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    assert_same_frames(&whole, &out);
+}
+
+#[test]
+fn sigint_stops_after_a_frame_with_a_playable_video_and_resume_finishes() {
+    let ffmpeg = Std::new("ffprobe").arg("-version").output().is_ok();
+    let dir = tempfile::tempdir().unwrap();
+    let mut args: Vec<&str> = DAM
+        .iter()
+        .copied()
+        .chain(["--checkpoint-every", "5"])
+        .collect();
+    let whole = reference(dir.path(), &args);
+    let out = dir.path().join("interrupted");
+    let video = dir.path().join("dam.mp4");
+    let video_arg = video.to_str().unwrap();
+    if ffmpeg {
+        args.extend(["--video", video_arg]);
+    }
+    let mut child = spawn(&args, &out);
+    // Interrupt once a few frames are out.
+    let t0 = Instant::now();
+    while files(&out).len() < 4 && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Std::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted after frame") && err.contains("--resume"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let written = files(&out).len();
+    assert!(
+        written < 40,
+        "the run was not stopped early: {written} frames"
+    );
+    assert_only_complete_files(&out);
+    if ffmpeg {
+        // The video is complete and holds exactly the frames written.
+        assert_eq!(probe_frames(&video), written as u64, "{err}");
+    }
+    splash()
+        .args(&args)
+        .args(["--resume", "-q"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    assert_same_frames(&whole, &out);
+    if ffmpeg {
+        assert_eq!(probe_frames(&video), 40);
+    }
+}
+
+fn probe_frames(video: &Path) -> u64 {
+    let o = Std::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-show_entries",
+            "stream=nb_read_frames",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(video)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).trim().parse().unwrap()
+}
+
+#[test]
+fn a_damaged_checkpoint_is_passed_over_and_another_scene_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let args: Vec<&str> = DAM
+        .iter()
+        .copied()
+        .chain(["--checkpoint-every", "6"])
+        .collect();
+    let whole = reference(dir.path(), &args);
+    let out = dir.path().join("damaged");
+    splash()
+        .args(&args)
+        .args(["--end", "20"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let ckpts = splash::checkpoint::list(&out.join("checkpoints"));
+    assert_eq!(ckpts.iter().map(|c| c.0).collect::<Vec<_>>(), [18, 12]);
+    // One flipped byte in the newest.
+    let mut bytes = std::fs::read(&ckpts[0].1).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 1;
+    std::fs::write(&ckpts[0].1, bytes).unwrap();
+    // Another scene (a changed setting) is refused, naming the setting.
+    splash()
+        .args(&args)
+        .args(["--resume", "--set", "sph.viscosity=0.003"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(contains("sph.viscosity").and(contains("delete")));
+    splash()
+        .args(&args)
+        .arg("--resume")
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(contains("checksum mismatch").and(contains("resuming after frame 12")));
+    assert_same_frames(&whole, &out);
+}
+
+use predicates::prelude::PredicateBooleanExt;
+
+#[test]
+fn a_job_array_part_starts_from_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let args: Vec<&str> = DAM.iter().copied().chain(["-q"]).collect();
+    let whole = reference(dir.path(), &args);
+    let first = dir.path().join("first");
+    splash()
+        .args(&args)
+        .args(["--end", "19", "--checkpoint-every", "19"])
+        .arg("--out")
+        .arg(&first)
+        .assert()
+        .success();
+    let ckpt = first.join("checkpoints/ckpt_00000019.splash");
+    let second = dir.path().join("second");
+    splash()
+        .args(&args)
+        .arg("--from-checkpoint")
+        .arg(&ckpt)
+        .arg("--out")
+        .arg(&second)
+        .assert()
+        .success();
+    // Frames 20..=39, each the same as the uninterrupted run's.
+    let names = files(&second);
+    assert_eq!(names.len(), 20);
+    for f in names {
+        let name = f.file_name().unwrap();
+        assert!(std::fs::read(&f).unwrap() == std::fs::read(whole.join(name)).unwrap());
+    }
+    splash()
+        .args(&args)
+        .args(["--start", "10"])
+        .arg("--from-checkpoint")
+        .arg(&ckpt)
+        .arg("--out")
+        .arg(&second)
+        .assert()
+        .failure()
+        .stderr(contains("--start 10 is not after frame 19"));
+}
+
+#[test]
+fn a_disk_that_fills_during_a_run_stops_it_with_the_frames_intact() {
+    // A 1 MiB tmpfs in a private mount namespace (root or unprivileged user namespaces).
+    let probe = Std::new("unshare").args(["-rm", "true"]).status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("no mount namespaces here (unshare -rm): the disk-full test cannot run");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (mnt, copy) = (dir.path().join("mnt"), dir.path().join("copy"));
+    std::fs::create_dir(&mnt).unwrap();
+    let script = format!(
+        "mount -t tmpfs -o size=1m tmpfs {m} || exit 99; \
+         {bin} render fountain --frames 200 --width 320 --height 240 -q --out {m}/f 2> {d}/err; \
+         echo $? > {d}/rc; cp -r {m}/f {c}",
+        m = mnt.display(),
+        d = dir.path().display(),
+        c = copy.display(),
+        bin = cargo_bin("splash").display()
+    );
+    let s = Std::new("unshare")
+        .args(["-rm", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert_ne!(s.code(), Some(99), "mounting the tmpfs failed");
+    let rc = std::fs::read_to_string(dir.path().join("rc")).unwrap();
+    let err = std::fs::read_to_string(dir.path().join("err")).unwrap();
+    assert_eq!(rc.trim(), "1", "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(
+        err.contains("frames written before it are complete"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let frames = files(&copy);
+    assert!(
+        !frames.is_empty() && frames.len() < 200,
+        "{} frames",
+        frames.len()
+    );
+    // Only whole frames, no temporaries: the one that did not fit was removed.
+    for f in &frames {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.starts_with("frame_"), "{name}");
+        let img = image::open(f).unwrap();
+        assert_eq!((img.width(), img.height()), (320, 240));
+    }
+}
+
+#[test]
+fn several_scenes_render_into_their_own_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep");
+    let o = splash()
+        .args([
+            "render",
+            "fountain",
+            "waves-drop",
+            "--frames",
+            "3",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--json",
+            "-q",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .arg("--apng")
+        .arg(dir.path().join("anim.png"))
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    for name in ["fountain", "waves-drop"] {
+        assert_eq!(files(&out.join(name)).len(), 3, "{name}");
+        assert!(dir.path().join(format!("anim-{name}.png")).is_file());
+    }
+    let lines: Vec<serde_json::Value> = String::from_utf8(o)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[1]["scene"], "waves-drop");
+    // A bad scene anywhere in the list stops the call before any renders.
+    let out2 = dir.path().join("none");
+    splash()
+        .args(["render", "fountain", "no-such-scene"])
+        .arg("--out")
+        .arg(&out2)
+        .assert()
+        .failure()
+        .stderr(contains("no-such-scene"));
+    assert!(!out2.exists());
+    splash()
+        .args(["render", "fountain", "fountain"])
+        .arg("--out")
+        .arg(&out2)
+        .assert()
+        .failure()
+        .stderr(contains("both render into"));
+}
