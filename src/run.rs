@@ -350,8 +350,10 @@ pub fn render(
         // Checked after the frame in flight, so a stop request loses no finished work.
         let stop = index < last && opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
         if let (Some(plan), Some(fingerprint)) = (&opts.checkpoints, &fingerprint)
-            && ((index > 0 && index % plan.every == 0) || stop)
+            && ((index > 0 && index % plan.every == 0) || stop || index == last)
         {
+            // Also at the last frame: the next part of a split render starts from it
+            // (--from-checkpoint), and a --resume of a finished run has nothing left to do.
             // Only frames already on disk may be counted as done.
             sink.flush()?;
             let c = Checkpoint {

@@ -138,12 +138,16 @@ fn resumed_runs_write_the_same_bytes_as_an_uninterrupted_one() {
                 .assert()
                 .success()
         };
-        // Stopped after frame `stop` (checkpoints at 4, 8, 12, …), then resumed.
+        // Stopped after frame `stop` (checkpoints at 4, 8, 12, … and `stop`), then resumed.
         run(&["--end", stop]);
         let o = run(&["--resume", "--json"]).get_output().stdout.clone();
         let report: serde_json::Value = serde_json::from_slice(&o).unwrap();
-        let newest = stop.parse::<u64>().unwrap() / 4 * 4;
-        assert_eq!(report["resumed_from"], newest, "{scene}: {report}");
+        // The last frame of the stopped run has a checkpoint too.
+        assert_eq!(
+            report["resumed_from"],
+            stop.parse::<u64>().unwrap(),
+            "{scene}: {report}"
+        );
         assert_same_frames(&whole, &out);
         assert_eq!(
             std::fs::read_to_string(dir.path().join("whole.jsonl")).unwrap(),
@@ -292,7 +296,7 @@ fn a_damaged_checkpoint_is_passed_over_and_another_scene_is_refused() {
         .assert()
         .success();
     let ckpts = splash::checkpoint::list(&out.join("checkpoints"));
-    assert_eq!(ckpts.iter().map(|c| c.0).collect::<Vec<_>>(), [18, 12]);
+    assert_eq!(ckpts.iter().map(|c| c.0).collect::<Vec<_>>(), [20, 18]);
     // One flipped byte in the newest.
     let mut bytes = std::fs::read(&ckpts[0].1).unwrap();
     let mid = bytes.len() / 2;
@@ -314,7 +318,7 @@ fn a_damaged_checkpoint_is_passed_over_and_another_scene_is_refused() {
         .arg(&out)
         .assert()
         .success()
-        .stderr(contains("checksum mismatch").and(contains("resuming after frame 12")));
+        .stderr(contains("checksum mismatch").and(contains("resuming after frame 18")));
     assert_same_frames(&whole, &out);
 }
 
@@ -328,7 +332,7 @@ fn a_job_array_part_starts_from_a_checkpoint() {
     let first = dir.path().join("first");
     splash()
         .args(&args)
-        .args(["--end", "19", "--checkpoint-every", "19"])
+        .args(["--end", "19", "--checkpoint-every", "50"])
         .arg("--out")
         .arg(&first)
         .assert()
