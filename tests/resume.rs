@@ -472,3 +472,63 @@ fn several_scenes_render_into_their_own_folders() {
         .failure()
         .stderr(contains("both render into"));
 }
+
+#[test]
+fn checkpoint_flags_refuse_bad_input_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let garbage = dir.path().join("g.splash");
+    std::fs::write(&garbage, b"not a checkpoint").unwrap();
+    for (extra, says) in [
+        (
+            vec!["--from-checkpoint", "/nonexistent/c.splash"],
+            "cannot read checkpoint",
+        ),
+        (
+            vec!["--from-checkpoint", garbage.to_str().unwrap()],
+            "not a splash checkpoint",
+        ),
+    ] {
+        let o = splash()
+            .args(["render", "fountain"])
+            .args(&extra)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .failure()
+            .stderr(contains(says))
+            .get_output()
+            .clone();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!out.exists(), "refused before any work");
+    }
+    for bad in [
+        vec!["--checkpoint-every", "0"],
+        vec!["--resume", "--from-checkpoint", "x"],
+        vec!["--keep-checkpoints", "-1"],
+    ] {
+        splash()
+            .args(["render", "fountain"])
+            .args(&bad)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .code(2);
+    }
+    // --keep-checkpoints 0 keeps every one.
+    splash()
+        .args([
+            "render", "fountain", "--frames", "12", "--width", "16", "--height", "16",
+        ])
+        .args(["--checkpoint-every", "2", "--keep-checkpoints", "0", "-q"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let kept: Vec<u64> = splash::checkpoint::list(&out.join("checkpoints"))
+        .iter()
+        .map(|c| c.0)
+        .collect();
+    assert_eq!(kept, [11, 10, 8, 6, 4, 2]);
+}
