@@ -47,7 +47,8 @@ pub enum CheckpointError {
 pub struct Checkpoint {
     /// The frame whose state this is (the frame has been written, if it was to be).
     pub frame: u64,
-    /// The scene as JSON, without `output.frames` (a longer run may continue a shorter one).
+    /// The scene as JSON, without `output.frames` (a longer run may continue a shorter one)
+    /// and `output.fps`.
     pub scene: String,
     /// Frames written up to `frame`, with the simulated time each shows.
     pub written: Vec<(u64, f64)>,
@@ -55,11 +56,13 @@ pub struct Checkpoint {
     pub state: Vec<u8>,
 }
 
-/// The scene as a checkpoint records it: everything that decides the frames, except how many.
+/// The scene as a checkpoint records it: everything that decides the frames, except how many
+/// and the rate a video plays them at.
 pub fn fingerprint(scene: &crate::scene::Scene) -> String {
     let mut v = serde_json::to_value(scene).expect("a scene serialises to JSON");
     if let Some(o) = v.get_mut("output").and_then(|o| o.as_object_mut()) {
         o.remove("frames");
+        o.remove("fps");
     }
     v.to_string()
 }
@@ -157,7 +160,9 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
 }
 
 /// Write `c` into `dir` atomically (temporary file, fsync, rename, fsync of the folder) and
-/// delete all but the newest `keep` checkpoints there (0 keeps all).
+/// delete all but the newest `keep` checkpoints up to its frame (0 keeps all). Later ones are
+/// left alone: they are of the same scene (see `remove_foreign`), so still true of the frames
+/// on disk, and a longer run may resume from them.
 pub fn write(dir: &Path, c: &Checkpoint, keep: usize) -> Result<PathBuf, CheckpointError> {
     let path = dir.join(file_name(c.frame));
     let tmp = dir.join(format!(".{}.tmp", file_name(c.frame)));
@@ -178,7 +183,8 @@ pub fn write(dir: &Path, c: &Checkpoint, keep: usize) -> Result<PathBuf, Checkpo
         return Err(err(e));
     }
     if keep > 0 {
-        for (_, old) in list(dir).into_iter().skip(keep) {
+        let upto = list(dir).into_iter().filter(|(f, _)| *f <= c.frame);
+        for (_, old) in upto.skip(keep) {
             let _ = fs::remove_file(old);
         }
     }
@@ -196,6 +202,39 @@ pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
         .collect();
     found.sort_by_key(|c| std::cmp::Reverse(c.0));
     found
+}
+
+/// Before a run that does not resume: delete the checkpoints in `dir` that are of another scene
+/// or damaged, since this run overwrites the frames they vouch for (a later `--resume` would
+/// trust them). Checkpoints of this very scene stay: the frames are deterministic, so they hold
+/// for this run's files too. `except` (the `--from-checkpoint` file) is never deleted. Returns
+/// one note per deleted file.
+pub fn remove_foreign(dir: &Path, fingerprint: &str, except: Option<&Path>) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (_, path) in list(dir) {
+        if except.is_some_and(|e| same_file(e, &path)) {
+            continue;
+        }
+        let why = match read(&path) {
+            Ok(c) if c.scene == fingerprint => continue,
+            Ok(c) => difference(&c.scene, fingerprint).unwrap_or_else(|| "another scene".into()),
+            Err(e) => e.to_string(),
+        };
+        if fs::remove_file(&path).is_ok() {
+            notes.push(format!(
+                "deleted {} of an earlier run ({why}): this run overwrites its frames",
+                path.display()
+            ));
+        }
+    }
+    notes
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (fs::canonicalize(a), fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
 }
 
 /// Check that `c` (read from `path`) was made from the scene with this `fingerprint`.
@@ -244,7 +283,7 @@ pub fn newest_usable(
         let missing = (0..=c.frame).find(|&i| needed(i) && (!logged.contains(&i) || !complete(i)));
         if let Some(i) = missing {
             notes.push(format!(
-                "{}: frame {i} is not complete on disk; not used",
+                "{}: frame {i} is not complete on disk (its PNG, or its --metrics line); not used",
                 path.display()
             ));
             continue;

@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 use splash::checkpoint;
 use splash::compare::{self, Tolerance};
 use splash::output::apng::Apng;
-use splash::output::diagnostics::ExportFormat;
+use splash::output::diagnostics::{ExportFormat, MetricsWriter};
 use splash::output::png::{self, PngSequence};
 use splash::output::sheet::{self, ContactSheet};
 use splash::output::video::{self, Video, VideoError};
@@ -306,6 +306,13 @@ fn render(args: RenderArgs, stop: Arc<AtomicBool>) -> Result<ExitCode> {
         bail!("--jobs must be at least 1");
     }
     for job in jobs {
+        if stop.load(Ordering::SeqCst) {
+            eprintln!(
+                "splash: interrupted before scene `{}`; the scenes before it are complete",
+                job.scene.name
+            );
+            return Ok(ExitCode::from(130));
+        }
         let out = job.out.clone();
         let report = render_job(&args, job, device, workers, &stop)?;
         if args.stats {
@@ -357,6 +364,12 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
         return Err(VideoError::Extension { path: v.clone() }.into());
     }
     let name = folder_name(&scene.name);
+    if several && name.chars().all(|c| c == '.') {
+        bail!(
+            "scene `{spec}` is named `{}`, which cannot be its folder under --out: set another `name` in the scene",
+            scene.name
+        );
+    }
     let file = |p: &Option<PathBuf>| {
         p.as_ref().map(|p| {
             if several {
@@ -389,6 +402,16 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
         })
         .transpose()?;
     let after_checkpoint = from.as_ref().map(|r| r.checkpoint.frame + 1);
+    if let (Some(next), None, Some(r)) = (after_checkpoint, args.start, &from)
+        && next > last_frame
+    {
+        bail!(
+            "checkpoint {} is at frame {}, the scene's last (it has {} frames): nothing is left to render; raise --frames",
+            r.path.display(),
+            r.checkpoint.frame,
+            last_frame + 1
+        );
+    }
     let range = match (args.start.or(after_checkpoint), args.end) {
         (None, None) => None,
         (start, end) => {
@@ -423,11 +446,13 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
         checkpoint::remove_temporaries(&dir, "ckpt_");
         checkpoint::remove_temporaries(&out, "frame_");
         let every = args.every;
+        // A frame is done when its PNG is complete and, with --metrics, its line is there.
+        let metrics_frames = file(&args.metrics).map(|p| MetricsWriter::frames_in(&p));
         let (found, notes) = checkpoint::newest_usable(
             &dir,
             &checkpoint::fingerprint(&scene),
             |i| i >= first && i <= last && i % every == 0,
-            |i| png::is_complete(&out, i),
+            |i| png::is_complete(&out, i) && metrics_frames.as_ref().is_none_or(|m| m.contains(&i)),
             last,
         )?;
         for n in notes {
@@ -487,6 +512,13 @@ fn render_job(
     // The folder is checked before any simulation or GL work.
     let frame_bytes = scene.output.width as usize * scene.output.height as usize * 4;
     let mut sink = PngSequence::new(&job.out, workers, frame_bytes)?;
+    if !args.resume {
+        let fingerprint = checkpoint::fingerprint(scene);
+        let dir = checkpoint::folder(&job.out);
+        for n in checkpoint::remove_foreign(&dir, &fingerprint, args.from_checkpoint.as_deref()) {
+            eprintln!("splash: note: {n}");
+        }
+    }
     let stale = png::stale_frames(&job.out, scene.output.frames as u64);
     if stale > 0 {
         eprintln!(

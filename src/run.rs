@@ -222,6 +222,12 @@ pub fn render(
         }));
     }
     // Output files are checked before any GL or simulation work.
+    let frames = scene.output.frames as u64;
+    let every = opts.every.max(1);
+    let (first, last) = opts.range.unwrap_or((0, u64::MAX));
+    let last = last.min(frames.saturating_sub(1));
+    // The frames this run writes: what a resume keeps of the earlier run's files and replays.
+    let writes = |i: u64| i >= first && i <= last && i.is_multiple_of(every);
     let continued = opts
         .resume
         .as_ref()
@@ -231,7 +237,7 @@ pub fn render(
         .metrics
         .as_deref()
         .map(|p| match continued {
-            Some(after) => MetricsWriter::resume(p, after),
+            Some(after) => MetricsWriter::resume(p, |i| i <= after && writes(i)),
             None => MetricsWriter::create(p),
         })
         .transpose()?;
@@ -245,10 +251,6 @@ pub fn render(
     let camera = Camera::new(&scene.camera, out.width, out.height);
     let mut simulation = sim::build(scene)?;
     let mut draw = DrawData::default();
-    let frames = out.frames as u64;
-    let every = opts.every.max(1);
-    let (first, last) = opts.range.unwrap_or((0, u64::MAX));
-    let last = last.min(frames.saturating_sub(1));
 
     // Frames written so far with their times: what a checkpoint records and a resume replays.
     let mut log: Vec<(u64, f64)> = Vec::new();
@@ -266,7 +268,7 @@ pub fn render(
         log = c.written.clone();
         if let Some(dir) = &r.replay_from {
             for &(index, time) in &c.written {
-                if index < first || index > last || !sink.wants_replay(index) {
+                if !writes(index) || !sink.wants_replay(index) {
                     continue;
                 }
                 let (width, height, rgba) = crate::output::png::read_frame(dir, index)
@@ -321,7 +323,7 @@ pub fn render(
             simulation.end_frame()?;
             simulate += t0.elapsed();
         }
-        if index % every == 0 && index >= first {
+        if writes(index) {
             if let Some(m) = &mut metrics {
                 m.write(index, simulation.as_ref())?;
             }

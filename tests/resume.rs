@@ -471,6 +471,15 @@ fn several_scenes_render_into_their_own_folders() {
         .assert()
         .failure()
         .stderr(contains("both render into"));
+    // A name that is no folder of its own is refused, not rendered beside OUT.
+    splash()
+        .args(["render", "fountain", "waves-drop", "--set", "name=.."])
+        .arg("--out")
+        .arg(&out2)
+        .assert()
+        .failure()
+        .stderr(contains("cannot be its folder"));
+    assert!(!out2.exists() && std::fs::read_dir(dir.path()).unwrap().count() == 3);
 }
 
 #[test]
@@ -531,4 +540,161 @@ fn checkpoint_flags_refuse_bad_input_in_one_line() {
         .map(|c| c.0)
         .collect();
     assert_eq!(kept, [11, 10, 8, 6, 4, 2]);
+}
+
+#[test]
+fn a_resume_with_fewer_frames_or_another_every_keeps_what_it_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let base = [
+        "render",
+        "waves-rain",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "-q",
+    ];
+    let run = |extra: &[&str]| {
+        splash()
+            .args(base)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success()
+    };
+    run(&["--frames", "30", "--checkpoint-every", "10"]);
+    let frames = |dir: &Path| -> Vec<u64> {
+        splash::checkpoint::list(&dir.join("checkpoints"))
+            .iter()
+            .map(|c| c.0)
+            .collect()
+    };
+    assert_eq!(frames(&out), [29, 20]);
+    // A shorter resumed run keeps its own checkpoints (pruning spares the longer run's, which
+    // still hold for the frames on disk).
+    run(&["--frames", "15", "--checkpoint-every", "5", "--resume"]);
+    assert_eq!(frames(&out), [29, 20, 14, 10]);
+    // Resumed with --every 2: the animation gets exactly this run's frames, replayed or new,
+    // and the metrics only those lines.
+    let anim = dir.path().join("a.png");
+    let metrics = dir.path().join("m.jsonl");
+    run(&[
+        "--frames",
+        "15",
+        "--every",
+        "1",
+        "--end",
+        "6",
+        "--checkpoint-every",
+        "3",
+    ]);
+    splash()
+        .args(base)
+        .args([
+            "--frames",
+            "15",
+            "--every",
+            "1",
+            "--end",
+            "6",
+            "--checkpoint-every",
+            "3",
+        ])
+        .arg("--metrics")
+        .arg(&metrics)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    splash()
+        .args(base)
+        .args([
+            "--frames",
+            "15",
+            "--every",
+            "2",
+            "--checkpoint-every",
+            "3",
+            "--resume",
+        ])
+        .arg("--apng")
+        .arg(&anim)
+        .arg("--metrics")
+        .arg(&metrics)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&anim).unwrap()))
+        .read_info()
+        .unwrap();
+    assert_eq!(reader.info().animation_control.unwrap().num_frames, 8);
+    let lines: Vec<u64> = std::fs::read_to_string(&metrics)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["frame"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(lines, [0, 2, 4, 6, 8, 10, 12, 14]);
+}
+
+#[test]
+fn a_fresh_run_deletes_checkpoints_of_another_scene_it_overwrites() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let base = [
+        "render",
+        "fountain",
+        "--frames",
+        "12",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--checkpoint-every",
+        "4",
+    ];
+    splash()
+        .args(base)
+        .args(["--seed", "1"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    // Same scene again: its checkpoints hold for the same frames and stay.
+    splash()
+        .args(base)
+        .args(["--seed", "1", "--end", "5"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(contains("deleted").not());
+    splash()
+        .args(base)
+        .args(["--seed", "7", "--end", "9"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(contains("deleted").and(contains("seed")));
+    // Only the new run's checkpoints are left, and a resume of it works.
+    let left: Vec<u64> = splash::checkpoint::list(&out.join("checkpoints"))
+        .iter()
+        .map(|c| c.0)
+        .collect();
+    assert_eq!(left, [9, 8]);
+    splash()
+        .args(base)
+        .args(["--seed", "7", "--resume"])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(contains("resuming after frame 9"));
 }

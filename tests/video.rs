@@ -2,6 +2,7 @@
 //! without them they say so and pass, while the missing-ffmpeg error is tested everywhere.
 
 use assert_cmd::Command;
+use predicates::prelude::PredicateBooleanExt;
 use predicates::str::contains;
 
 fn splash() -> Command {
@@ -171,4 +172,36 @@ fn ffmpeg_without_libx264_and_wrong_extensions_are_refused() {
         .assert()
         .failure()
         .stderr(contains("must end in .mp4"));
+}
+
+#[test]
+fn an_ffmpeg_that_fails_mid_run_is_one_error_and_leaves_no_partial_video() {
+    let dir = tempfile::tempdir().unwrap();
+    // Lists libx264 (so the check passes), then fails when asked to encode.
+    let fake = dir.path().join("ffmpeg");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\ncase \"$*\" in *-encoders*) echo ' V....D libx264 H.264';; *) echo 'boom' >&2; exit 1;; esac\n",
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let videos = dir.path().join("v");
+    let o = splash()
+        .env("SPLASH_FFMPEG", &fake)
+        .args([
+            "render", "fountain", "--frames", "30", "--width", "64", "--height", "48", "-q",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("f"))
+        .arg("--video")
+        .arg(videos.join("a.mp4"))
+        .assert()
+        .failure()
+        .stderr(contains("video").and(contains("failed")))
+        .get_output()
+        .clone();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(std::fs::read_dir(&videos).unwrap().count(), 0, "{err}");
 }

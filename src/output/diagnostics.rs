@@ -13,6 +13,14 @@ use crate::sim::{ParticleFields, Simulation};
 
 /// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
 /// (shorter) file.
+/// The frame a metrics line is of; `None` for a half-written or foreign line.
+fn frame_of_line(line: &str) -> Option<u64> {
+    serde_json::from_str::<Value>(line)
+        .ok()?
+        .get("frame")?
+        .as_u64()
+}
+
 pub struct MetricsWriter {
     path: PathBuf,
     out: BufWriter<File>,
@@ -36,28 +44,51 @@ impl MetricsWriter {
         })
     }
 
-    /// Continue the file of an earlier run: its lines for frames up to `after` are kept (a
-    /// later or half-written line of a killed run is dropped), new ones are appended.
-    pub fn resume(path: &Path, after: u64) -> Result<MetricsWriter, OutputError> {
+    /// The frame numbers of the complete lines of an earlier run's file (none if it is missing).
+    pub fn frames_in(path: &Path) -> std::collections::HashSet<u64> {
+        std::fs::read_to_string(path)
+            .unwrap_or_default()
+            .lines()
+            .filter_map(frame_of_line)
+            .collect()
+    }
+
+    /// Continue the file of an earlier run: its lines for the frames `keep` accepts are kept (a
+    /// later or half-written line of a killed run is dropped), new ones are appended. The kept
+    /// lines replace the file atomically, so a kill at any moment loses none of them.
+    pub fn resume(path: &Path, keep: impl Fn(u64) -> bool) -> Result<MetricsWriter, OutputError> {
         let kept: String = std::fs::read_to_string(path)
             .unwrap_or_default()
             .lines()
-            .filter(|line| {
-                serde_json::from_str::<Value>(line)
-                    .ok()
-                    .and_then(|v| v.get("frame")?.as_u64())
-                    .is_some_and(|f| f <= after)
-            })
+            .filter(|line| frame_of_line(line).is_some_and(&keep))
             .map(|line| format!("{line}\n"))
             .collect();
-        let mut w = MetricsWriter::create(path)?;
-        w.out
-            .write_all(kept.as_bytes())
-            .map_err(|cause| OutputError::Write {
-                path: path.to_path_buf(),
-                cause,
-            })?;
-        Ok(w)
+        let err = |cause| OutputError::Write {
+            path: path.to_path_buf(),
+            cause,
+        };
+        let name = path
+            .file_name()
+            .map_or("metrics".into(), |n| n.to_string_lossy());
+        let tmp = path.with_file_name(format!(".{name}.tmp"));
+        let replaced = File::create(&tmp)
+            .and_then(|mut f| {
+                f.write_all(kept.as_bytes())?;
+                f.sync_all()
+            })
+            .and_then(|_| std::fs::rename(&tmp, path));
+        if let Err(e) = replaced {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(err(e));
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(err)?;
+        Ok(MetricsWriter {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+        })
     }
 
     /// `frame`, `time`, `particles`, then the simulation's own keys. Non-finite numbers are

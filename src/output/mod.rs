@@ -38,6 +38,8 @@ pub enum OutputError {
     },
     #[error("PNG encoding of {path} failed: {message}")]
     Encode { path: PathBuf, message: String },
+    #[error("video {path} failed: {message}")]
+    Video { path: PathBuf, message: String },
     #[error("the PNG encoder pool stopped unexpectedly")]
     PoolGone,
 }

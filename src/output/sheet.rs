@@ -95,6 +95,12 @@ impl ContactSheet {
 }
 
 impl FrameSink for ContactSheet {
+    /// A sheet of the frames so far would stand in for the whole run: none is written (an
+    /// earlier complete sheet stays; `--resume` makes the whole one).
+    fn stopped_early(&mut self) {
+        self.tiles.clear();
+    }
+
     fn wants(&self, index: u64) -> bool {
         self.chosen.contains(&index)
     }

@@ -137,7 +137,19 @@ impl Video {
         let name = path
             .file_name()
             .map_or("out.mp4".into(), |n| n.to_string_lossy());
-        let tmp = dir.join(format!(".{name}.partial"));
+        // The process id in the name: an ffmpeg orphaned by a killed run may still be writing
+        // its own temporary, which is unlinked here (it writes on into nothing).
+        let prefix = format!(".{name}.");
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.filter_map(|e| e.ok()) {
+                let n = e.file_name();
+                let n = n.to_string_lossy();
+                if n.starts_with(&prefix) && n.ends_with(".partial") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let tmp = dir.join(format!(".{name}.{}.partial", std::process::id()));
         // Probe the folder now: ffmpeg would only fail when the first frame arrives.
         std::fs::File::create(&tmp).map_err(|e| io_err(e, &tmp))?;
         let mut child = Command::new(program)
@@ -190,7 +202,7 @@ impl Video {
             .take()
             .and_then(|h| h.join().ok())
             .unwrap_or_default();
-        let fail = |message: String| OutputError::Encode {
+        let fail = |message: String| OutputError::Video {
             path: self.path.clone(),
             message,
         };
@@ -239,8 +251,13 @@ impl FrameSink for Video {
         let sent = self.queue.as_ref().map(|q| q.send(frame));
         if !matches!(sent, Some(Ok(()))) {
             // The writer stopped: ffmpeg died or the pipe broke; `close` says why.
-            self.close()?;
-            return Err(OutputError::PoolGone);
+            let closed = self.close();
+            let _ = std::fs::remove_file(&self.tmp);
+            closed?;
+            return Err(OutputError::Video {
+                path: self.path.clone(),
+                message: "ffmpeg stopped reading frames".into(),
+            });
         }
         self.stats.frames += 1;
         self.stats.bytes += self.frame_bytes as u64;

@@ -81,7 +81,10 @@ impl Simulation for Fountain {
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
         let s: FountainState = super::decode(bytes)?;
-        if s.born_per_layer.len() != self.cfg.layers.len() || s.split.shares != self.split.shares {
+        if s.born_per_layer.len() != self.cfg.layers.len()
+            || s.split.shares != self.split.shares
+            || s.split.acc.len() != s.split.shares.len()
+        {
             return Err(StateError(format!(
                 "the saved fountain has {} layers with other shares; this scene has {}",
                 s.born_per_layer.len(),

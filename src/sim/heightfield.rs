@@ -55,6 +55,12 @@ pub struct HeightField {
 }
 
 impl HeightField {
+    /// Whether the arrays hold one value per cell (a restored state is checked with it).
+    pub fn arrays_fit(&self) -> bool {
+        let n = self.cols * self.rows;
+        self.u.len() == n && self.u_prev.len() == n && self.v.len() == n
+    }
+
     /// A grid from a validated scene table, with its initial surface.
     pub fn new(cfg: &scene::Surface) -> HeightField {
         let substeps = cfg.substeps();

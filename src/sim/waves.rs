@@ -124,6 +124,7 @@ impl Simulation for Waves {
         let s: WavesState = super::decode(bytes)?;
         let f = &s.field;
         if (f.cols, f.rows) != (self.field.cols, self.field.rows)
+            || !f.arrays_fit()
             || s.stroke_last.len() != self.strokes.len()
             || s.rain.is_some() != self.rain.is_some()
         {
