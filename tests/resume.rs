@@ -92,6 +92,11 @@ const DAM: &[&str] = &[
     "72",
 ];
 
+/// The small dam break with `extra` flags.
+fn dam<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    DAM.iter().chain(extra).copied().collect()
+}
+
 fn reference(dir: &Path, args: &[&str]) -> PathBuf {
     let out = dir.join("reference");
     splash()
@@ -160,11 +165,7 @@ fn resumed_runs_write_the_same_bytes_as_an_uninterrupted_one() {
 #[test]
 fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let args: Vec<&str> = DAM
-        .iter()
-        .copied()
-        .chain(["--checkpoint-every", "3"])
-        .collect();
+    let args = dam(&["--checkpoint-every", "3"]);
     let whole = reference(dir.path(), &args);
     let out = dir.path().join("killed");
     // Fixed "random" moments (xorshift from a constant), from before the first frame to
@@ -206,11 +207,7 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
 fn sigint_stops_after_a_frame_with_a_playable_video_and_resume_finishes() {
     let ffmpeg = Std::new("ffprobe").arg("-version").output().is_ok();
     let dir = tempfile::tempdir().unwrap();
-    let mut args: Vec<&str> = DAM
-        .iter()
-        .copied()
-        .chain(["--checkpoint-every", "5"])
-        .collect();
+    let mut args = dam(&["--checkpoint-every", "5"]);
     let whole = reference(dir.path(), &args);
     let out = dir.path().join("interrupted");
     let video = dir.path().join("dam.mp4");
@@ -281,11 +278,7 @@ fn probe_frames(video: &Path) -> u64 {
 #[test]
 fn a_damaged_checkpoint_is_passed_over_and_another_scene_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let args: Vec<&str> = DAM
-        .iter()
-        .copied()
-        .chain(["--checkpoint-every", "6"])
-        .collect();
+    let args = dam(&["--checkpoint-every", "6"]);
     let whole = reference(dir.path(), &args);
     let out = dir.path().join("damaged");
     splash()
@@ -327,7 +320,7 @@ use predicates::prelude::PredicateBooleanExt;
 #[test]
 fn a_job_array_part_starts_from_a_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
-    let args: Vec<&str> = DAM.iter().copied().chain(["-q"]).collect();
+    let args = dam(&["-q"]);
     let whole = reference(dir.path(), &args);
     let first = dir.path().join("first");
     splash()

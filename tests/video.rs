@@ -205,3 +205,18 @@ fn an_ffmpeg_that_fails_mid_run_is_one_error_and_leaves_no_partial_video() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(std::fs::read_dir(&videos).unwrap().count(), 0, "{err}");
 }
+
+#[test]
+fn a_bad_frame_rate_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    for fps in ["0", "-5", "nan"] {
+        splash()
+            .args(["render", "fountain", &format!("--fps={fps}")])
+            .arg("--out")
+            .arg(dir.path().join("x"))
+            .assert()
+            .failure()
+            .stderr(contains("output.fps"));
+    }
+    assert!(!dir.path().join("x").exists());
+}

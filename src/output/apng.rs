@@ -31,14 +31,7 @@ impl Apng {
             path: p.to_path_buf(),
             cause,
         };
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(|e| err(e, dir))?;
-        let name = path
-            .file_name()
-            .map_or("out.png".into(), |n| n.to_string_lossy());
+        let (dir, name) = super::file_place(path, "out.png")?;
         let tmp = dir.join(format!(".{name}.tmp"));
         let file = File::create(&tmp).map_err(|e| err(e, &tmp))?;
         let encode = |e: png::EncodingError| OutputError::Encode {
@@ -120,11 +113,7 @@ impl FrameSink for Apng {
                 });
             }
             w.finish().map_err(|e| self.encode_err(e))?;
-            std::fs::rename(&self.tmp, &self.path).map_err(|cause| OutputError::Write {
-                path: self.path.clone(),
-                cause,
-            })?;
-            self.stats.bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
+            self.stats.bytes = super::into_place(&self.tmp, &self.path)?;
         }
         Ok(self.stats)
     }

@@ -129,18 +129,11 @@ impl Video {
             path: p.to_path_buf(),
             cause,
         };
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(|e| io_err(e, dir))?;
-        let name = path
-            .file_name()
-            .map_or("out.mp4".into(), |n| n.to_string_lossy());
+        let (dir, name) = super::file_place(path, "out.mp4")?;
         // The process id in the name: an ffmpeg orphaned by a killed run may still be writing
         // its own temporary, which is unlinked here (it writes on into nothing).
         let prefix = format!(".{name}.");
-        if let Ok(entries) = std::fs::read_dir(dir) {
+        if let Ok(entries) = std::fs::read_dir(&dir) {
             for e in entries.filter_map(|e| e.ok()) {
                 let n = e.file_name();
                 let n = n.to_string_lossy();
@@ -274,11 +267,7 @@ impl FrameSink for Video {
             let _ = std::fs::remove_file(&self.tmp);
             return Ok(self.stats);
         }
-        std::fs::rename(&self.tmp, &self.path).map_err(|cause| OutputError::Write {
-            path: self.path.clone(),
-            cause,
-        })?;
-        self.stats.bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
+        self.stats.bytes = super::into_place(&self.tmp, &self.path)?;
         Ok(self.stats)
     }
 }
