@@ -168,19 +168,32 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     let args = dam(&["--checkpoint-every", "3"]);
     let whole = reference(dir.path(), &args);
     let out = dir.path().join("killed");
-    // Fixed "random" moments (xorshift from a constant), from before the first frame to
-    // the middle of the render; each run resumes where the last was killed.
+    // Fixed "random" moments (xorshift from a constant): the first run is killed during
+    // start-up, each later one after 1-7 more frames are out plus 0-40 ms, so a kill can land
+    // in a frame's encoding, a rename, or a checkpoint's write. Each run resumes the last.
     let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut kills = 0;
-    for _ in 0..6 {
+    let mut next = || {
         x ^= x << 13;
         x ^= x >> 7;
         x ^= x << 17;
-        let delay = Duration::from_millis(50 + x % 700);
+        x
+    };
+    let mut kills = 0;
+    for round in 0..6 {
         let mut args = args.clone();
         args.extend(["--resume", "-q"]);
+        let before = files(&out).len();
+        let target = (before + 1 + (next() % 7) as usize).min(38);
         let mut child = spawn(&args, &out);
-        std::thread::sleep(delay);
+        let t0 = Instant::now();
+        while round > 0
+            && files(&out).len() < target
+            && child.try_wait().unwrap().is_none()
+            && t0.elapsed() < Duration::from_secs(60)
+        {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        std::thread::sleep(Duration::from_millis(next() % 40));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             kills += 1;
@@ -188,8 +201,9 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
         child.wait().unwrap();
         assert_only_complete_files(&out);
     }
+    eprintln!("{kills} of 6 runs killed mid-render");
     assert!(
-        kills >= 3,
+        kills >= 5,
         "only {kills} of the runs were still going when killed"
     );
     let mut args = args.clone();
