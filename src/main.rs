@@ -250,6 +250,8 @@ struct Job {
     metrics: Option<PathBuf>,
     export_particles: Option<PathBuf>,
     resume: Option<Resume>,
+    /// `checkpoint::fingerprint` of the scene.
+    fingerprint: String,
 }
 
 /// `report/video.mp4` → `report/video-<name>.mp4`: one file per scene of a several-scene call.
@@ -281,6 +283,11 @@ fn render(args: RenderArgs, stop: Arc<AtomicBool>) -> Result<ExitCode> {
     let several = args.scenes.len() > 1;
     if several && args.from_checkpoint.is_some() {
         bail!("--from-checkpoint holds one scene's state: give it with one scene");
+    }
+    if let Some(v) = &args.video
+        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
+    {
+        return Err(VideoError::Extension { path: v.clone() }.into());
     }
     let mut jobs: Vec<Job> = Vec::new();
     for spec in &args.scenes {
@@ -358,11 +365,6 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
     }
     // Flags go through the same checks as the file.
     scene.validate("command-line flags")?;
-    if let Some(v) = &args.video
-        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
-    {
-        return Err(VideoError::Extension { path: v.clone() }.into());
-    }
     let name = folder_name(&scene.name);
     if several && name.chars().all(|c| c == '.') {
         bail!(
@@ -386,12 +388,13 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
     };
 
     let last_frame = scene.output.frames as u64 - 1;
+    let fingerprint = checkpoint::fingerprint(&scene);
     let from = args
         .from_checkpoint
         .as_deref()
         .map(|path| -> Result<Resume> {
             let mut c = checkpoint::read(path)?;
-            checkpoint::check_scene(path, &c, &checkpoint::fingerprint(&scene))?;
+            checkpoint::check_scene(path, &c, &fingerprint)?;
             // Frames before this run's start belong to another job.
             c.written.clear();
             Ok(Resume {
@@ -437,21 +440,19 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
             Some((first, last))
         }
     };
-    let (first, last) = range.unwrap_or((0, last_frame));
-    let to_write: Vec<u64> = (first..=last).filter(|i| i % args.every == 0).collect();
+    let last = range.map_or(last_frame, |r| r.1);
+    let writes = run::writes(range, args.every, last_frame + 1);
+    let to_write: Vec<u64> = (0..=last).filter(|&i| writes(i)).collect();
 
     let mut resume = from;
     if args.resume {
         let dir = checkpoint::folder(&out);
-        checkpoint::remove_temporaries(&dir, "ckpt_");
-        checkpoint::remove_temporaries(&out, "frame_");
-        let every = args.every;
         // A frame is done when its PNG is complete and, with --metrics, its line is there.
         let metrics_frames = file(&args.metrics).map(|p| MetricsWriter::frames_in(&p));
         let (found, notes) = checkpoint::newest_usable(
             &dir,
-            &checkpoint::fingerprint(&scene),
-            |i| i >= first && i <= last && i % every == 0,
+            &fingerprint,
+            writes,
             |i| png::is_complete(&out, i) && metrics_frames.as_ref().is_none_or(|m| m.contains(&i)),
             last,
         )?;
@@ -493,6 +494,7 @@ fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
             .as_ref()
             .map(|d| if several { d.join(&name) } else { d.clone() }),
         resume,
+        fingerprint,
         scene,
         out,
     })
@@ -512,10 +514,13 @@ fn render_job(
     // The folder is checked before any simulation or GL work.
     let frame_bytes = scene.output.width as usize * scene.output.height as usize * 4;
     let mut sink = PngSequence::new(&job.out, workers, frame_bytes)?;
-    if !args.resume {
-        let fingerprint = checkpoint::fingerprint(scene);
-        let dir = checkpoint::folder(&job.out);
-        for n in checkpoint::remove_foreign(&dir, &fingerprint, args.from_checkpoint.as_deref()) {
+    let dir = checkpoint::folder(&job.out);
+    if args.resume {
+        checkpoint::remove_temporaries(&dir, "ckpt_");
+        checkpoint::remove_temporaries(&job.out, "frame_");
+    } else {
+        let except = args.from_checkpoint.as_deref();
+        for n in checkpoint::remove_foreign(&dir, &job.fingerprint, except) {
             eprintln!("splash: note: {n}");
         }
     }

@@ -71,6 +71,15 @@ pub struct RunOptions {
     pub stop: Option<Arc<AtomicBool>>,
 }
 
+/// The frames a run writes: those of `range` (default: all `frames` of the scene) that are
+/// multiples of `every`. The one rule the loop, the resume and the animations' frame counts share.
+pub fn writes(range: Option<(u64, u64)>, every: u64, frames: u64) -> impl Fn(u64) -> bool + Copy {
+    let (first, last) = range.unwrap_or((0, u64::MAX));
+    let last = last.min(frames.saturating_sub(1));
+    let every = every.max(1);
+    move |i| i >= first && i <= last && i.is_multiple_of(every)
+}
+
 /// What a run did and how long each stage took.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -223,11 +232,12 @@ pub fn render(
     }
     // Output files are checked before any GL or simulation work.
     let frames = scene.output.frames as u64;
-    let every = opts.every.max(1);
-    let (first, last) = opts.range.unwrap_or((0, u64::MAX));
-    let last = last.min(frames.saturating_sub(1));
-    // The frames this run writes: what a resume keeps of the earlier run's files and replays.
-    let writes = |i: u64| i >= first && i <= last && i.is_multiple_of(every);
+    let last = opts
+        .range
+        .map_or(u64::MAX, |r| r.1)
+        .min(frames.saturating_sub(1));
+    // Also what a resume keeps of the earlier run's files and replays.
+    let writes = writes(opts.range, opts.every, frames);
     let continued = opts
         .resume
         .as_ref()

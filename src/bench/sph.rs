@@ -60,28 +60,24 @@ pub fn study(quick: bool) -> Study {
             cfg: c,
         });
     }
+    type Change = fn(&mut scene::Sph);
+    let others: [(&str, Change); 3] = [
+        ("linear EOS, Wendland", |c| c.state = StateEquation::Linear),
+        ("Tait, spiky", |c| c.kernel = KernelSet::Spiky),
+        ("Tait, Müller (poly6 + spiky)", |c| {
+            c.kernel = KernelSet::Muller
+        }),
+    ];
     for &n in &sizes[..sizes.len().min(3)] {
-        let mut c = with_resolution(base.clone(), n);
-        c.state = StateEquation::Linear;
-        variants.push(Variant {
-            method: "linear EOS, Wendland",
-            setting: format!("{} particles", n * n),
-            cfg: c,
-        });
-        let mut c = with_resolution(base.clone(), n);
-        c.kernel = KernelSet::Spiky;
-        variants.push(Variant {
-            method: "Tait, spiky",
-            setting: format!("{} particles", n * n),
-            cfg: c,
-        });
-        let mut c = with_resolution(base.clone(), n);
-        c.kernel = KernelSet::Muller;
-        variants.push(Variant {
-            method: "Tait, Müller (poly6 + spiky)",
-            setting: format!("{} particles", n * n),
-            cfg: c,
-        });
+        for (method, change) in others {
+            let mut c = with_resolution(base.clone(), n);
+            change(&mut c);
+            variants.push(Variant {
+                method,
+                setting: format!("{} particles", n * n),
+                cfg: c,
+            });
+        }
     }
 
     let mut samples = Vec::new();
