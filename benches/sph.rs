@@ -1,112 +1,176 @@
-//! SPH throughput and accuracy.
+//! SPH throughput, time to solution and accuracy, on the run a user makes.
 //!
-//!   cargo bench --bench sph                 particle-steps/s for 10k, 40k, 160k particles of the
-//!                                           dam-break block, 1 and all threads (best and
-//!                                           median of 5 repeats)
-//!   cargo bench --bench sph -- accuracy     dam-break front error against Martin & Moyce at
-//!                                           several resolutions (slow: minutes)
+//!   cargo bench --bench sph                 per solver, the built-in dam-break block (column
+//!                                           0.4 m in a 2.4 m × 0.8 m tank, walls included) at
+//!                                           10k and 40k particles, the whole collapse to
+//!                                           T = 3.2: particle-steps/s, simulated seconds per
+//!                                           wall second, steps and solver iterations
+//!   cargo bench --bench sph -- peers        the peers' dam break (a = 0.5 m, tank 8a × 2a,
+//!                                           6,400 particles, to T = 3.2): wall time and front
+//!                                           error (rightmost particle and 99th-percentile x)
+//!                                           against Martin & Moyce, per solver
+//!   cargo bench --bench sph -- threshold    serial against parallel passes on small fluids
+//!                                           (the size at which `par::PARALLEL_MIN` pays)
+//!   cargo bench --bench sph -- accuracy     the built-in dam break's front error at several
+//!                                           resolutions, per solver (slow: minutes)
 //!
-//! A particle-step is one particle through one substep: neighbour search, density, pressures,
-//! forces and integration.
+//! A particle-step is one particle through one (sub)step: neighbour search, densities, the
+//! pressure solver's passes, forces and integration.
 
 use std::time::Instant;
 
-use splash::scene::Scene;
+use splash::scene::{Scene, SolverKind};
 use splash::sim::sph::solver::Solver;
-use splash::sim::sph::validation::dam_break_error;
+use splash::sim::sph::validation::{dam_break_front, experiment_error};
 
-fn dam_break(particles: usize) -> splash::scene::Sph {
+const SOLVERS: [(SolverKind, &str); 2] =
+    [(SolverKind::Wcsph, "wcsph"), (SolverKind::Dfsph, "dfsph")];
+
+fn dam_break(particles: usize, solver: SolverKind) -> splash::scene::Sph {
     let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
     let a = c.blocks[0][2] - c.blocks[0][0];
     c.spacing = a / (particles as f64).sqrt();
+    c.solver = solver;
     c
 }
 
-/// Best of `REPEATS` runs of the same 0.02 s window of the collapse, each from a copy of the
-/// warmed-up state: other tenants of a shared machine only ever slow a run down, so the fastest
-/// repeat is the closest to what the code itself costs. The median shows the spread.
-const REPEATS: usize = 5;
-
-struct Rate {
-    best: f64,
-    median: f64,
-    substeps: u64,
-    dt: f64,
+/// The peers' geometry (`../shared/peers/README.md`).
+fn peers_dam_break(across: u32, solver: SolverKind) -> splash::scene::Sph {
+    let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+    let a = 0.5;
+    c.domain = [0.0, 0.0, 8.0 * a, 2.0 * a];
+    c.blocks = vec![[0.0, 0.0, a, a]];
+    c.spacing = a / across as f64;
+    c.solver = solver;
+    c
 }
 
-fn throughput(particles: usize, threads: usize) -> Rate {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    let c = dam_break(particles);
-    let mut warm = Solver::new(&c);
-    pool.install(|| {
-        // Warm up past the first substeps (caches, allocation), then measure the collapse.
-        warm.advance_to(0.005, 10_000_000).unwrap();
-        let mut rates = Vec::new();
-        let mut last = (0, 0.0);
-        for _ in 0..REPEATS {
-            let mut s = warm.clone();
-            let (n0, t_sim) = (s.substeps_particles, s.time);
-            let t0 = Instant::now();
-            s.advance_to(t_sim + 0.02, 10_000_000).unwrap();
-            let secs = t0.elapsed().as_secs_f64();
-            let steps = s.substeps_particles - n0;
-            rates.push(steps as f64 / secs);
-            last = (steps / s.len() as u64, s.last_dt);
-        }
-        rates.sort_by(f64::total_cmp);
-        Rate {
-            best: rates[REPEATS - 1],
-            median: rates[REPEATS / 2],
-            substeps: last.0,
-            dt: last.1,
-        }
-    })
-}
-
-fn accuracy() {
-    println!("dam break, front Z = x/a against Martin & Moyce over T in [1, 3]");
+fn whole_run() {
+    let threads = rayon::current_num_threads();
     println!(
-        "{:>9} {:>10} {:>11} {:>11} {:>8}",
-        "particles", "spacing m", "worst err", "mean err", "wall s"
+        "SPH dam-break block, walls included, the whole collapse to T = 3.2 ({threads} threads, one run each)"
     );
-    for particles in [400usize, 900, 1600, 3600, 6400] {
-        let spacing = 0.4 / (particles as f64).sqrt();
-        let t0 = Instant::now();
-        let e = dam_break_error(spacing);
+    println!(
+        "{:>6} {:>9} {:>8} {:>13} {:>11} {:>8} {:>11} {:>11}",
+        "solver", "particles", "wall s", "steps/s", "sim s/s", "steps", "dens it", "div it"
+    );
+    for particles in [10_000usize, 40_000] {
+        for (solver, name) in SOLVERS {
+            let c = dam_break(particles, solver);
+            let a = c.blocks[0][2] - c.blocks[0][0];
+            let t_end = 3.2 * (a / c.gravity).sqrt();
+            let mut s = Solver::new(&c);
+            let t0 = Instant::now();
+            s.advance_to(t_end, u32::MAX).unwrap();
+            let wall = t0.elapsed().as_secs_f64();
+            let p = &s.progress;
+            println!(
+                "{name:>6} {:>9} {wall:>8.2} {:>13.3e} {:>11.4} {:>8} {:>11.1} {:>11.1}",
+                s.len(),
+                p.substeps_particles as f64 / wall,
+                t_end / wall,
+                p.substeps,
+                p.density_iterations as f64 / p.substeps as f64,
+                p.divergence_iterations as f64 / p.substeps as f64,
+            );
+        }
+    }
+}
+
+fn peers() {
+    println!(
+        "peers' dam break: a = 0.5 m, tank 8a x 2a, to T = 3.2 (t = 0.722 s), simulation only, {} threads",
+        rayon::current_num_threads()
+    );
+    println!(
+        "front error vs Martin & Moyce over T in [1, 3], mean (worst): rightmost particle, 99th-percentile x"
+    );
+    for across in [80u32] {
+        for (solver, name) in SOLVERS {
+            let c = peers_dam_break(across, solver);
+            let t0 = Instant::now();
+            let f = dam_break_front(&c).unwrap();
+            let wall = t0.elapsed().as_secs_f64();
+            let e = experiment_error(&f);
+            println!(
+                "{name:>6} {:>6} particles  wall {wall:>7.2} s  max x {:>5.2} % ({:>5.2} %)  x99 {:>5.2} % ({:>5.2} %)",
+                f.particles,
+                100.0 * e.mean,
+                100.0 * e.worst,
+                100.0 * e.mean_p99,
+                100.0 * e.worst_p99
+            );
+        }
+    }
+}
+
+fn threshold() {
+    println!("serial against parallel passes: falling-square block, DFSPH, 0.2 s, best of 3");
+    println!(
+        "{:>9} {:>10} {:>10} {:>7}",
+        "particles", "1 thread", "2 threads", "ratio"
+    );
+    for across in [20u32, 30, 40, 50, 60, 80] {
+        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        c.solver = SolverKind::Dfsph;
+        c.spacing = (c.blocks[0][2] - c.blocks[0][0]) / across as f64;
+        let time = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            (0..3)
+                .map(|_| {
+                    let mut s = Solver::new(&c);
+                    let t0 = Instant::now();
+                    pool.install(|| s.advance_to(0.2, u32::MAX).unwrap());
+                    t0.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (one, two) = (time(1), time(2));
         println!(
-            "{:>9} {spacing:>10.5} {:>10.1}% {:>10.1}% {:>8.1}",
-            e.particles,
-            100.0 * e.worst,
-            100.0 * e.mean,
-            t0.elapsed().as_secs_f64()
+            "{:>9} {one:>10.4} {two:>10.4} {:>6.2}x",
+            across * across,
+            one / two
         );
     }
 }
 
-fn main() {
-    if std::env::args().any(|a| a == "accuracy") {
-        accuracy();
-        return;
-    }
-    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+fn accuracy() {
+    println!("built-in dam break, front Z = x/a against Martin & Moyce over T in [1, 3]");
     println!(
-        "SPH dam-break block (Wendland, support 3 spacings, Tait), 0.02 s of the collapse, \
-         best and median of {REPEATS}"
+        "{:>6} {:>9} {:>10} {:>11} {:>11} {:>8}",
+        "solver", "particles", "spacing m", "worst err", "mean err", "wall s"
     );
-    println!(
-        "{:>9} {:>7} {:>13} {:>13} {:>10} {:>10}",
-        "particles", "threads", "best steps/s", "median", "substeps", "dt s"
-    );
-    for particles in [10_000usize, 40_000, 160_000] {
-        for threads in [1, cores] {
-            let r = throughput(particles, threads);
+    for (solver, name) in SOLVERS {
+        for particles in [400usize, 900, 1600, 3600, 6400] {
+            let spacing = 0.4 / (particles as f64).sqrt();
+            let t0 = Instant::now();
+            let mut c = dam_break(particles, solver);
+            c.spacing = spacing;
+            let e = experiment_error(&dam_break_front(&c).unwrap());
             println!(
-                "{particles:>9} {threads:>7} {:>13.3e} {:>13.3e} {:>10} {:>10.2e}",
-                r.best, r.median, r.substeps, r.dt
+                "{name:>6} {:>9} {spacing:>10.5} {:>10.1}% {:>10.1}% {:>8.1}",
+                e.particles,
+                100.0 * e.worst,
+                100.0 * e.mean,
+                t0.elapsed().as_secs_f64()
             );
         }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let has = |w: &str| args.iter().any(|a| a == w);
+    if has("accuracy") {
+        accuracy();
+    } else if has("peers") {
+        peers();
+    } else if has("threshold") {
+        threshold();
+    } else {
+        whole_run();
     }
 }

@@ -18,7 +18,9 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"SPLASHCK";
 /// Bumped whenever the body or any simulation's state layout changes.
-pub const VERSION: u32 = 1;
+/// 2: the SPH state became the solver's `Fluid` and `Progress` (DFSPH warm-start arrays, solver
+/// figures); a version-1 file is refused by name rather than misread.
+pub const VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Debug, thiserror::Error)]

@@ -484,6 +484,18 @@ pub enum KernelSet {
     Muller,
 }
 
+/// How the SPH pressure is found.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Weakly compressible SPH: pressure from an equation of state, substeps limited by the
+    /// speed of sound (Becker & Teschner 2007).
+    Wcsph,
+    /// Divergence-free SPH (Bender & Koschier 2015/2017): two Jacobi solves per step keep the
+    /// density at rest and the velocity divergence-free; the step is limited by the flow speed.
+    Dfsph,
+}
+
 /// What the particle colour shows.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
@@ -508,6 +520,18 @@ pub struct Sph {
     pub support: f64,
     /// Rest density ρ0, kg/m³.
     pub rest_density: f64,
+    /// The pressure solver.
+    pub solver: SolverKind,
+    /// DFSPH: the density solve iterates until the mean density error is under this fraction
+    /// of ρ0 (0.0005 = 0.05 %).
+    pub density_tolerance: f64,
+    /// DFSPH: the divergence solve iterates until the mean density change over one step is
+    /// under this fraction of ρ0.
+    pub divergence_tolerance: f64,
+    /// DFSPH: fewest iterations of the density solve per step.
+    pub min_iterations: u32,
+    /// DFSPH: most iterations of each solve per step (the step goes on with the error reached).
+    pub max_iterations: u32,
     pub state: StateEquation,
     pub kernel: KernelSet,
     /// Speed of sound c0, m/s; 0 = 10 × the largest expected speed (√(2·g·H) of the highest
@@ -515,8 +539,14 @@ pub struct Sph {
     pub sound_speed: f64,
     /// Tait exponent γ.
     pub gamma: f64,
-    /// Kinematic viscosity ν, m²/s (μ = ν·ρ0 in the viscosity term).
+    /// Physical kinematic viscosity ν, m²/s (water: 1.0e-6).
     pub viscosity: f64,
+    /// Monaghan's artificial viscosity α: approaching pairs get ν_art = α·h·c0/8 on top of ν,
+    /// which vanishes as the spacing (and h) goes to zero.
+    pub artificial_viscosity: f64,
+    /// Wall friction α_wall: the fluid sliding along a wall feels the viscosity
+    /// ν_wall = α_wall·h·c0/8 against it, a drag whose stress does not depend on the spacing.
+    pub wall_friction: f64,
     /// Gravitational acceleration along −y, m/s².
     pub gravity: f64,
     /// Seconds over which gravity eases in from zero (0 = at once). A resting column released
@@ -552,11 +582,18 @@ impl Default for Sph {
             spacing: 0.02,
             support: 3.0,
             rest_density: 1000.0,
+            solver: SolverKind::Wcsph,
+            density_tolerance: 0.0005,
+            divergence_tolerance: 0.001,
+            min_iterations: 2,
+            max_iterations: 100,
             state: StateEquation::Tait,
             kernel: KernelSet::Wendland,
             sound_speed: 0.0,
             gamma: 7.0,
-            viscosity: 0.002,
+            viscosity: 1.0e-6,
+            artificial_viscosity: 0.1,
+            wall_friction: 0.005,
             gravity: 9.81,
             gravity_ramp: 0.0,
             walls: WallRule::Particles,
@@ -597,12 +634,24 @@ impl Sph {
         }
     }
 
-    /// The substep limit at the expected maximum speed: CFL, viscous and force terms, s.
+    /// The largest kinematic viscosity any pair sees: ν + ν_art, or the wall friction, m²/s.
+    pub fn max_viscosity(&self) -> f64 {
+        let h = self.support * self.spacing;
+        let scale = h * self.sound_speed() / 8.0;
+        (self.viscosity + self.artificial_viscosity * scale).max(self.wall_friction * scale)
+    }
+
+    /// The substep limit at the expected maximum speed: CFL (WCSPH: `cfl·h/(c0 + v)`; DFSPH:
+    /// `cfl·spacing/v`), viscous and force terms, s.
     pub fn dt_limit(&self) -> f64 {
         let h = self.support * self.spacing;
-        let cfl = self.cfl * h / (self.sound_speed() + self.expected_max_speed());
-        let viscous = if self.viscosity > 0.0 {
-            0.125 * h * h / self.viscosity
+        let cfl = match self.solver {
+            SolverKind::Wcsph => self.cfl * h / (self.sound_speed() + self.expected_max_speed()),
+            SolverKind::Dfsph => self.cfl * self.spacing / self.expected_max_speed().max(1e-9),
+        };
+        let nu = self.max_viscosity();
+        let viscous = if nu > 0.0 {
+            0.125 * h * h / nu
         } else {
             f64::INFINITY
         };
@@ -808,7 +857,11 @@ impl Scene {
     /// Non-fatal advice: settings that work but sit close to a limit.
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        if let Some(s) = self.sph.as_ref().filter(|s| s.sound_speed > 0.0) {
+        if let Some(s) = self
+            .sph
+            .as_ref()
+            .filter(|s| s.sound_speed > 0.0 && s.solver == SolverKind::Wcsph)
+        {
             let v = s.expected_max_speed();
             if s.sound_speed < 10.0 * v {
                 w.push(format!(
@@ -842,12 +895,62 @@ fn validate_sph(v: &mut Validator, s: &Sph) {
             &format!("must be in 1..=6 spacings (got {}); 2 is usual", s.support),
         );
     }
+    // Measured (`splash bench stability`, particle mass × support): DFSPH at 1.07 spacings
+    // blew up on the falling square (a particle then has four neighbours at the edge of its
+    // kernel, and the solves have nothing to push with); 1.9 and above ran.
+    if s.solver == SolverKind::Dfsph && s.support < 1.5 {
+        v.fail(
+            "sph.support",
+            &format!(
+                "is {} spacings, too few neighbours for sph.solver = \"dfsph\" (at least 1.5; 3 is the default)",
+                s.support
+            ),
+        );
+    }
     v.positive("sph.rest_density", s.rest_density);
     v.non_negative("sph.sound_speed", s.sound_speed);
     if !(s.gamma >= 1.0 && s.gamma <= 10.0) {
         v.fail("sph.gamma", &format!("must be in 1..=10 (got {})", s.gamma));
     }
     v.non_negative("sph.viscosity", s.viscosity);
+    v.non_negative("sph.artificial_viscosity", s.artificial_viscosity);
+    if s.artificial_viscosity > 1.0 {
+        v.fail(
+            "sph.artificial_viscosity",
+            &format!(
+                "must be in 0..=1 (got {}); 0.01 to 0.1 is usual",
+                s.artificial_viscosity
+            ),
+        );
+    }
+    v.non_negative("sph.wall_friction", s.wall_friction);
+    if s.wall_friction > 1.0 {
+        v.fail(
+            "sph.wall_friction",
+            &format!("must be in 0..=1 (got {})", s.wall_friction),
+        );
+    }
+    for (key, tol) in [
+        ("sph.density_tolerance", s.density_tolerance),
+        ("sph.divergence_tolerance", s.divergence_tolerance),
+    ] {
+        if !(tol > 0.0 && tol <= 0.1) {
+            v.fail(
+                key,
+                &format!("must be a fraction of the rest density in (0, 0.1] (got {tol}); 0.0005 = 0.05 % is usual"),
+            );
+        }
+    }
+    v.range_u32("sph.max_iterations", s.max_iterations, 1, 10_000);
+    if s.min_iterations > s.max_iterations {
+        v.fail(
+            "sph.min_iterations",
+            &format!(
+                "is {}, more than sph.max_iterations = {}; lower it or raise sph.max_iterations",
+                s.min_iterations, s.max_iterations
+            ),
+        );
+    }
     v.finite("sph.gravity", s.gravity);
     v.non_negative("sph.gravity_ramp", s.gravity_ramp);
     v.positive("sph.dt", s.dt);
@@ -934,7 +1037,7 @@ fn validate_sph(v: &mut Validator, s: &Sph) {
     // Measured (`splash bench stability`, SPH stiffness × time step): on the falling square a
     // fixed step 1.8× the limit blew up, and so did every speed of sound under the top speed.
     let top = s.expected_max_speed();
-    if s.sound_speed > 0.0 && s.sound_speed < 2.0 * top {
+    if s.solver == SolverKind::Wcsph && s.sound_speed > 0.0 && s.sound_speed < 2.0 * top {
         v.fail(
             "sph.sound_speed",
             &format!(
@@ -951,7 +1054,11 @@ fn validate_sph(v: &mut Validator, s: &Sph) {
             v.fail(
                 "sph.fixed_dt",
                 &format!(
-                    "is {fixed} s, above the stability limit {limit:.3e} s (CFL {} with c0 = {:.2} m/s and h = {} m, viscous and force limits); lower it, or remove it to let the step adapt",
+                    "is {fixed} s, above the stability limit {limit:.3e} s ({} CFL {} with c0 = {:.2} m/s, h = {} m and top speed {top:.2} m/s, viscous and force limits); lower it, or remove it to let the step adapt",
+                    match s.solver {
+                        SolverKind::Wcsph => "WCSPH",
+                        SolverKind::Dfsph => "DFSPH",
+                    },
                     s.cfl,
                     s.sound_speed(),
                     s.support * s.spacing
@@ -1398,6 +1505,18 @@ mod tests {
                 "[sph.emitter]\nposition = [2, 0.5]\n",
                 "sph.emitter.position",
             ),
+            ("density_tolerance = -0.001\n", "sph.density_tolerance"),
+            ("density_tolerance = 0.0\n", "sph.density_tolerance"),
+            ("divergence_tolerance = 0.5\n", "sph.divergence_tolerance"),
+            ("max_iterations = 0\n", "sph.max_iterations"),
+            (
+                "min_iterations = 20\nmax_iterations = 10\n",
+                "sph.min_iterations",
+            ),
+            ("artificial_viscosity = -0.1\n", "sph.artificial_viscosity"),
+            ("artificial_viscosity = 2.0\n", "sph.artificial_viscosity"),
+            ("wall_friction = -1.0\n", "sph.wall_friction"),
+            ("solver = \"dfsph\"\nsupport = 1.2\n", "sph.support"),
         ];
         for (extra, key) in cases {
             let text = format!("{base}{extra}");
@@ -1412,6 +1531,11 @@ mod tests {
         }
         let e = parse("[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 2, 0.5]]\n").unwrap_err();
         assert!(e.to_string().contains("sph.blocks[0]"), "{e}");
+        let e = parse(&format!("{base}solver = \"iisph\"\n")).unwrap_err();
+        assert!(
+            e.to_string().contains("solver") && e.to_string().contains("dfsph"),
+            "{e}"
+        );
         // Over the limit is refused, naming it; at the limit it runs.
         let limit = parse(base).unwrap().sph.unwrap().dt_limit();
         let e = parse(&format!("{base}fixed_dt = {}\n", 1.2 * limit)).unwrap_err();

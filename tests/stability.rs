@@ -7,7 +7,7 @@
 
 use proptest::prelude::*;
 use splash::draw::DrawData;
-use splash::scene::{self, Initial, KernelSet, Scene, StateEquation, WallRule};
+use splash::scene::{self, Initial, KernelSet, Scene, SolverKind, StateEquation, WallRule};
 use splash::sim::{self, SimError};
 
 #[derive(Debug)]
@@ -128,6 +128,11 @@ proptest! {
         linear in any::<bool>(),
         kernel in 0usize..3,
         walls in 0usize..4,
+        dfsph in any::<bool>(),
+        artificial in -0.05f64..0.5,
+        wall_friction in -0.01f64..0.05,
+        tolerance in -0.001f64..0.05,
+        max_iterations in 0u32..200,
     ) {
         let mut s = Scene::load("sph-falling-square").unwrap();
         let c = s.sph.as_mut().unwrap();
@@ -140,6 +145,11 @@ proptest! {
         c.state = if linear { StateEquation::Linear } else { StateEquation::Tait };
         c.kernel = [KernelSet::Wendland, KernelSet::Spiky, KernelSet::Muller][kernel];
         c.walls = [WallRule::Particles, WallRule::Reflect, WallRule::NoSlip, WallRule::Slip][walls];
+        c.solver = if dfsph { SolverKind::Dfsph } else { SolverKind::Wcsph };
+        c.artificial_viscosity = artificial;
+        c.wall_friction = wall_friction;
+        c.density_tolerance = tolerance;
+        c.max_iterations = max_iterations;
         check(run(&s, 12, 100.0), &["sph."]);
     }
 }

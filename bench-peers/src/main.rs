@@ -28,11 +28,11 @@ fn block(particles: usize) -> splash::scene::Sph {
 fn splash_rate(c: &splash::scene::Sph) -> (f64, f64) {
     let mut s = Solver::new(c);
     s.advance_to(0.005, u32::MAX).unwrap();
-    let n0 = s.substeps_particles;
+    let n0 = s.progress.substeps_particles;
     let t0 = Instant::now();
     s.advance_to(0.025, u32::MAX).unwrap();
     let wall = t0.elapsed().as_secs_f64();
-    ((s.substeps_particles - n0) as f64 / wall, wall)
+    ((s.progress.substeps_particles - n0) as f64 / wall, wall)
 }
 
 fn salva_world(c: &splash::scene::Sph) -> (LiquidWorld, usize) {

@@ -38,9 +38,9 @@ pub fn study(quick: bool) -> Study {
     let compare_at = 30;
 
     let t0 = Instant::now();
-    let (ref_particles, reference) =
-        dam_break_front(&with_resolution(base.clone(), reference_across))
-            .expect("the built-in dam break is stable at high resolution");
+    let r = dam_break_front(&with_resolution(base.clone(), reference_across))
+        .expect("the built-in dam break is stable at high resolution");
+    let (ref_particles, reference) = (r.particles, r.max);
     let ref_wall = t0.elapsed().as_secs_f64();
 
     let mut variants = Vec::new();
@@ -86,7 +86,8 @@ pub fn study(quick: bool) -> Study {
         let run = dam_break_front(&v.cfg);
         let wall = t0.elapsed().as_secs_f64();
         samples.push(match run {
-            Ok((_, front)) => {
+            Ok(f) => {
+                let front = f.max;
                 let mut s = Sample::new(
                     v.method,
                     v.setting,

@@ -323,9 +323,11 @@ fn falling_square(quick: bool) -> scene::Sph {
     c
 }
 
-/// SPH: speed of sound (stiffness k = c0²) × fixed time step, on the falling square.
+/// SPH: speed of sound (stiffness k = c0²) × fixed time step, on the falling square under
+/// WCSPH (whose stiffness c0 is; DFSPH has none).
 pub fn sph_stiffness_map(quick: bool) -> Map {
-    let base = falling_square(quick);
+    let mut base = falling_square(quick);
+    base.solver = crate::scene::SolverKind::Wcsph;
     let seconds = 0.8;
     let c0s = geometric(2.0, 60.0, if quick { 4 } else { 7 });
     let dts = geometric(2e-5, 2e-2, if quick { 6 } else { 10 });

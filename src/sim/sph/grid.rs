@@ -64,35 +64,59 @@ impl Grid {
     /// `cell << 32 | index` are unique, so any sort of them gives the one stable order; and the
     /// particles arrive almost in cell order already (the solver reorders them every step), the
     /// case pattern-defeating quicksort finishes in about linear time.
-    pub fn build(&mut self, pos: &[DVec2]) {
+    ///
+    /// `parallel = false` does the same on the calling thread (small fluids, where handing
+    /// the work to the pool costs more than it saves); the result is the same either way.
+    pub fn build(&mut self, pos: &[DVec2], parallel: bool) {
         let cells = self.nx * self.ny;
         let mut keys = std::mem::take(&mut self.keys);
-        pos.par_iter()
-            .enumerate()
-            .map(|(i, &p)| {
-                let (cx, cy) = self.coords(p);
-                ((cy * self.nx + cx) as u64) << 32 | i as u64
-            })
-            .collect_into_vec(&mut keys);
+        let key = |(i, &p): (usize, &DVec2)| {
+            let (cx, cy) = self.coords(p);
+            ((cy * self.nx + cx) as u64) << 32 | i as u64
+        };
+        if parallel {
+            pos.par_iter()
+                .enumerate()
+                .map(key)
+                .collect_into_vec(&mut keys);
+            keys.par_sort_unstable();
+        } else {
+            keys.clear();
+            keys.extend(pos.iter().enumerate().map(key));
+            keys.sort_unstable();
+        }
         self.keys = keys;
-        self.keys.par_sort_unstable();
         let keys = &self.keys;
         // cell_start[c] = the first sorted position whose cell is ≥ c; blocks of cells in
         // parallel, each finding its first particle by bisection and walking on from there.
         self.cell_start.resize(cells + 1, 0);
-        self.cell_start
-            .par_chunks_mut(CELL_BLOCK)
-            .enumerate()
-            .for_each(|(b, block)| {
-                let c0 = (b * CELL_BLOCK) as u64;
-                let mut k = keys.partition_point(|&key| key >> 32 < c0);
-                for (c, start) in (c0..).zip(block.iter_mut()) {
-                    while k < keys.len() && keys[k] >> 32 < c {
-                        k += 1;
-                    }
-                    *start = k as u32;
+        let fill = |(b, block): (usize, &mut [u32])| {
+            let c0 = (b * CELL_BLOCK) as u64;
+            let mut k = keys.partition_point(|&key| key >> 32 < c0);
+            for (c, start) in (c0..).zip(block.iter_mut()) {
+                while k < keys.len() && keys[k] >> 32 < c {
+                    k += 1;
                 }
-            });
+                *start = k as u32;
+            }
+        };
+        if parallel {
+            self.cell_start
+                .par_chunks_mut(CELL_BLOCK)
+                .enumerate()
+                .for_each(fill);
+        } else {
+            self.cell_start
+                .chunks_mut(CELL_BLOCK)
+                .enumerate()
+                .for_each(fill);
+        }
+    }
+
+    /// The original index of the k-th particle in cell order.
+    #[inline]
+    pub fn original(&self, k: usize) -> usize {
+        self.keys[k] as u32 as usize
     }
 
     /// The original index of each particle in cell order.
@@ -172,7 +196,7 @@ mod tests {
             ]);
             for reach in [1, 2, 3] {
                 let mut grid = Grid::subdivided(h, reach, min, max);
-                grid.build(&pos);
+                grid.build(&pos, reach == 2);
                 let sorted: Vec<DVec2> = grid.order().map(|i| pos[i]).collect();
                 let orig: Vec<u32> = grid.order().map(|i| i as u32).collect();
                 for (i, &p) in pos.iter().enumerate() {
@@ -199,7 +223,7 @@ mod tests {
             DVec2::new(0.05, 0.25),
         ];
         let mut g = Grid::new(0.1, DVec2::ZERO, DVec2::new(1.0, 1.0));
-        g.build(&pos);
+        g.build(&pos, false);
         assert_eq!(g.order().collect::<Vec<_>>(), vec![1, 0, 2, 3]);
     }
 }

@@ -32,10 +32,22 @@ pub const MARTIN_MOYCE: [(f64, f64); 18] = [
 #[derive(Debug, Clone, Copy)]
 pub struct DamBreakError {
     pub particles: usize,
-    /// Largest |Z_sim/Z_exp − 1|.
+    /// Largest |Z_sim/Z_exp − 1| of the rightmost particle.
     pub worst: f64,
-    /// Mean |Z_sim/Z_exp − 1|.
+    /// Mean |Z_sim/Z_exp − 1| of the rightmost particle.
     pub mean: f64,
+    /// The same two for the 99th-percentile x.
+    pub worst_p99: f64,
+    pub mean_p99: f64,
+}
+
+/// A dam break's front at Martin & Moyce's times: (T, Z) of the rightmost particle and of the
+/// 99th percentile of x.
+#[derive(Debug, Clone)]
+pub struct Fronts {
+    pub particles: usize,
+    pub max: Vec<(f64, f64)>,
+    pub p99: Vec<(f64, f64)>,
 }
 
 /// Run the built-in `sph-dam-break` at `spacing` (the front is the rightmost particle).
@@ -45,31 +57,48 @@ pub fn dam_break_error(spacing: f64) -> DamBreakError {
         .sph
         .expect("it is an SPH scene");
     c.spacing = spacing;
-    let (particles, front) = dam_break_front(&c).expect("the built-in dam break is stable");
-    let (worst, mean) = front_error(&front, |k| MARTIN_MOYCE[k].1);
+    let f = dam_break_front(&c).expect("the built-in dam break is stable");
+    experiment_error(&f)
+}
+
+/// The error of `f` against Martin & Moyce.
+pub fn experiment_error(f: &Fronts) -> DamBreakError {
+    let (worst, mean) = front_error(&f.max, |k| MARTIN_MOYCE[k].1);
+    let (worst_p99, mean_p99) = front_error(&f.p99, |k| MARTIN_MOYCE[k].1);
     DamBreakError {
-        particles,
+        particles: f.particles,
         worst,
         mean,
+        worst_p99,
+        mean_p99,
     }
 }
 
-/// The front Z = x/a of a dam break set up by `c` at each of Martin & Moyce's times T, and the
-/// particle count. The column is `c.blocks[0]`, against the left wall.
-pub fn dam_break_front(c: &scene::Sph) -> Result<(usize, Vec<(f64, f64)>), SimError> {
+/// The front Z = x/a of a dam break set up by `c` at each of Martin & Moyce's times T. The
+/// column is `c.blocks[0]`, against the left wall.
+pub fn dam_break_front(c: &scene::Sph) -> Result<Fronts, SimError> {
     let a = c.blocks[0][2] - c.blocks[0][0];
     let mut s = Solver::new(c);
-    let mut front = Vec::new();
+    let (mut max, mut p99) = (Vec::new(), Vec::new());
+    let mut xs = Vec::new();
     for (t_star, _) in MARTIN_MOYCE {
         s.advance_to(
             t_star * (a / c.gravity).sqrt(),
             c.max_substeps.saturating_mul(1000),
         )?;
         s.check()?;
-        let x = s.pos.iter().map(|p| p.x).fold(0.0, f64::max) - c.domain[0];
-        front.push((t_star, x / a));
+        xs.clear();
+        xs.extend(s.fluid.pos.iter().map(|p| p.x - c.domain[0]));
+        xs.sort_by(f64::total_cmp);
+        let last = xs.len() - 1;
+        max.push((t_star, xs[last] / a));
+        p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
     }
-    Ok((s.len(), front))
+    Ok(Fronts {
+        particles: s.len(),
+        max,
+        p99,
+    })
 }
 
 /// Worst and mean |Z/Z_ref − 1| over T ∈ [1, 3], with `reference(k)` the reference Z at the
@@ -95,6 +124,8 @@ pub struct Hydrostatic {
     pub pressure_error: f64,
     /// Largest |ρ/ρ0 − 1| below the surface layer.
     pub density_error: f64,
+    /// Mean of max(ρ/ρ0 − 1, 0) over every particle: the measure DFSPH's tolerance bounds.
+    pub density_error_mean: f64,
     /// Kinetic energy at a fifth of the settling time and at its end, J per metre of depth.
     pub kinetic_early: f64,
     pub kinetic_late: f64,
@@ -117,21 +148,21 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
         }
     }
     let late = s.kinetic_energy();
-    s.evaluate();
-    let (rho0, g, h) = (c.rest_density, c.gravity, s.kernels.h);
+    let (rho0, g, h) = (c.rest_density, c.gravity, s.params.h());
+    let f = &s.fluid;
     let [x0, _, x1, _] = c.domain;
     let b = c.blocks[0];
     let depth = b[3] - b[1];
-    let top = s.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+    let top = f.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
     let band = (depth - 4.0 * h) / 4.0;
     let mut worst = 0.0f64;
     for k in 0..4 {
         let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
-        let (mut sum, mut expected) = (0.0, 0.0);
+        let (mut sum, mut expected) = (0.0f64, 0.0f64);
         for i in 0..s.len() {
-            let (x, d) = (s.pos[i].x, top - s.pos[i].y);
+            let (x, d) = (f.pos[i].x, top - f.pos[i].y);
             if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
-                sum += s.pressure[i];
+                sum += f.pressure[i];
                 expected += rho0 * g * d;
             }
         }
@@ -140,13 +171,20 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
         }
     }
     let density_error = (0..s.len())
-        .filter(|&i| top - s.pos[i].y > 2.0 * h)
-        .map(|i| (s.density[i] / rho0 - 1.0).abs())
+        .filter(|&i| top - f.pos[i].y > 2.0 * h)
+        .map(|i| (f.density[i] / rho0 - 1.0).abs())
         .fold(0.0, f64::max);
+    let density_error_mean = f
+        .density
+        .iter()
+        .map(|r| (r / rho0 - 1.0).max(0.0))
+        .sum::<f64>()
+        / s.len() as f64;
     Ok(Hydrostatic {
         particles: s.len(),
         pressure_error: worst,
         density_error,
+        density_error_mean,
         kinetic_early: early,
         kinetic_late: late,
         potential: 0.5 * rho0 * g * depth * depth * (x1 - x0),

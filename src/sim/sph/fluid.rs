@@ -1,0 +1,83 @@
+//! The fluid's particles: every per-particle quantity that lives from one step to the next, in
+//! one serialisable struct, so a checkpoint is this struct and the solver's progress, whole.
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use super::grid::Grid;
+use crate::sim::StateError;
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Fluid {
+    pub pos: Vec<DVec2>,
+    pub vel: Vec<DVec2>,
+    /// Density at the start of the last step, kg/m³.
+    pub density: Vec<f64>,
+    /// Pressure of the last step, Pa.
+    pub pressure: Vec<f64>,
+    /// DFSPH: the density solve's pressure as `k = ρ0·p/ρ²`, m²/s²; the next step starts from
+    /// it (warm start).
+    pub kappa: Vec<f64>,
+    /// DFSPH: the divergence solve's velocity potential, m²/s (warm start).
+    pub kappa_v: Vec<f64>,
+}
+
+impl Fluid {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn push(&mut self, p: DVec2, v: DVec2, rest_density: f64) {
+        self.pos.push(p);
+        self.vel.push(v);
+        self.density.push(rest_density);
+        self.pressure.push(0.0);
+        self.kappa.push(0.0);
+        self.kappa_v.push(0.0);
+    }
+
+    /// Every array has one entry per particle (a restored state is checked with this).
+    pub fn check_lengths(&self) -> Result<(), StateError> {
+        let n = self.pos.len();
+        let lens = [
+            self.vel.len(),
+            self.density.len(),
+            self.pressure.len(),
+            self.kappa.len(),
+            self.kappa_v.len(),
+        ];
+        if lens != [n; 5] {
+            return Err(StateError(
+                "the saved SPH particle arrays have different lengths".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Reorder every array into the grid's cell order (`scratch` is reused memory).
+    pub fn reorder(&mut self, grid: &Grid, scratch: &mut Scratch) {
+        permute(&mut self.pos, grid, &mut scratch.vec);
+        permute(&mut self.vel, grid, &mut scratch.vec);
+        permute(&mut self.density, grid, &mut scratch.num);
+        permute(&mut self.pressure, grid, &mut scratch.num);
+        permute(&mut self.kappa, grid, &mut scratch.num);
+        permute(&mut self.kappa_v, grid, &mut scratch.num);
+    }
+}
+
+/// Spare arrays for `Fluid::reorder`.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    vec: Vec<DVec2>,
+    num: Vec<f64>,
+}
+
+fn permute<T: Copy + Default>(v: &mut Vec<T>, grid: &Grid, scratch: &mut Vec<T>) {
+    scratch.clear();
+    scratch.extend((0..v.len()).map(|k| v[grid.original(k)]));
+    std::mem::swap(v, scratch);
+}

@@ -1,0 +1,341 @@
+//! Divergence-free SPH (Bender & Koschier 2015; TVCG 2017).
+//!
+//! After the neighbour search and densities of a step:
+//! 1. the factor α_i = 1/(|Σ_j V∇W_ij + Σ_b Ψ_b∇W_ib|² + Σ_j |V∇W_ij|²) of each particle;
+//! 2. the divergence solve: Jacobi iterations of a velocity potential μ until the mean density
+//!    change the velocities would make over a step is under `divergence_tolerance`;
+//! 3. non-pressure accelerations (gravity, viscosity, wall friction), the step from the CFL
+//!    condition on the spacing, and the velocity prediction v* = v + Δt·a;
+//! 4. the constant-density solve: Jacobi iterations of the pressure k = ρ0·p/ρ² until the mean
+//!    predicted density error is under `density_tolerance` (at least `min_iterations`, at most
+//!    `max_iterations`);
+//! 5. positions x += Δt·v.
+//!
+//! Both solves start from the last step's values (warm start: all of k, half of μ, as
+//! SPlisHSPlasH does). Each Jacobi update is projected onto k ≥ 0 (no tension), so a
+//! particle at the free surface, under-dense, lets its pressure fall to zero. Walls enter the
+//! densities, α and the density changes through the wall particles' Akinci volumes Ψ_b, and
+//! push with the fluid particle's own pressure (pressure mirroring).
+//!
+//! The pair terms are exactly antisymmetric, so without walls and gravity momentum is kept.
+
+use glam::DVec2;
+
+use super::super::boundary::Boundary;
+use super::super::fluid::Fluid;
+use super::super::forces;
+use super::super::neighbours::Neighbours;
+use super::super::par::{Exec, sum_of};
+use super::super::params::Params;
+use super::{StepReport, Work, advect, fit, max_speed};
+
+#[derive(Debug, Clone, Default)]
+pub struct Dfsph {
+    factor: Vec<f64>,
+    /// This iteration's increment of k (or μ).
+    dk: Vec<f64>,
+}
+
+/// Jacobi relaxation ω. With the support of 3 spacings a particle has ~28 neighbours, and the
+/// plain update (ω = 1, SPlisHSPlasH's, whose 2D support is 2 spacings) diverged on the first
+/// step of the dam break; ω = 0.7 diverged in the resting tank; 0.5 converges in both.
+const RELAX: f64 = 0.5;
+
+/// The share of the last step's density-solve pressure the next step starts from.
+const WARM_START: f64 = 0.5;
+
+impl Dfsph {
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        p: &Params,
+        fluid: &mut Fluid,
+        walls: &Boundary,
+        work: &mut Work,
+        t: f64,
+        remaining: f64,
+        last_dt: f64,
+    ) -> StepReport {
+        let exec = work.exec;
+        let n = fluid.len();
+        self.factor.resize(n, 0.0);
+        self.dk.resize(n, 0.0);
+        let rho0 = p.rest_density;
+        let ratio = &work.ratio;
+        exec.chunks(&mut fluid.density, |first, rho| {
+            for (k, r) in rho.iter_mut().enumerate() {
+                *r = rho0 * ratio[first + k];
+            }
+        });
+        self.compute_factor(p, walls, work);
+
+        // The divergence solve measures its error over the step about to be taken; its length
+        // is not known before the solve, so the last step's (or the force limit's) stands in.
+        let h = p.h();
+        let dt_hint = if last_dt > 0.0 {
+            last_dt
+        } else {
+            (0.25 * (h / p.gravity.length().max(1e-9)).sqrt()).min(remaining)
+        };
+        let (divergence_iterations, divergence_error) =
+            self.divergence_solve(p, fluid, walls, work, dt_hint);
+
+        let a_max = forces::non_pressure(
+            p,
+            t,
+            &work.neighbours,
+            walls,
+            &fluid.pos,
+            &fluid.vel,
+            &work.ratio,
+            &mut work.acc,
+            exec,
+        );
+        let v_max = max_speed(&fluid.vel, exec);
+        let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
+        let dt = fit(limit, remaining);
+        let acc = &work.acc;
+        exec.chunks(&mut fluid.vel, |first, v| {
+            for (k, v) in v.iter_mut().enumerate() {
+                *v += acc[first + k] * dt;
+            }
+        });
+
+        let (density_iterations, density_error) = self.density_solve(p, fluid, walls, work, dt);
+
+        // Pressure for output: p = k·ρ²/ρ0.
+        let (kappa, rho) = (&fluid.kappa, &fluid.density);
+        exec.chunks(&mut fluid.pressure, |first, pr| {
+            for (m, pr) in pr.iter_mut().enumerate() {
+                let i = first + m;
+                *pr = kappa[i] * rho[i] * rho[i] / rho0;
+            }
+        });
+        let clamps = advect(fluid, dt, p, walls, exec);
+        StepReport {
+            dt,
+            density_iterations,
+            divergence_iterations,
+            density_error,
+            divergence_error,
+            clamps,
+        }
+    }
+
+    fn compute_factor(&mut self, p: &Params, walls: &Boundary, work: &Work) {
+        let (nb, v) = (&work.neighbours, p.volume);
+        // An isolated particle (no gradient to push along) gets no pressure.
+        let floor = 1e-9 / p.kernels.h2;
+        work.exec.chunks(&mut self.factor, |first, f| {
+            let block = nb.block(first);
+            for (k, f) in f.iter_mut().enumerate() {
+                let mut sum = DVec2::ZERO;
+                let mut sq = 0.0;
+                for q in block.fluid(k) {
+                    let g = block.grad[q] * v;
+                    sum += g;
+                    sq += g.length_squared();
+                }
+                for q in block.walls(k) {
+                    sum += block.wall_grad[q] * walls.volume[block.wall[q] as usize];
+                }
+                let s = sum.length_squared() + sq;
+                *f = if s > floor { 1.0 / s } else { 0.0 };
+            }
+        });
+    }
+
+    /// Make the velocity field divergence-free where the fluid is at or above rest density;
+    /// returns the iterations and the error reached (mean Δt·Dρ/Dt/ρ0).
+    fn divergence_solve(
+        &mut self,
+        p: &Params,
+        fluid: &mut Fluid,
+        walls: &Boundary,
+        work: &Work,
+        dt: f64,
+    ) -> (u32, f64) {
+        let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
+        // Warm start: half of the last step's potential.
+        for (dk, mu) in self.dk.iter_mut().zip(fluid.kappa_v.iter_mut()) {
+            *dk = 0.5 * *mu;
+            *mu = 0.0;
+        }
+        apply(
+            p,
+            nb,
+            walls,
+            &mut fluid.vel,
+            &mut fluid.kappa_v,
+            &self.dk,
+            1.0,
+            exec,
+        );
+        let mut iterations = 0;
+        loop {
+            let (factor, ratio, vel) = (&self.factor, &work.ratio, &fluid.vel);
+            let parts = exec.chunks(&mut self.dk, |first, dk| {
+                let block = nb.block(first);
+                let mut err = 0.0;
+                for (k, dk) in dk.iter_mut().enumerate() {
+                    let i = first + k;
+                    if ratio[i] < 1.0 {
+                        *dk = 0.0;
+                        continue;
+                    }
+                    let rate = density_rate(p, block, k, vel, walls, vel[i]).max(0.0);
+                    err += rate;
+                    *dk = rate * factor[i];
+                }
+                err
+            });
+            let error = sum_of(&parts) * dt / n;
+            if error <= p.divergence_tolerance || iterations >= p.max_iterations {
+                return (iterations, error);
+            }
+            apply(
+                p,
+                nb,
+                walls,
+                &mut fluid.vel,
+                &mut fluid.kappa_v,
+                &self.dk,
+                1.0,
+                exec,
+            );
+            iterations += 1;
+        }
+    }
+
+    /// Correct the predicted velocities so the densities they lead to after `dt` are at rest;
+    /// returns the iterations and the mean density error reached.
+    fn density_solve(
+        &mut self,
+        p: &Params,
+        fluid: &mut Fluid,
+        walls: &Boundary,
+        work: &Work,
+        dt: f64,
+    ) -> (u32, f64) {
+        let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
+        // Warm start: half of the last step's pressure (all of it made a resting tank ring
+        // up: kinetic energy grew to ~2 J/m within a second, where half lets it decay).
+        for (dk, k) in self.dk.iter_mut().zip(fluid.kappa.iter_mut()) {
+            *dk = WARM_START * *k;
+            *k = 0.0;
+        }
+        apply(
+            p,
+            nb,
+            walls,
+            &mut fluid.vel,
+            &mut fluid.kappa,
+            &self.dk,
+            dt,
+            exec,
+        );
+        let inv_dt2 = 1.0 / (dt * dt);
+        let mut iterations = 0;
+        loop {
+            let (factor, ratio, vel, kappa) = (&self.factor, &work.ratio, &fluid.vel, &fluid.kappa);
+            let parts = exec.chunks(&mut self.dk, |first, dk| {
+                let block = nb.block(first);
+                let mut err = 0.0;
+                for (k, dk) in dk.iter_mut().enumerate() {
+                    let i = first + k;
+                    let predicted = ratio[i] + dt * density_rate(p, block, k, vel, walls, vel[i]);
+                    let residual = predicted - 1.0;
+                    err += residual.max(0.0);
+                    let ki = kappa[i];
+                    *dk = (ki + RELAX * residual * factor[i] * inv_dt2).max(0.0) - ki;
+                }
+                err
+            });
+            let error = sum_of(&parts) / n;
+            let done = error <= p.density_tolerance && iterations >= p.min_iterations;
+            if done || iterations >= p.max_iterations {
+                return (iterations, error);
+            }
+            apply(
+                p,
+                nb,
+                walls,
+                &mut fluid.vel,
+                &mut fluid.kappa,
+                &self.dk,
+                dt,
+                exec,
+            );
+            iterations += 1;
+        }
+    }
+}
+
+/// Dρ_i/Dt / ρ0 = Σ_j V (v_i − v_j)·∇W_ij + Σ_b Ψ_b v_i·∇W_ib (the walls at rest).
+#[inline]
+fn density_rate(
+    p: &Params,
+    block: &super::super::neighbours::Block,
+    k: usize,
+    vel: &[DVec2],
+    walls: &Boundary,
+    vi: DVec2,
+) -> f64 {
+    let mut fluid = 0.0;
+    for q in block.fluid(k) {
+        fluid += (vi - vel[block.j[q] as usize]).dot(block.grad[q]);
+    }
+    let mut wall = 0.0;
+    for q in block.walls(k) {
+        wall += walls.volume[block.wall[q] as usize] * vi.dot(block.wall_grad[q]);
+    }
+    p.volume * fluid + wall
+}
+
+/// v_i −= dt·(Σ_j V (dk_i + dk_j) ∇W_ij + Σ_b Ψ_b dk_i ∇W_ib), and total += dk.
+#[allow(clippy::too_many_arguments)]
+fn apply(
+    p: &Params,
+    nb: &Neighbours,
+    walls: &Boundary,
+    vel: &mut [DVec2],
+    total: &mut [f64],
+    dk: &[f64],
+    dt: f64,
+    exec: Exec,
+) {
+    let v = p.volume;
+    exec.chunks2(vel, total, |first, vel, total| {
+        let block = nb.block(first);
+        for k in 0..vel.len() {
+            let i = first + k;
+            let di = dk[i];
+            let mut sum = DVec2::ZERO;
+            for q in block.fluid(k) {
+                sum += block.grad[q] * (v * (di + dk[block.j[q] as usize]));
+            }
+            for q in block.walls(k) {
+                sum += block.wall_grad[q] * (walls.volume[block.wall[q] as usize] * di);
+            }
+            vel[k] -= sum * dt;
+            total[k] += di;
+        }
+    });
+}
+
+/// The step the limits allow now: CFL `λ·spacing/max(v_max, v_top)` (SPlisHSPlasH's, on the
+/// particle diameter, with the scene's expected top speed as a floor), the viscous limit and
+/// the force limit `0.25·√(h/a_max)`. The floor plays the part of SPlisHSPlasH's largest step:
+/// with the fluid at rest the CFL term alone allowed 10 ms steps, in which the Jacobi solves
+/// left a resting tank ringing (kinetic energy ~1–10 J/m instead of decaying).
+pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
+    let mut dt = p.viscous_dt();
+    let v = v_max.max(p.top_speed);
+    if v > 0.0 {
+        dt = dt.min(p.cfl * p.spacing / v);
+    }
+    if a_max > 0.0 {
+        dt = dt.min(0.25 * (p.h() / a_max).sqrt());
+    }
+    dt
+}

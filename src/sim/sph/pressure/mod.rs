@@ -1,0 +1,112 @@
+//! Pressure solvers behind one seam. Each takes the step after the neighbour search (lists,
+//! densities) through to the moved particles: WCSPH from an equation of state in short substeps,
+//! DFSPH by two Jacobi solves in steps set by the flow speed. A new solver (IISPH, PBF) is one
+//! file here and one variant of `PressureSolver`.
+
+pub mod dfsph;
+pub mod wcsph;
+
+use glam::DVec2;
+
+use super::boundary::{Boundary, apply_walls};
+use super::fluid::Fluid;
+use super::grid::Grid;
+use super::neighbours::Neighbours;
+use super::par::{Exec, max_of};
+use super::params::Params;
+use crate::scene::SolverKind;
+
+/// What a step of any solver works with besides the fluid: this step's neighbour lists and the
+/// arrays every solver fills.
+#[derive(Debug, Clone)]
+pub struct Work {
+    pub grid: Grid,
+    pub neighbours: Neighbours,
+    /// ρ/ρ0 of each particle at the step's start.
+    pub ratio: Vec<f64>,
+    /// Non-pressure (WCSPH: total) acceleration of each particle.
+    pub acc: Vec<DVec2>,
+    pub exec: Exec,
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepReport {
+    pub dt: f64,
+    pub density_iterations: u32,
+    pub divergence_iterations: u32,
+    /// The mean density error the density solve reached (fraction of ρ0).
+    pub density_error: f64,
+    /// The mean density change over the step the divergence solve reached (fraction of ρ0).
+    pub divergence_error: f64,
+    /// Particles the safety clamp put back in the box.
+    pub clamps: u64,
+}
+
+#[derive(Debug, Clone)]
+pub enum PressureSolver {
+    Wcsph(wcsph::Wcsph),
+    Dfsph(dfsph::Dfsph),
+}
+
+impl PressureSolver {
+    pub fn new(kind: SolverKind) -> PressureSolver {
+        match kind {
+            SolverKind::Wcsph => PressureSolver::Wcsph(wcsph::Wcsph::default()),
+            SolverKind::Dfsph => PressureSolver::Dfsph(dfsph::Dfsph::default()),
+        }
+    }
+
+    /// One step from the searched state at time `t`, no longer than `remaining` seconds (a
+    /// step that would leave a sliver is split in two equal ones). `last_dt` is the previous
+    /// step's length (0 at the start).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        p: &Params,
+        fluid: &mut Fluid,
+        walls: &Boundary,
+        work: &mut Work,
+        t: f64,
+        remaining: f64,
+        last_dt: f64,
+    ) -> StepReport {
+        match self {
+            PressureSolver::Wcsph(s) => s.step(p, fluid, walls, work, t, remaining),
+            PressureSolver::Dfsph(s) => s.step(p, fluid, walls, work, t, remaining, last_dt),
+        }
+    }
+}
+
+/// The step to take under `limit` with `remaining` seconds left: two equal steps rather than a
+/// long one and a sliver.
+pub fn fit(limit: f64, remaining: f64) -> f64 {
+    if limit >= remaining {
+        remaining
+    } else if 2.0 * limit >= remaining {
+        0.5 * remaining
+    } else {
+        limit
+    }
+}
+
+/// The largest |v|.
+pub fn max_speed(vel: &[DVec2], exec: Exec) -> f64 {
+    let parts = exec.map_chunks(vel, |_, v| v.iter().map(|v| v.length()).fold(0.0, f64::max));
+    max_of(&parts)
+}
+
+/// x += dt·v, then the wall rule; returns how many particles the clamp put back.
+pub fn advect(fluid: &mut Fluid, dt: f64, p: &Params, walls: &Boundary, exec: Exec) -> u64 {
+    let (d, rule) = (p.domain, walls.rule);
+    let parts = exec.chunks2(&mut fluid.pos, &mut fluid.vel, |_, x, v| {
+        x.iter_mut()
+            .zip(v.iter_mut())
+            .map(|(x, v)| {
+                *x += *v * dt;
+                apply_walls(x, v, d, rule)
+            })
+            .sum::<u64>()
+    });
+    parts.iter().sum()
+}

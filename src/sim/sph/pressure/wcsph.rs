@@ -1,0 +1,177 @@
+//! Weakly compressible SPH (Müller et al. 2003, Becker & Teschner 2007): pressure from an
+//! equation of state, the symmetric pressure force (every pair pushes equally and oppositely),
+//! substeps limited by the speed of sound, symplectic Euler.
+//!
+//! Walls: the wall particles' pressures follow Adami et al. (2012, eq. 27): the fluid's pressure
+//! around each wall particle plus the hydrostatic increment across the gap, with the wall
+//! particle's density from the inverse equation of state. Only wall particles with fluid within
+//! reach are computed.
+
+use glam::DVec2;
+
+use super::super::boundary::Boundary;
+use super::super::fluid::Fluid;
+use super::super::forces;
+use super::super::par::max_of;
+use super::super::params::Params;
+use super::{StepReport, Work, advect, fit, max_speed};
+
+#[derive(Debug, Clone, Default)]
+pub struct Wcsph {
+    /// p/ρ² of each particle.
+    p_term: Vec<f64>,
+    wall_pressure: Vec<f64>,
+    wall_density: Vec<f64>,
+    /// Wall particles some fluid particle has within reach this step.
+    active: Vec<bool>,
+}
+
+impl Wcsph {
+    pub fn step(
+        &mut self,
+        p: &Params,
+        fluid: &mut Fluid,
+        walls: &Boundary,
+        work: &mut Work,
+        t: f64,
+        remaining: f64,
+    ) -> StepReport {
+        let exec = work.exec;
+        let n = fluid.len();
+        let (rho0, eos) = (p.rest_density, p.eos);
+        self.p_term.resize(n, 0.0);
+        let ratio = &work.ratio;
+        exec.chunks3(
+            &mut fluid.density,
+            &mut fluid.pressure,
+            &mut self.p_term,
+            |first, rho, pr, pt| {
+                for k in 0..rho.len() {
+                    let r = rho0 * ratio[first + k];
+                    rho[k] = r;
+                    pr[k] = eos.pressure(r);
+                    pt[k] = pr[k] / (r * r);
+                }
+            },
+        );
+        self.wall_pressures(p, fluid, walls, work, t);
+
+        let a_np = forces::non_pressure(
+            p,
+            t,
+            &work.neighbours,
+            walls,
+            &fluid.pos,
+            &fluid.vel,
+            &work.ratio,
+            &mut work.acc,
+            exec,
+        );
+        let _ = a_np;
+        let (nb, pt, m) = (&work.neighbours, &self.p_term, p.mass);
+        let (wp, wr, wv) = (&self.wall_pressure, &self.wall_density, &walls.volume);
+        let parts = exec.chunks(&mut work.acc, |first, acc| {
+            let block = nb.block(first);
+            let mut a_max = 0.0f64;
+            for (k, a) in acc.iter_mut().enumerate() {
+                let pi = pt[first + k];
+                let mut sum = DVec2::ZERO;
+                for q in block.fluid(k) {
+                    sum -= block.grad[q] * (pi + pt[block.j[q] as usize]);
+                }
+                let mut wall = DVec2::ZERO;
+                for q in block.walls(k) {
+                    let b = block.wall[q] as usize;
+                    let pb = wp[b] / (wr[b] * wr[b]);
+                    wall -= block.wall_grad[q] * (rho0 * wv[b] * (pi + pb));
+                }
+                *a += sum * m + wall;
+                a_max = a_max.max(a.length());
+            }
+            a_max
+        });
+        let a_max = max_of(&parts);
+        let v_max = max_speed(&fluid.vel, exec);
+        let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
+        let dt = fit(limit, remaining);
+        let acc = &work.acc;
+        exec.chunks(&mut fluid.vel, |first, v| {
+            for (k, v) in v.iter_mut().enumerate() {
+                *v += acc[first + k] * dt;
+            }
+        });
+        let clamps = advect(fluid, dt, p, walls, exec);
+        StepReport {
+            dt,
+            clamps,
+            ..Default::default()
+        }
+    }
+
+    fn wall_pressures(&mut self, p: &Params, fluid: &Fluid, walls: &Boundary, work: &Work, t: f64) {
+        let w = walls.len();
+        if w == 0 {
+            return;
+        }
+        self.wall_pressure.resize(w, 0.0);
+        self.wall_density.resize(w, p.rest_density);
+        self.active.clear();
+        self.active.resize(w, false);
+        for block in &work.neighbours.blocks {
+            for &b in &block.wall {
+                self.active[b as usize] = true;
+            }
+        }
+        let (k, grid, pos, pr, rho, g, eos) = (
+            &p.kernels,
+            &work.grid,
+            &fluid.pos,
+            &fluid.pressure,
+            &fluid.density,
+            p.gravity_at(t),
+            p.eos,
+        );
+        let active = &self.active;
+        work.exec.chunks2(
+            &mut self.wall_pressure,
+            &mut self.wall_density,
+            |first, pw, rw| {
+                for m in 0..pw.len() {
+                    let b = first + m;
+                    if !active[b] {
+                        pw[m] = 0.0;
+                        rw[m] = p.rest_density;
+                        continue;
+                    }
+                    let xb = walls.pos[b];
+                    let (mut wsum, mut psum, mut hsum) = (0.0, 0.0, 0.0);
+                    grid.for_each_candidate(xb, |f| {
+                        let r = xb - pos[f];
+                        let w = k.poly6(r.length_squared());
+                        wsum += w;
+                        psum += pr[f] * w;
+                        hsum += rho[f] * r.dot(g) * w;
+                    });
+                    pw[m] = if wsum > 0.0 {
+                        ((psum + hsum) / wsum).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    rw[m] = eos.density(pw[m]);
+                }
+            },
+        );
+    }
+}
+
+/// The substep the limits allow now: CFL `λ·h/(c0 + v_max)`, viscous `0.125·h²/ν`, force
+/// `0.25·√(h/a_max)` (Monaghan; PySPH).
+pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
+    let h = p.h();
+    let mut dt = p.cfl * h / (p.sound_speed + v_max);
+    dt = dt.min(p.viscous_dt());
+    if a_max > 0.0 {
+        dt = dt.min(0.25 * (h / a_max).sqrt());
+    }
+    dt
+}
