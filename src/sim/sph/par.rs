@@ -12,8 +12,10 @@ use rayon::prelude::*;
 /// Particles per block (one parallel task, one block of neighbour lists).
 pub const CHUNK: usize = 256;
 
-/// Fewest particles for which the passes run in parallel. Measured with
-/// `cargo bench --bench sph -- threshold` (DFSPH falling square, 2 threads against 1).
+/// Fewest particles for which the passes run in parallel. `cargo bench --bench sph --
+/// threshold` (DFSPH falling square, 2 threads against 1) measured 1.6× at 2,500 and 1.8× at
+/// 6,400 particles; whether parallel passes already pay below 2,500 is not measured yet (the
+/// bench runs serially there).
 pub const PARALLEL_MIN: usize = 2500;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
