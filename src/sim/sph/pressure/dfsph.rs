@@ -27,7 +27,7 @@ use super::super::forces;
 use super::super::neighbours::Neighbours;
 use super::super::par::{Exec, sum_of};
 use super::super::params::Params;
-use super::{StepReport, Work, advect, fit, max_speed};
+use super::{StepReport, Work, advect, fit, kick, max_speed};
 
 #[derive(Debug, Clone, Default)]
 pub struct Dfsph {
@@ -94,12 +94,7 @@ impl Dfsph {
         let v_max = max_speed(&fluid.vel, exec);
         let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
         let dt = fit(limit, remaining);
-        let acc = &work.acc;
-        exec.chunks(&mut fluid.vel, |first, v| {
-            for (k, v) in v.iter_mut().enumerate() {
-                *v += acc[first + k] * dt;
-            }
-        });
+        kick(&mut fluid.vel, &work.acc, dt, exec);
 
         let (density_iterations, density_error) = self.density_solve(p, fluid, walls, work, dt);
 

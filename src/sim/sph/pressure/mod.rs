@@ -96,6 +96,15 @@ pub fn max_speed(vel: &[DVec2], exec: Exec) -> f64 {
     max_of(&parts)
 }
 
+/// v += dt·a, the accelerations of `acc`.
+pub fn kick(vel: &mut [DVec2], acc: &[DVec2], dt: f64, exec: Exec) {
+    exec.chunks(vel, |first, v| {
+        for (k, v) in v.iter_mut().enumerate() {
+            *v += acc[first + k] * dt;
+        }
+    });
+}
+
 /// x += dt·v, then the wall rule; returns how many particles the clamp put back.
 pub fn advect(fluid: &mut Fluid, dt: f64, p: &Params, walls: &Boundary, exec: Exec) -> u64 {
     let (d, rule) = (p.domain, walls.rule);

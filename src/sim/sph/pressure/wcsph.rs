@@ -14,7 +14,7 @@ use super::super::fluid::Fluid;
 use super::super::forces;
 use super::super::par::max_of;
 use super::super::params::Params;
-use super::{StepReport, Work, advect, fit, max_speed};
+use super::{StepReport, Work, advect, fit, kick, max_speed};
 
 #[derive(Debug, Clone, Default)]
 pub struct Wcsph {
@@ -56,7 +56,8 @@ impl Wcsph {
         );
         self.wall_pressures(p, fluid, walls, work, t);
 
-        let a_np = forces::non_pressure(
+        // The non-pressure part's largest |a| is not needed: the limit takes the total's.
+        forces::non_pressure(
             p,
             t,
             &work.neighbours,
@@ -67,7 +68,6 @@ impl Wcsph {
             &mut work.acc,
             exec,
         );
-        let _ = a_np;
         let (nb, pt, m) = (&work.neighbours, &self.p_term, p.mass);
         let (wp, wr, wv) = (&self.wall_pressure, &self.wall_density, &walls.volume);
         let parts = exec.chunks(&mut work.acc, |first, acc| {
@@ -94,12 +94,7 @@ impl Wcsph {
         let v_max = max_speed(&fluid.vel, exec);
         let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
         let dt = fit(limit, remaining);
-        let acc = &work.acc;
-        exec.chunks(&mut fluid.vel, |first, v| {
-            for (k, v) in v.iter_mut().enumerate() {
-                *v += acc[first + k] * dt;
-            }
-        });
+        kick(&mut fluid.vel, &work.acc, dt, exec);
         let clamps = advect(fluid, dt, p, walls, exec);
         StepReport {
             dt,
