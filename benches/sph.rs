@@ -13,6 +13,12 @@
 //!                                           (the size at which `par::PARALLEL_MIN` pays)
 //!   cargo bench --bench sph -- accuracy     the built-in dam break's front error at several
 //!                                           resolutions, per solver (slow: minutes)
+//!   cargo bench --bench sph -- convergence [REF]
+//!                                           the peers' dam break at 1.6k, 6.4k and 25.6k
+//!                                           particles per solver: front error against the
+//!                                           experiment and against a converged DFSPH run at
+//!                                           REF particles across (default 320: 102,400
+//!                                           particles; slow: tens of minutes)
 //!
 //! A particle-step is one particle through one (sub)step: neighbour search, densities, the
 //! pressure solver's passes, forces and integration.
@@ -21,7 +27,9 @@ use std::time::Instant;
 
 use splash::scene::{Scene, SolverKind};
 use splash::sim::sph::solver::Solver;
-use splash::sim::sph::validation::{dam_break_front, experiment_error};
+use splash::sim::sph::validation::{
+    Fronts, dam_break_front, experiment_error, front_error, peers_dam_break,
+};
 
 const SOLVERS: [(SolverKind, &str); 2] =
     [(SolverKind::Wcsph, "wcsph"), (SolverKind::Dfsph, "dfsph")];
@@ -30,17 +38,6 @@ fn dam_break(particles: usize, solver: SolverKind) -> splash::scene::Sph {
     let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
     let a = c.blocks[0][2] - c.blocks[0][0];
     c.spacing = a / (particles as f64).sqrt();
-    c.solver = solver;
-    c
-}
-
-/// The peers' geometry (`../shared/peers/README.md`).
-fn peers_dam_break(across: u32, solver: SolverKind) -> splash::scene::Sph {
-    let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
-    let a = 0.5;
-    c.domain = [0.0, 0.0, 8.0 * a, 2.0 * a];
-    c.blocks = vec![[0.0, 0.0, a, a]];
-    c.spacing = a / across as f64;
     c.solver = solver;
     c
 }
@@ -161,10 +158,56 @@ fn accuracy() {
     }
 }
 
+fn convergence(reference: u32) {
+    println!(
+        "peers' dam break to T = 3.2, front error over T in [1, 3], mean (worst), {} threads",
+        rayon::current_num_threads()
+    );
+    let run = |across: u32, solver: SolverKind| -> (Fronts, f64) {
+        let t0 = Instant::now();
+        let f = dam_break_front(&peers_dam_break(across, solver)).unwrap();
+        (f, t0.elapsed().as_secs_f64())
+    };
+    let (converged, wall) = run(reference, SolverKind::Dfsph);
+    println!(
+        "converged run: DFSPH, {} particles ({wall:.0} s)",
+        converged.particles
+    );
+    println!(
+        "{:>6} {:>9} {:>8} {:>17} {:>17} {:>17} {:>17}",
+        "solver",
+        "particles",
+        "wall s",
+        "max x vs exp",
+        "x99 vs exp",
+        "max x vs conv",
+        "x99 vs conv"
+    );
+    let pct =
+        |(worst, mean): (f64, f64)| format!("{:>6.2} ({:>5.2}) %", 100.0 * mean, 100.0 * worst);
+    for (solver, name) in SOLVERS {
+        for across in [40u32, 80, 160] {
+            let (f, wall) = run(across, solver);
+            let e = experiment_error(&f);
+            println!(
+                "{name:>6} {:>9} {wall:>8.1} {:>17} {:>17} {:>17} {:>17}",
+                f.particles,
+                pct((e.worst, e.mean)),
+                pct((e.worst_p99, e.mean_p99)),
+                pct(front_error(&f.max, |k| converged.max[k].1)),
+                pct(front_error(&f.p99, |k| converged.p99[k].1)),
+            );
+        }
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let has = |w: &str| args.iter().any(|a| a == w);
-    if has("accuracy") {
+    if let Some(k) = args.iter().position(|a| a == "convergence") {
+        let reference = args.get(k + 1).and_then(|v| v.parse().ok()).unwrap_or(320);
+        convergence(reference);
+    } else if has("accuracy") {
         accuracy();
     } else if has("peers") {
         peers();

@@ -1,12 +1,22 @@
 //! splash's SPH against salva2d (dimforge, DFSPH) on the same dam-break block, same run.
 //!
-//!   cargo run --release -p splash-peers
+//!   cargo run --release -p splash-peers                  throughput on the dam-break block
+//!   cargo run --release -p splash-peers -- accuracy      front error, splash and salva2d
+//!   cargo run --release -p splash-peers -- dam-break [ACROSS]
+//!       the peers' dam break (`../shared/peers/README.md`, default 80 across = 6,400
+//!       particles): splash DFSPH and WCSPH, SPlisHSPlasH 2.19 DFSPH through the workplace's
+//!       `splishsplash_front.py` (set SPLASH_PEERS_PYTHON to a venv's python with
+//!       pysplishsplash; SPLASH_PEERS_HARNESS if the harness is not in ../shared/peers) and
+//!       salva2d, one run each back to back: wall time, its ratio to splash DFSPH's, and the
+//!       front error (rightmost particle and 99th-percentile x) against Martin & Moyce
 //!
 //! Both simulate the block of `sph-dam-break` (a 0.4 m square column in a 2.4 m × 0.8 m tank) at
 //! the same particle spacing, from rest, for 0.02 s after a 0.005 s warm-up, each choosing its
 //! own substeps (splash: CFL-limited WCSPH; salva2d: its CFL timestep manager with DFSPH). The
 //! figure is particle-steps per second: particles × substeps / wall time.
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Instant;
 
 use salva2d::LiquidWorld;
@@ -14,8 +24,11 @@ use salva2d::math::Vector;
 use salva2d::object::interaction_groups::InteractionGroups;
 use salva2d::object::{Boundary, Fluid};
 use salva2d::solver::DFSPHSolver;
-use splash::scene::Scene;
+use splash::scene::{Scene, SolverKind};
 use splash::sim::sph::solver::Solver;
+use splash::sim::sph::validation::{
+    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, peers_dam_break,
+};
 
 fn block(particles: usize) -> splash::scene::Sph {
     let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
@@ -104,45 +117,246 @@ fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
     ((n * substeps) as f64 / wall, wall)
 }
 
-/// Worst |Z/Z_exp − 1| of salva2d's dam-break front over T ∈ [1, 3] (front: rightmost particle).
-fn salva_dam_break_error(c: &splash::scene::Sph) -> f64 {
-    use splash::sim::sph::validation::MARTIN_MOYCE;
-    let (mut world, _) = salva_world(c);
+/// salva2d's dam-break front at Martin & Moyce's times (rightmost particle and 99th-percentile
+/// x, over a), and the wall time of its steps.
+fn salva_fronts(c: &splash::scene::Sph) -> (Fronts, f64) {
+    let (mut world, n) = salva_world(c);
     let g = Vector::new(0.0, -c.gravity as f32);
     let a = c.blocks[0][2] - c.blocks[0][0];
-    let (mut t, mut worst) = (0.0f64, 0.0f64);
-    for (t_star, z) in MARTIN_MOYCE {
+    let (mut t, mut wall) = (0.0f64, 0.0f64);
+    let (mut max, mut p99) = (Vec::new(), Vec::new());
+    for (t_star, _) in MARTIN_MOYCE {
         let target = t_star * (a / c.gravity).sqrt();
+        let t0 = Instant::now();
         while t < target - 1e-9 {
             let dt = (target - t).min(0.001);
             world.step(dt as f32, &g);
             t += dt;
         }
-        let front = world.fluids().as_slice()[0]
+        wall += t0.elapsed().as_secs_f64();
+        let mut xs: Vec<f64> = world.fluids().as_slice()[0]
             .positions
             .iter()
-            .map(|p| p.x as f64)
-            .fold(0.0, f64::max);
-        if (1.0..=3.0).contains(&t_star) {
-            worst = worst.max((front / a / z - 1.0).abs());
-        }
+            .map(|p| p.x as f64 - c.domain[0])
+            .collect();
+        xs.sort_by(f64::total_cmp);
+        let last = xs.len() - 1;
+        max.push((t_star, xs[last] / a));
+        p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
     }
-    worst
+    let fronts = Fronts {
+        particles: n,
+        max,
+        p99,
+    };
+    (fronts, wall)
+}
+
+/// Where SPlisHSPlasH is run from: `SPLASH_PEERS_PYTHON`, the Python of a venv with
+/// pysplishsplash 2.19.0 (`../shared/peers/README.md`), and the harness folder
+/// (`SPLASH_PEERS_HARNESS`, default the workplace's `shared/peers`).
+struct SplishSplash {
+    python: PathBuf,
+    script: PathBuf,
+}
+
+impl SplishSplash {
+    fn find() -> Result<SplishSplash, String> {
+        let python = std::env::var_os("SPLASH_PEERS_PYTHON").map(PathBuf::from).ok_or(
+            "set SPLASH_PEERS_PYTHON to the python of a venv with pysplishsplash 2.19.0 (../shared/peers/README.md)",
+        )?;
+        let harness = std::env::var_os("SPLASH_PEERS_HARNESS")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/peers"));
+        let script = harness.join("splishsplash_front.py");
+        if !python.is_file() {
+            return Err(format!("SPLASH_PEERS_PYTHON: no file {}", python.display()));
+        }
+        if !script.is_file() {
+            return Err(format!(
+                "no {}; set SPLASH_PEERS_HARNESS to the folder holding splishsplash_front.py",
+                script.display()
+            ));
+        }
+        Ok(SplishSplash { python, script })
+    }
+
+    /// Run the harness's DFSPH (`--method 4`) at `across`; the fronts at Martin & Moyce's
+    /// times (interpolated between its steps), the time steps' wall time and the set-up time.
+    fn run(&self, across: u32, threads: usize) -> Result<(Fronts, f64, f64), String> {
+        let build = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/peers");
+        std::fs::create_dir_all(&build).map_err(|e| format!("{}: {e}", build.display()))?;
+        let csv = build.join(format!("splishsplash_{across}.csv"));
+        let mut cmd = Command::new(&self.python);
+        cmd.arg(&self.script)
+            .args(["--across", &across.to_string(), "--method", "4", "--csv"])
+            .arg(&csv)
+            .env("PEERS_BUILD", &build)
+            .env("OMP_NUM_THREADS", threads.to_string());
+        // The wheel segfaults on import without the system's libGLdispatch preloaded.
+        if let Some(lib) = gl_dispatch() {
+            cmd.env("LD_PRELOAD", lib);
+        }
+        let out = cmd
+            .output()
+            .map_err(|e| format!("{}: {e}", self.python.display()))?;
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        if !out.status.success() {
+            return Err(format!(
+                "splishsplash_front.py failed ({}): {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            ));
+        }
+        let field = |key: &str| -> Result<f64, String> {
+            stdout
+                .split_whitespace()
+                .find_map(|w| w.strip_prefix(key)?.strip_prefix('=')?.parse().ok())
+                .ok_or(format!("splishsplash_front.py printed no {key}"))
+        };
+        let (wall, setup) = (field("wall_s")?, field("setup_s")?);
+        let fluid = field("fluid")? as usize;
+        let text = std::fs::read_to_string(&csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+        let mut rows: Vec<(f64, f64, f64)> = Vec::new();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+        let col = |name: &str| {
+            header
+                .iter()
+                .position(|h| *h == name)
+                .ok_or(format!("{}: no column {name}", csv.display()))
+        };
+        let (ct, cmax, c99) = (col("T")?, col("xmax_over_a")?, col("x99_over_a")?);
+        for line in lines {
+            let v: Vec<f64> = line
+                .split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            rows.push((v[ct], v[cmax], v[c99]));
+        }
+        let at = |t: f64, pick: fn(&(f64, f64, f64)) -> f64| -> f64 {
+            let k = rows.partition_point(|r| r.0 < t).clamp(1, rows.len() - 1);
+            let (a, b) = (&rows[k - 1], &rows[k]);
+            let f = if b.0 > a.0 {
+                (t - a.0) / (b.0 - a.0)
+            } else {
+                0.0
+            };
+            pick(a) + f.clamp(0.0, 1.0) * (pick(b) - pick(a))
+        };
+        if rows.len() < 2 {
+            return Err(format!("{}: fewer than two rows", csv.display()));
+        }
+        let fronts = Fronts {
+            particles: fluid,
+            max: MARTIN_MOYCE
+                .iter()
+                .map(|&(t, _)| (t, at(t, |r| r.1)))
+                .collect(),
+            p99: MARTIN_MOYCE
+                .iter()
+                .map(|&(t, _)| (t, at(t, |r| r.2)))
+                .collect(),
+        };
+        Ok((fronts, wall, setup))
+    }
+}
+
+/// The system's libGLdispatch.so.0, from `ldconfig -p`.
+fn gl_dispatch() -> Option<String> {
+    let out = Command::new("ldconfig").arg("-p").output().ok()?;
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find(|l| l.trim_start().starts_with("libGLdispatch.so.0 "))
+        .and_then(|l| l.rsplit(' ').next())
+        .map(str::to_string)
+}
+
+/// The peers' dam break, one run each, back to back: time to solution and front error.
+fn dam_break(across: u32) {
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    println!(
+        "peers' dam break: a = 0.5 m, tank 8a, {} particles, to T = 3.2 (t = 0.722 s), {threads} threads, one run each, back to back",
+        across * across
+    );
+    println!(
+        "wall: the time steps only (SPlisHSPlasH's volume-map set-up apart); front error vs Martin & Moyce over T in [1, 3], mean (worst)"
+    );
+    println!(
+        "{:<22} {:>9} {:>8} {:>9} {:>18} {:>18}",
+        "run", "particles", "wall s", "/ splash", "max x", "x99"
+    );
+    let row = |name: &str, f: &Fronts, wall: f64, ours: f64, extra: &str| {
+        let e = experiment_error(f);
+        println!(
+            "{name:<22} {:>9} {wall:>8.2} {:>8.2}x {:>7.2} % ({:>5.2} %) {:>7.2} % ({:>5.2} %){extra}",
+            f.particles,
+            wall / ours,
+            100.0 * e.mean,
+            100.0 * e.worst,
+            100.0 * e.mean_p99,
+            100.0 * e.worst_p99
+        );
+    };
+    let mut ours = f64::NAN;
+    for (solver, name) in [
+        (SolverKind::Dfsph, "splash DFSPH"),
+        (SolverKind::Wcsph, "splash WCSPH"),
+    ] {
+        let c = peers_dam_break(across, solver);
+        let t0 = Instant::now();
+        let f = dam_break_front(&c).unwrap();
+        let wall = t0.elapsed().as_secs_f64();
+        if solver == SolverKind::Dfsph {
+            ours = wall;
+        }
+        row(name, &f, wall, ours, "");
+    }
+    match SplishSplash::find().and_then(|s| s.run(across, threads)) {
+        Ok((f, wall, setup)) => row(
+            "SPlisHSPlasH 2.19 DFSPH",
+            &f,
+            wall,
+            ours,
+            &format!("  (+{setup:.1} s set-up)"),
+        ),
+        Err(e) => println!("{:<22} skipped: {e}", "SPlisHSPlasH 2.19 DFSPH"),
+    }
+    let (f, wall) = salva_fronts(&peers_dam_break(across, SolverKind::Dfsph));
+    row("salva2d 0.11 DFSPH", &f, wall, ours, "");
 }
 
 fn main() {
-    if std::env::args().any(|a| a == "accuracy") {
+    let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "accuracy") {
         println!("dam break front vs Martin & Moyce, worst error over T in [1, 3]");
         for particles in [400usize, 1600] {
             let c = block(particles);
             let ours = splash::sim::sph::validation::dam_break_error(c.spacing).worst;
-            let theirs = salva_dam_break_error(&c);
+            let theirs = experiment_error(&salva_fronts(&c).0).worst;
             println!(
                 "{particles:>6} particles: splash {:.1} %, salva2d {:.1} %",
                 100.0 * ours,
                 100.0 * theirs
             );
         }
+        return;
+    }
+    if let Some(k) = args.iter().position(|a| a == "dam-break") {
+        let across = match args.get(k + 1).map(|v| v.parse::<u32>()) {
+            None => 80,
+            Some(Ok(n)) if (10..=400).contains(&n) => n,
+            Some(_) => {
+                eprintln!(
+                    "dam-break ACROSS: particles across the column, 10..=400 (80 is the peers' 6,400)"
+                );
+                std::process::exit(2);
+            }
+        };
+        dam_break(across);
         return;
     }
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());

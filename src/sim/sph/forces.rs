@@ -12,7 +12,7 @@
 use glam::DVec2;
 
 use super::boundary::Boundary;
-use super::neighbours::Neighbours;
+use super::neighbours::{Neighbours, sum_pairs};
 use super::par::{Exec, max_of};
 use super::params::Params;
 
@@ -46,23 +46,23 @@ pub fn non_pressure(
             let (xi, vi, ri) = (pos[i], vel[i], ratio[i]);
             let mut sum = DVec2::ZERO;
             if viscous {
-                for q in block.fluid(k) {
-                    let j = block.j[q] as usize;
+                sum += sum_pairs(block.fluid(k), |q| {
+                    let j = q.index();
                     let (xij, vij) = (xi - pos[j], vi - vel[j]);
                     let vx = vij.dot(xij);
                     let nu_ij = if vx < 0.0 { nu + nu_art } else { nu };
                     let s = MORRIS * v * nu_ij * 2.0 / (ri + ratio[j]) * vx
                         / (xij.length_squared() + eps);
-                    sum += block.grad[q] * s;
-                }
+                    q.grad() * s
+                });
             }
             if nu_wall > 0.0 {
                 for q in block.walls(k) {
-                    let b = block.wall[q] as usize;
+                    let b = q.index();
                     let xib = xi - walls.pos[b];
                     let s = MORRIS * walls.volume[b] * nu_wall * vi.dot(xib)
                         / (xib.length_squared() + eps);
-                    sum += block.wall_grad[q] * s;
+                    sum += q.grad() * s;
                 }
             }
             *a = g + sum;

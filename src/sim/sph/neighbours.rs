@@ -16,28 +16,79 @@ use super::grid::Grid;
 use super::par::{CHUNK, Exec};
 use super::params::{KernelPair, Params};
 
-/// One block's lists: particle `first + k` has fluid neighbours `start[k]..start[k + 1]` and
-/// wall neighbours `wall_start[k]..wall_start[k + 1]`.
+/// One neighbour: its index and the kernel gradient ∇W(x_i − x_j) towards it.
+///
+/// The gradient is stored in f32 and the record kept to 12 bytes: the solves walk these lists
+/// ~15 times a step, and at 6,400 particles with 28 neighbours each the f64 lists (20 bytes a
+/// pair, 3.6 MB) no longer fitted the cores' L2 caches, so every pass streamed from L3. The
+/// rounding (a relative 6e-8) is far below any tolerance the solvers reach, it is the same on
+/// every run, and ∇W_ji = −∇W_ij still holds exactly (negation rounds exactly), so pair terms
+/// stay antisymmetric and momentum is still kept; the sums are made in f64.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pair {
+    pub j: u32,
+    g: [f32; 2],
+}
+
+impl Pair {
+    #[inline]
+    fn new(j: usize, grad: DVec2) -> Pair {
+        Pair {
+            j: j as u32,
+            g: [grad.x as f32, grad.y as f32],
+        }
+    }
+
+    #[inline(always)]
+    pub fn index(&self) -> usize {
+        self.j as usize
+    }
+
+    /// ∇W(x_i − x_j).
+    #[inline(always)]
+    pub fn grad(&self) -> DVec2 {
+        DVec2::new(self.g[0] as f64, self.g[1] as f64)
+    }
+}
+
+/// Σ f(pair) over `pairs`, in two interleaved partial sums (even and odd pairs) added at the
+/// end. One running sum makes every pair wait for the previous addition (4 cycles), which
+/// bounded the solver passes; two halve that chain. The order is fixed by the list, so the
+/// result is the same on every run and thread count.
+#[inline(always)]
+pub fn sum_pairs(pairs: &[Pair], mut f: impl FnMut(&Pair) -> DVec2) -> DVec2 {
+    let (mut even, mut odd) = (DVec2::ZERO, DVec2::ZERO);
+    let mut twos = pairs.chunks_exact(2);
+    for two in &mut twos {
+        even += f(&two[0]);
+        odd += f(&two[1]);
+    }
+    for q in twos.remainder() {
+        even += f(q);
+    }
+    even + odd
+}
+
+/// One block's lists: particle `first + k` has fluid neighbours `start[k]..start[k + 1]` of
+/// `pairs` and wall neighbours `wall_start[k]..wall_start[k + 1]` of `wall_pairs` (there `j`
+/// is the wall particle).
 #[derive(Debug, Clone, Default)]
 pub struct Block {
     pub start: Vec<u32>,
-    pub j: Vec<u32>,
-    /// ∇W(x_i − x_j).
-    pub grad: Vec<DVec2>,
+    pub pairs: Vec<Pair>,
     pub wall_start: Vec<u32>,
-    pub wall: Vec<u32>,
-    pub wall_grad: Vec<DVec2>,
+    pub wall_pairs: Vec<Pair>,
 }
 
 impl Block {
     #[inline]
-    pub fn fluid(&self, k: usize) -> std::ops::Range<usize> {
-        self.start[k] as usize..self.start[k + 1] as usize
+    pub fn fluid(&self, k: usize) -> &[Pair] {
+        &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
     }
 
     #[inline]
-    pub fn walls(&self, k: usize) -> std::ops::Range<usize> {
-        self.wall_start[k] as usize..self.wall_start[k + 1] as usize
+    pub fn walls(&self, k: usize) -> &[Pair] {
+        &self.wall_pairs[self.wall_start[k] as usize..self.wall_start[k + 1] as usize]
     }
 }
 
@@ -102,11 +153,9 @@ fn fill_block<P: KernelPair>(
     let (k, volume, domain) = (&p.kernels, p.volume, p.domain);
     let self_w = P::density(k, 0.0, 0.0);
     block.start.clear();
-    block.j.clear();
-    block.grad.clear();
+    block.pairs.clear();
     block.wall_start.clear();
-    block.wall.clear();
-    block.wall_grad.clear();
+    block.wall_pairs.clear();
     block.start.push(0);
     block.wall_start.push(0);
     for (i, rho) in (first..).zip(ratio.iter_mut()) {
@@ -118,8 +167,7 @@ fn fill_block<P: KernelPair>(
             if r2 < k.h2 && j != i {
                 let r = r2.sqrt();
                 sum += P::density(k, r2, r);
-                block.j.push(j as u32);
-                block.grad.push(P::grad(k, d, r));
+                block.pairs.push(Pair::new(j, P::grad(k, d, r)));
             }
         });
         let mut wall_sum = 0.0;
@@ -130,14 +178,13 @@ fn fill_block<P: KernelPair>(
                 if r2 < k.h2 {
                     let r = r2.sqrt();
                     wall_sum += walls.volume[b] * P::density(k, r2, r);
-                    block.wall.push(b as u32);
-                    block.wall_grad.push(P::grad(k, d, r));
+                    block.wall_pairs.push(Pair::new(b, P::grad(k, d, r)));
                 }
             });
         }
         *rho = volume * (sum + self_w) + wall_sum;
-        block.start.push(block.j.len() as u32);
-        block.wall_start.push(block.wall.len() as u32);
+        block.start.push(block.pairs.len() as u32);
+        block.wall_start.push(block.wall_pairs.len() as u32);
     }
-    block.j.len() as u64
+    block.pairs.len() as u64
 }

@@ -50,6 +50,22 @@ pub struct Fronts {
     pub p99: Vec<(f64, f64)>,
 }
 
+/// The dam break the SPH peers were measured on (`../shared/peers/README.md`): a column
+/// a = 0.5 m against the left wall of a tank 8a long and 2a high, `across` particles across the
+/// column, with `solver` and the built-in dam break's other settings.
+pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
+    let mut c = Scene::load("sph-dam-break")
+        .expect("the built-in scene is valid")
+        .sph
+        .expect("it is an SPH scene");
+    let a = 0.5;
+    c.domain = [0.0, 0.0, 8.0 * a, 2.0 * a];
+    c.blocks = vec![[0.0, 0.0, a, a]];
+    c.spacing = a / across as f64;
+    c.solver = solver;
+    c
+}
+
 /// Run the built-in `sph-dam-break` at `spacing` (the front is the rightmost particle).
 pub fn dam_break_error(spacing: f64) -> DamBreakError {
     let mut c = Scene::load("sph-dam-break")

@@ -24,7 +24,7 @@ use glam::DVec2;
 use super::super::boundary::Boundary;
 use super::super::fluid::Fluid;
 use super::super::forces;
-use super::super::neighbours::Neighbours;
+use super::super::neighbours::{Neighbours, sum_pairs};
 use super::super::par::{Exec, sum_of};
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
@@ -127,12 +127,12 @@ impl Dfsph {
                 let mut sum = DVec2::ZERO;
                 let mut sq = 0.0;
                 for q in block.fluid(k) {
-                    let g = block.grad[q] * v;
+                    let g = q.grad() * v;
                     sum += g;
                     sq += g.length_squared();
                 }
                 for q in block.walls(k) {
-                    sum += block.wall_grad[q] * walls.volume[block.wall[q] as usize];
+                    sum += q.grad() * walls.volume[q.index()];
                 }
                 let s = sum.length_squared() + sq;
                 *f = if s > floor { 1.0 / s } else { 0.0 };
@@ -276,15 +276,10 @@ fn density_rate(
     walls: &Boundary,
     vi: DVec2,
 ) -> f64 {
-    let mut fluid = 0.0;
-    for q in block.fluid(k) {
-        fluid += (vi - vel[block.j[q] as usize]).dot(block.grad[q]);
-    }
-    let mut wall = 0.0;
-    for q in block.walls(k) {
-        wall += walls.volume[block.wall[q] as usize] * vi.dot(block.wall_grad[q]);
-    }
-    p.volume * fluid + wall
+    // Component by component: the dot product's halves are added once, after the sum.
+    let fluid = sum_pairs(block.fluid(k), |q| (vi - vel[q.index()]) * q.grad());
+    let wall = sum_pairs(block.walls(k), |q| q.grad() * walls.volume[q.index()]);
+    p.volume * (fluid.x + fluid.y) + vi.dot(wall)
 }
 
 /// v_i −= dt·(Σ_j V (dk_i + dk_j) ∇W_ij + Σ_b Ψ_b dk_i ∇W_ib), and total += dk.
@@ -305,14 +300,9 @@ fn apply(
         for k in 0..vel.len() {
             let i = first + k;
             let di = dk[i];
-            let mut sum = DVec2::ZERO;
-            for q in block.fluid(k) {
-                sum += block.grad[q] * (v * (di + dk[block.j[q] as usize]));
-            }
-            for q in block.walls(k) {
-                sum += block.wall_grad[q] * (walls.volume[block.wall[q] as usize] * di);
-            }
-            vel[k] -= sum * dt;
+            let fluid = sum_pairs(block.fluid(k), |q| q.grad() * (di + dk[q.index()]));
+            let wall = sum_pairs(block.walls(k), |q| q.grad() * walls.volume[q.index()]);
+            vel[k] -= (fluid * v + wall * di) * dt;
             total[k] += di;
         }
     });

@@ -12,6 +12,7 @@ use glam::DVec2;
 use super::super::boundary::Boundary;
 use super::super::fluid::Fluid;
 use super::super::forces;
+use super::super::neighbours::sum_pairs;
 use super::super::par::max_of;
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
@@ -75,15 +76,12 @@ impl Wcsph {
             let mut a_max = 0.0f64;
             for (k, a) in acc.iter_mut().enumerate() {
                 let pi = pt[first + k];
-                let mut sum = DVec2::ZERO;
-                for q in block.fluid(k) {
-                    sum -= block.grad[q] * (pi + pt[block.j[q] as usize]);
-                }
+                let sum = -sum_pairs(block.fluid(k), |q| q.grad() * (pi + pt[q.index()]));
                 let mut wall = DVec2::ZERO;
                 for q in block.walls(k) {
-                    let b = block.wall[q] as usize;
+                    let b = q.index();
                     let pb = wp[b] / (wr[b] * wr[b]);
-                    wall -= block.wall_grad[q] * (rho0 * wv[b] * (pi + pb));
+                    wall -= q.grad() * (rho0 * wv[b] * (pi + pb));
                 }
                 *a += sum * m + wall;
                 a_max = a_max.max(a.length());
@@ -113,7 +111,7 @@ impl Wcsph {
         self.active.clear();
         self.active.resize(w, false);
         for block in &work.neighbours.blocks {
-            for &b in &block.wall {
+            for b in block.wall_pairs.iter().map(|q| q.j) {
                 self.active[b as usize] = true;
             }
         }
