@@ -12,12 +12,80 @@
 use glam::DVec2;
 
 use super::boundary::Boundary;
-use super::neighbours::{Neighbours, sum_pairs};
+use super::neighbours::{Block, Neighbours, sum_pairs};
 use super::par::{Exec, max_of};
 use super::params::Params;
 
 /// 2(d + 2) in d = 2 dimensions.
 const MORRIS: f64 = 8.0;
+
+/// The non-pressure acceleration of one particle at one time: the constants of the sums, so a
+/// solver can evaluate it inside another pass over the same neighbour lists (DFSPH does, in its
+/// divergence solve's first sweep).
+#[derive(Debug, Clone, Copy)]
+pub struct NonPressure {
+    g: DVec2,
+    nu: f64,
+    nu_art: f64,
+    nu_wall: f64,
+    eps: f64,
+    volume: f64,
+    viscous: bool,
+}
+
+impl NonPressure {
+    pub fn new(p: &Params, t: f64) -> NonPressure {
+        let (nu, nu_art) = (p.viscosity, p.artificial_viscosity);
+        NonPressure {
+            g: p.gravity_at(t),
+            nu,
+            nu_art,
+            nu_wall: p.wall_friction,
+            eps: 0.01 * p.kernels.h2,
+            volume: p.volume,
+            viscous: nu > 0.0 || nu_art > 0.0,
+        }
+    }
+
+    /// The acceleration of particle `i`, the `k`-th of `block`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn at(
+        &self,
+        block: &Block,
+        k: usize,
+        i: usize,
+        walls: &Boundary,
+        pos: &[DVec2],
+        vel: &[DVec2],
+        ratio: &[f64],
+    ) -> DVec2 {
+        let (xi, vi, ri) = (pos[i], vel[i], ratio[i]);
+        let (nu, nu_art, eps, v) = (self.nu, self.nu_art, self.eps, self.volume);
+        let mut sum = DVec2::ZERO;
+        if self.viscous {
+            sum += sum_pairs(block.fluid(k), |q| {
+                let j = q.index();
+                let (xij, vij) = (xi - pos[j], vi - vel[j]);
+                let vx = vij.dot(xij);
+                let nu_ij = if vx < 0.0 { nu + nu_art } else { nu };
+                let s =
+                    MORRIS * v * nu_ij * 2.0 / (ri + ratio[j]) * vx / (xij.length_squared() + eps);
+                q.grad() * s
+            });
+        }
+        if self.nu_wall > 0.0 {
+            for q in block.walls(k) {
+                let b = q.index();
+                let xib = xi - walls.pos[b];
+                let s = MORRIS * walls.volume[b] * self.nu_wall * vi.dot(xib)
+                    / (xib.length_squared() + eps);
+                sum += q.grad() * s;
+            }
+        }
+        self.g + sum
+    }
+}
 
 /// Writes every particle's non-pressure acceleration at time t into `acc`; returns the largest
 /// |a| (for the force limit on the step).
@@ -33,39 +101,12 @@ pub fn non_pressure(
     acc: &mut [DVec2],
     exec: Exec,
 ) -> f64 {
-    let g = p.gravity_at(t);
-    let (nu, nu_art, nu_wall) = (p.viscosity, p.artificial_viscosity, p.wall_friction);
-    let eps = 0.01 * p.kernels.h2;
-    let v = p.volume;
-    let viscous = nu > 0.0 || nu_art > 0.0;
+    let f = NonPressure::new(p, t);
     let parts = exec.chunks(acc, |first, acc| {
         let block = nb.block(first);
         let mut a_max = 0.0f64;
         for (k, a) in acc.iter_mut().enumerate() {
-            let i = first + k;
-            let (xi, vi, ri) = (pos[i], vel[i], ratio[i]);
-            let mut sum = DVec2::ZERO;
-            if viscous {
-                sum += sum_pairs(block.fluid(k), |q| {
-                    let j = q.index();
-                    let (xij, vij) = (xi - pos[j], vi - vel[j]);
-                    let vx = vij.dot(xij);
-                    let nu_ij = if vx < 0.0 { nu + nu_art } else { nu };
-                    let s = MORRIS * v * nu_ij * 2.0 / (ri + ratio[j]) * vx
-                        / (xij.length_squared() + eps);
-                    q.grad() * s
-                });
-            }
-            if nu_wall > 0.0 {
-                for q in block.walls(k) {
-                    let b = q.index();
-                    let xib = xi - walls.pos[b];
-                    let s = MORRIS * walls.volume[b] * nu_wall * vi.dot(xib)
-                        / (xib.length_squared() + eps);
-                    sum += q.grad() * s;
-                }
-            }
-            *a = g + sum;
+            *a = f.at(block, k, first + k, walls, pos, vel, ratio);
             a_max = a_max.max(a.length());
         }
         a_max

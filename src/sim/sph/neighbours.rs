@@ -92,6 +92,15 @@ impl Block {
     }
 }
 
+/// Σ_j V∇W_ij + Σ_b Ψ_b∇W_ib and Σ_j |V∇W_ij|² of one particle, summed during the search
+/// (DFSPH's factor α is made of them; the f32-rounded gradients of the lists, so they are the
+/// sums a later pass over the lists would make, without that pass).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GradSums {
+    pub sum: DVec2,
+    pub sq: f64,
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct Neighbours {
     pub blocks: Vec<Block>,
@@ -107,7 +116,9 @@ impl Neighbours {
     }
 
     /// Search `pos` (sorted into `grid`) and the walls; writes each particle's density ratio
-    /// ρ/ρ0 = Σ_j V·W_ij (itself included) + Σ_b Ψ_b·W_ib into `ratio`.
+    /// ρ/ρ0 = Σ_j V·W_ij (itself included) + Σ_b Ψ_b·W_ib into `ratio` and its gradient sums
+    /// into `grads`.
+    #[allow(clippy::too_many_arguments)]
     pub fn build<P: KernelPair>(
         &mut self,
         p: &Params,
@@ -115,24 +126,26 @@ impl Neighbours {
         pos: &[DVec2],
         walls: &Boundary,
         ratio: &mut [f64],
+        grads: &mut [GradSums],
         exec: Exec,
     ) {
         let n = pos.len();
         self.blocks.resize_with(n.div_ceil(CHUNK), Block::default);
-        let fill = |(b, (block, ratio)): (usize, (&mut Block, &mut [f64]))| {
-            fill_block::<P>(block, b * CHUNK, p, grid, pos, walls, ratio)
+        type Out<'a> = (&'a mut Block, (&'a mut [f64], &'a mut [GradSums]));
+        let fill = |(b, (block, (ratio, grads))): (usize, Out)| {
+            fill_block::<P>(block, b * CHUNK, p, grid, pos, walls, ratio, grads)
         };
         let pairs: u64 = if exec.parallel {
             self.blocks
                 .par_iter_mut()
-                .zip(ratio.par_chunks_mut(CHUNK))
+                .zip(ratio.par_chunks_mut(CHUNK).zip(grads.par_chunks_mut(CHUNK)))
                 .enumerate()
                 .map(fill)
                 .sum()
         } else {
             self.blocks
                 .iter_mut()
-                .zip(ratio.chunks_mut(CHUNK))
+                .zip(ratio.chunks_mut(CHUNK).zip(grads.chunks_mut(CHUNK)))
                 .enumerate()
                 .map(fill)
                 .sum()
@@ -141,6 +154,7 @@ impl Neighbours {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn fill_block<P: KernelPair>(
     block: &mut Block,
     first: usize,
@@ -149,6 +163,7 @@ fn fill_block<P: KernelPair>(
     pos: &[DVec2],
     walls: &Boundary,
     ratio: &mut [f64],
+    grads: &mut [GradSums],
 ) -> u64 {
     let (k, volume, domain) = (&p.kernels, p.volume, p.domain);
     let self_w = P::density(k, 0.0, 0.0);
@@ -158,16 +173,21 @@ fn fill_block<P: KernelPair>(
     block.wall_pairs.clear();
     block.start.push(0);
     block.wall_start.push(0);
-    for (i, rho) in (first..).zip(ratio.iter_mut()) {
+    for (i, (rho, gs)) in (first..).zip(ratio.iter_mut().zip(grads.iter_mut())) {
         let xi = pos[i];
         let mut sum = 0.0;
+        let (mut gsum, mut gsq) = (DVec2::ZERO, 0.0);
         grid.for_each_candidate(xi, |j| {
             let d = xi - pos[j];
             let r2 = d.length_squared();
             if r2 < k.h2 && j != i {
                 let r = r2.sqrt();
                 sum += P::density(k, r2, r);
-                block.pairs.push(Pair::new(j, P::grad(k, d, r)));
+                let pair = Pair::new(j, P::grad(k, d, r));
+                let g = pair.grad() * volume;
+                gsum += g;
+                gsq += g.length_squared();
+                block.pairs.push(pair);
             }
         });
         let mut wall_sum = 0.0;
@@ -178,11 +198,14 @@ fn fill_block<P: KernelPair>(
                 if r2 < k.h2 {
                     let r = r2.sqrt();
                     wall_sum += walls.volume[b] * P::density(k, r2, r);
-                    block.wall_pairs.push(Pair::new(b, P::grad(k, d, r)));
+                    let pair = Pair::new(b, P::grad(k, d, r));
+                    gsum += pair.grad() * walls.volume[b];
+                    block.wall_pairs.push(pair);
                 }
             });
         }
         *rho = volume * (sum + self_w) + wall_sum;
+        *gs = GradSums { sum: gsum, sq: gsq };
         block.start.push(block.pairs.len() as u32);
         block.wall_start.push(block.wall_pairs.len() as u32);
     }

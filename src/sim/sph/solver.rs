@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::boundary::Boundary;
 use super::fluid::{self, Fluid};
 use super::grid::Grid;
-use super::neighbours::Neighbours;
+use super::neighbours::{GradSums, Neighbours};
 use super::par::Exec;
 use super::params::{Muller, Params, Spiky, Wendland};
 use super::pressure::{PressureSolver, StepReport, Work, max_speed};
@@ -107,6 +107,7 @@ impl Solver {
                 grid,
                 neighbours: Neighbours::default(),
                 ratio: Vec::new(),
+                grads: Vec::new(),
                 acc: Vec::new(),
                 exec: Exec::for_len(fluid.len()),
             },
@@ -183,21 +184,37 @@ impl Solver {
         self.fluid.reorder(&self.work.grid, &mut self.scratch);
         self.work.ratio.resize(n, 1.0);
         self.work.acc.resize(n, DVec2::ZERO);
+        self.work.grads.resize(n, GradSums::default());
         let (p, w) = (&self.params, &mut self.work);
         let args = (&w.grid, &self.fluid.pos[..], &self.boundary);
         match p.kernel {
-            KernelSet::Wendland => {
-                w.neighbours
-                    .build::<Wendland>(p, args.0, args.1, args.2, &mut w.ratio, exec)
-            }
-            KernelSet::Spiky => {
-                w.neighbours
-                    .build::<Spiky>(p, args.0, args.1, args.2, &mut w.ratio, exec)
-            }
-            KernelSet::Muller => {
-                w.neighbours
-                    .build::<Muller>(p, args.0, args.1, args.2, &mut w.ratio, exec)
-            }
+            KernelSet::Wendland => w.neighbours.build::<Wendland>(
+                p,
+                args.0,
+                args.1,
+                args.2,
+                &mut w.ratio,
+                &mut w.grads,
+                exec,
+            ),
+            KernelSet::Spiky => w.neighbours.build::<Spiky>(
+                p,
+                args.0,
+                args.1,
+                args.2,
+                &mut w.ratio,
+                &mut w.grads,
+                exec,
+            ),
+            KernelSet::Muller => w.neighbours.build::<Muller>(
+                p,
+                args.0,
+                args.1,
+                args.2,
+                &mut w.ratio,
+                &mut w.grads,
+                exec,
+            ),
         }
     }
 

@@ -23,7 +23,7 @@ use glam::DVec2;
 
 use super::super::boundary::Boundary;
 use super::super::fluid::Fluid;
-use super::super::forces;
+use super::super::forces::{self, NonPressure};
 use super::super::neighbours::{Neighbours, sum_pairs};
 use super::super::par::{Exec, sum_of};
 use super::super::params::Params;
@@ -34,6 +34,14 @@ pub struct Dfsph {
     factor: Vec<f64>,
     /// This iteration's increment of k (or μ).
     dk: Vec<f64>,
+}
+
+/// What the divergence solve did, and whether `Work::acc` already holds the non-pressure
+/// accelerations for the velocities it ended with (their largest magnitude, if so).
+struct Divergence {
+    iterations: u32,
+    error: f64,
+    forces_max: Option<f64>,
 }
 
 /// Jacobi relaxation ω. With the support of 3 spacings a particle has ~28 neighbours, and the
@@ -67,7 +75,7 @@ impl Dfsph {
                 *r = rho0 * ratio[first + k];
             }
         });
-        self.compute_factor(p, walls, work);
+        self.compute_factor(p, work);
 
         // The divergence solve measures its error over the step about to be taken; its length
         // is not known before the solve, so the last step's (or the force limit's) stands in.
@@ -77,20 +85,23 @@ impl Dfsph {
         } else {
             (0.25 * (h / p.gravity.length().max(1e-9)).sqrt()).min(remaining)
         };
-        let (divergence_iterations, divergence_error) =
-            self.divergence_solve(p, fluid, walls, work, dt_hint);
-
-        let a_max = forces::non_pressure(
-            p,
-            t,
-            &work.neighbours,
-            walls,
-            &fluid.pos,
-            &fluid.vel,
-            &work.ratio,
-            &mut work.acc,
-            exec,
-        );
+        let forces = NonPressure::new(p, t);
+        let divergence = self.divergence_solve(p, fluid, walls, work, &forces, dt_hint);
+        let (divergence_iterations, divergence_error) = (divergence.iterations, divergence.error);
+        let a_max = match divergence.forces_max {
+            Some(a_max) => a_max,
+            None => forces::non_pressure(
+                p,
+                t,
+                &work.neighbours,
+                walls,
+                &fluid.pos,
+                &fluid.vel,
+                &work.ratio,
+                &mut work.acc,
+                exec,
+            ),
+        };
         let v_max = max_speed(&fluid.vel, exec);
         let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
         let dt = fit(limit, remaining);
@@ -117,24 +128,14 @@ impl Dfsph {
         }
     }
 
-    fn compute_factor(&mut self, p: &Params, walls: &Boundary, work: &Work) {
-        let (nb, v) = (&work.neighbours, p.volume);
+    /// α_i = 1/(|Σ V∇W|² + Σ |V∇W|²) from the sums the neighbour search made.
+    fn compute_factor(&mut self, p: &Params, work: &Work) {
         // An isolated particle (no gradient to push along) gets no pressure.
         let floor = 1e-9 / p.kernels.h2;
+        let grads = &work.grads;
         work.exec.chunks(&mut self.factor, |first, f| {
-            let block = nb.block(first);
-            for (k, f) in f.iter_mut().enumerate() {
-                let mut sum = DVec2::ZERO;
-                let mut sq = 0.0;
-                for q in block.fluid(k) {
-                    let g = q.grad() * v;
-                    sum += g;
-                    sq += g.length_squared();
-                }
-                for q in block.walls(k) {
-                    sum += q.grad() * walls.volume[q.index()];
-                }
-                let s = sum.length_squared() + sq;
+            for (f, g) in f.iter_mut().zip(&grads[first..]) {
+                let s = g.sum.length_squared() + g.sq;
                 *f = if s > floor { 1.0 / s } else { 0.0 };
             }
         });
@@ -142,14 +143,16 @@ impl Dfsph {
 
     /// Make the velocity field divergence-free where the fluid is at or above rest density;
     /// returns the iterations and the error reached (mean Δt·Dρ/Dt/ρ0).
+    #[allow(clippy::too_many_arguments)]
     fn divergence_solve(
         &mut self,
         p: &Params,
         fluid: &mut Fluid,
         walls: &Boundary,
-        work: &Work,
+        work: &mut Work,
+        forces: &NonPressure,
         dt: f64,
-    ) -> (u32, f64) {
+    ) -> Divergence {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's potential.
         for (dk, mu) in self.dk.iter_mut().zip(fluid.kappa_v.iter_mut()) {
@@ -167,26 +170,54 @@ impl Dfsph {
             exec,
         );
         let mut iterations = 0;
+        let mut forces_max = None;
         loop {
-            let (factor, ratio, vel) = (&self.factor, &work.ratio, &fluid.vel);
-            let parts = exec.chunks(&mut self.dk, |first, dk| {
-                let block = nb.block(first);
-                let mut err = 0.0;
-                for (k, dk) in dk.iter_mut().enumerate() {
-                    let i = first + k;
-                    if ratio[i] < 1.0 {
-                        *dk = 0.0;
-                        continue;
-                    }
-                    let rate = density_rate(p, block, k, vel, walls, vel[i]).max(0.0);
-                    err += rate;
-                    *dk = rate * factor[i];
+            let (factor, ratio, vel, pos) = (&self.factor, &work.ratio, &fluid.vel, &fluid.pos);
+            let rate = |block, k, i, dk: &mut f64| -> f64 {
+                if ratio[i] < 1.0 {
+                    *dk = 0.0;
+                    return 0.0;
                 }
-                err
-            });
-            let error = sum_of(&parts) * dt / n;
+                let rate = density_rate(p, block, k, vel, walls, vel[i]).max(0.0);
+                *dk = rate * factor[i];
+                rate
+            };
+            let error = if iterations == 0 {
+                // The first sweep reads the same lists and velocities as the non-pressure
+                // forces: both in one pass. Mostly the solve stops here (the error after the
+                // warm start is under the tolerance), and the forces' own pass is saved.
+                let parts = exec.chunks2(&mut self.dk, &mut work.acc, |first, dk, acc| {
+                    let block = nb.block(first);
+                    let (mut err, mut a_max) = (0.0, 0.0f64);
+                    for (k, (dk, a)) in dk.iter_mut().zip(acc.iter_mut()).enumerate() {
+                        let i = first + k;
+                        *a = forces.at(block, k, i, walls, pos, vel, ratio);
+                        a_max = a_max.max(a.length());
+                        err += rate(block, k, i, dk);
+                    }
+                    (err, a_max)
+                });
+                forces_max = Some(parts.iter().map(|x| x.1).fold(0.0, f64::max));
+                parts.iter().map(|x| x.0).sum::<f64>() * dt / n
+            } else {
+                let parts = exec.chunks(&mut self.dk, |first, dk| {
+                    let block = nb.block(first);
+                    let mut err = 0.0;
+                    for (k, dk) in dk.iter_mut().enumerate() {
+                        err += rate(block, k, first + k, dk);
+                    }
+                    err
+                });
+                sum_of(&parts) * dt / n
+            };
             if error <= p.divergence_tolerance || iterations >= p.max_iterations {
-                return (iterations, error);
+                return Divergence {
+                    iterations,
+                    error,
+                    // Forces of the velocities the solve ends with: those of the first sweep
+                    // only if it changed nothing since.
+                    forces_max: if iterations == 0 { forces_max } else { None },
+                };
             }
             apply(
                 p,

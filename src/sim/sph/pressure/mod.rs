@@ -11,7 +11,7 @@ use glam::DVec2;
 use super::boundary::{Boundary, apply_walls};
 use super::fluid::Fluid;
 use super::grid::Grid;
-use super::neighbours::Neighbours;
+use super::neighbours::{GradSums, Neighbours};
 use super::par::{Exec, max_of};
 use super::params::Params;
 use crate::scene::SolverKind;
@@ -24,6 +24,8 @@ pub struct Work {
     pub neighbours: Neighbours,
     /// ρ/ρ0 of each particle at the step's start.
     pub ratio: Vec<f64>,
+    /// Each particle's kernel-gradient sums (DFSPH's factor).
+    pub grads: Vec<GradSums>,
     /// Non-pressure (WCSPH: total) acceleration of each particle.
     pub acc: Vec<DVec2>,
     pub exec: Exec,
