@@ -102,34 +102,34 @@ fn peers() {
 }
 
 fn threshold() {
-    println!("serial against parallel passes: falling-square block, DFSPH, 0.2 s, best of 3");
+    let threads = rayon::current_num_threads();
+    println!(
+        "serial against parallel passes, {threads} threads: falling-square block, DFSPH, 0.2 s, best of 3 interleaved"
+    );
     println!(
         "{:>9} {:>10} {:>10} {:>7}",
-        "particles", "1 thread", "2 threads", "ratio"
+        "particles", "serial s", "parallel s", "ratio"
     );
-    for across in [20u32, 30, 40, 50, 60, 80] {
+    for across in [20u32, 25, 28, 30, 40, 50, 60, 80] {
         let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
         c.solver = SolverKind::Dfsph;
         c.spacing = (c.blocks[0][2] - c.blocks[0][0]) / across as f64;
-        let time = |threads| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            (0..3)
-                .map(|_| {
-                    let mut s = Solver::new(&c);
-                    let t0 = Instant::now();
-                    pool.install(|| s.advance_to(0.2, u32::MAX).unwrap());
-                    t0.elapsed().as_secs_f64()
-                })
-                .fold(f64::INFINITY, f64::min)
+        let time = |parallel| {
+            let mut s = Solver::new(&c);
+            s.force_parallel(parallel);
+            let t0 = Instant::now();
+            s.advance_to(0.2, u32::MAX).unwrap();
+            t0.elapsed().as_secs_f64()
         };
-        let (one, two) = (time(1), time(2));
+        let (mut serial, mut parallel) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            serial = serial.min(time(false));
+            parallel = parallel.min(time(true));
+        }
         println!(
-            "{:>9} {one:>10.4} {two:>10.4} {:>6.2}x",
+            "{:>9} {serial:>10.4} {parallel:>10.4} {:>6.2}x",
             across * across,
-            one / two
+            serial / parallel
         );
     }
 }

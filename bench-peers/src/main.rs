@@ -1,4 +1,5 @@
-//! splash's SPH against salva2d (dimforge, DFSPH) on the same dam-break block, same run.
+//! splash's SPH against its peers, in one run: salva2d (dimforge, DFSPH) on the same dam-break
+//! block, and SPlisHSPlasH 2.19 (through the workplace's harness) on the peers' dam break.
 //!
 //!   cargo run --release -p splash-peers                  throughput on the dam-break block
 //!   cargo run --release -p splash-peers -- accuracy      front error, splash and salva2d
@@ -201,14 +202,22 @@ impl SplishSplash {
             .output()
             .map_err(|e| format!("{}: {e}", self.python.display()))?;
         let stdout = String::from_utf8_lossy(&out.stdout);
-        if !out.status.success() {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        // The harness stops early (non-finite positions, particles out of the tank) with a
+        // line on stderr but exit status 0; `front_rows` also refuses a run cut short.
+        let last = |t: &str| {
+            t.lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .map(str::to_string)
+        };
+        if !out.status.success() || last(&stderr).is_some_and(|l| l.contains("stopping")) {
             return Err(format!(
                 "splishsplash_front.py failed ({}): {}",
                 out.status,
-                String::from_utf8_lossy(&out.stderr)
-                    .lines()
-                    .last()
-                    .unwrap_or("")
+                last(&stderr)
+                    .or(last(&stdout))
+                    .unwrap_or("no output".into())
             ));
         }
         let field = |key: &str| -> Result<f64, String> {
@@ -220,23 +229,7 @@ impl SplishSplash {
         let (wall, setup) = (field("wall_s")?, field("setup_s")?);
         let fluid = field("fluid")? as usize;
         let text = std::fs::read_to_string(&csv).map_err(|e| format!("{}: {e}", csv.display()))?;
-        let mut rows: Vec<(f64, f64, f64)> = Vec::new();
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-        let col = |name: &str| {
-            header
-                .iter()
-                .position(|h| *h == name)
-                .ok_or(format!("{}: no column {name}", csv.display()))
-        };
-        let (ct, cmax, c99) = (col("T")?, col("xmax_over_a")?, col("x99_over_a")?);
-        for line in lines {
-            let v: Vec<f64> = line
-                .split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect();
-            rows.push((v[ct], v[cmax], v[c99]));
-        }
+        let rows = front_rows(&text).map_err(|e| format!("{}: {e}", csv.display()))?;
         let at = |t: f64, pick: fn(&(f64, f64, f64)) -> f64| -> f64 {
             let k = rows.partition_point(|r| r.0 < t).clamp(1, rows.len() - 1);
             let (a, b) = (&rows[k - 1], &rows[k]);
@@ -247,9 +240,6 @@ impl SplishSplash {
             };
             pick(a) + f.clamp(0.0, 1.0) * (pick(b) - pick(a))
         };
-        if rows.len() < 2 {
-            return Err(format!("{}: fewer than two rows", csv.display()));
-        }
         let fronts = Fronts {
             particles: fluid,
             max: MARTIN_MOYCE
@@ -265,6 +255,49 @@ impl SplishSplash {
     }
 }
 
+/// (T, xmax/a, x99/a) of each row of the harness's CSV, checked: every field finite, T
+/// never decreasing, and the run reaching Martin & Moyce's last time (a run cut short would
+/// otherwise be scored on its last front held constant).
+fn front_rows(text: &str) -> Result<Vec<(f64, f64, f64)>, String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or(format!("no column {name}"))
+    };
+    let (ct, cmax, c99) = (col("T")?, col("xmax_over_a")?, col("x99_over_a")?);
+    let mut rows: Vec<(f64, f64, f64)> = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let v: Vec<&str> = line.split(',').collect();
+        let field = |c: usize| -> Result<f64, String> {
+            v.get(c)
+                .and_then(|x| x.parse::<f64>().ok())
+                .filter(|x| x.is_finite())
+                .ok_or(format!(
+                    "line {}: field {} missing or not a finite number",
+                    n + 2,
+                    c + 1
+                ))
+        };
+        let row = (field(ct)?, field(cmax)?, field(c99)?);
+        if rows.last().is_some_and(|r| row.0 < r.0) {
+            return Err(format!("line {}: T decreases", n + 2));
+        }
+        rows.push(row);
+    }
+    let last_t = MARTIN_MOYCE[MARTIN_MOYCE.len() - 1].0;
+    match rows.last() {
+        Some(r) if rows.len() >= 2 && r.0 >= last_t => Ok(rows),
+        Some(r) => Err(format!(
+            "the run ends at T = {:.3}, before Martin & Moyce's last time {last_t}",
+            r.0
+        )),
+        None => Err("no rows".into()),
+    }
+}
+
 /// The system's libGLdispatch.so.0, from `ldconfig -p`.
 fn gl_dispatch() -> Option<String> {
     let out = Command::new("ldconfig").arg("-p").output().ok()?;
@@ -277,7 +310,7 @@ fn gl_dispatch() -> Option<String> {
 
 /// The peers' dam break, one run each, back to back: time to solution and front error.
 fn dam_break(across: u32) {
-    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let threads = rayon::current_num_threads();
     println!(
         "peers' dam break: a = 0.5 m, tank 8a, {} particles, to T = 3.2 (t = 0.722 s), {threads} threads, one run each, back to back",
         across * across
@@ -286,13 +319,13 @@ fn dam_break(across: u32) {
         "wall: the time steps only (SPlisHSPlasH's volume-map set-up apart); front error vs Martin & Moyce over T in [1, 3], mean (worst)"
     );
     println!(
-        "{:<22} {:>9} {:>8} {:>9} {:>18} {:>18}",
+        "{:<24} {:>9} {:>8} {:>9} {:>18} {:>18}",
         "run", "particles", "wall s", "/ splash", "max x", "x99"
     );
     let row = |name: &str, f: &Fronts, wall: f64, ours: f64, extra: &str| {
         let e = experiment_error(f);
         println!(
-            "{name:<22} {:>9} {wall:>8.2} {:>8.2}x {:>7.2} % ({:>5.2} %) {:>7.2} % ({:>5.2} %){extra}",
+            "{name:<24} {:>9} {wall:>8.2} {:>8.2}x {:>7.2} % ({:>5.2} %) {:>7.2} % ({:>5.2} %){extra}",
             f.particles,
             wall / ours,
             100.0 * e.mean,
@@ -323,7 +356,7 @@ fn dam_break(across: u32) {
             ours,
             &format!("  (+{setup:.1} s set-up)"),
         ),
-        Err(e) => println!("{:<22} skipped: {e}", "SPlisHSPlasH 2.19 DFSPH"),
+        Err(e) => println!("{:<24} skipped: {e}", "SPlisHSPlasH 2.19 DFSPH"),
     }
     let (f, wall) = salva_fronts(&peers_dam_break(across, SolverKind::Dfsph));
     row("salva2d 0.11 DFSPH", &f, wall, ours, "");

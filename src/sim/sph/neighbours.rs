@@ -1,8 +1,8 @@
 //! Neighbour lists, built once per step: for each fluid particle, its fluid neighbours within h
 //! and the kernel gradient towards each, and its wall neighbours with theirs; the density falls
-//! out of the same search. Every later pass of the step (α, the solves' density changes and
-//! pressure accelerations, viscosity) walks these lists instead of the grid, with no distance
-//! test and no kernel evaluation.
+//! out of the same search, and so do the gradient sums DFSPH's factor α is made of. Every later
+//! pass of the step (the solves' density changes and pressure accelerations, viscosity) walks
+//! these lists instead of the grid, with no distance test and no kernel evaluation.
 //!
 //! The lists are kept in blocks of `par::CHUNK` particles, one block per parallel task, each
 //! with its own reused arrays: a block is filled by one task in particle order, so the lists
@@ -94,7 +94,9 @@ impl Block {
 
 /// Σ_j V∇W_ij + Σ_b Ψ_b∇W_ib and Σ_j |V∇W_ij|² of one particle, summed during the search
 /// (DFSPH's factor α is made of them; the f32-rounded gradients of the lists, so they are the
-/// sums a later pass over the lists would make, without that pass).
+/// sums a later pass over the lists would make, without that pass). WCSPH does not use them:
+/// they cost three multiply-adds per pair on values already in registers, less than a second
+/// compiled copy of the search would cost in code and tests.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GradSums {
     pub sum: DVec2,

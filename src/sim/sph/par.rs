@@ -5,7 +5,7 @@
 //! (a mean error, a largest speed) is made of one partial per block folded in block order, so a
 //! run is bit-identical for any thread count. Below `PARALLEL_MIN` particles the passes skip
 //! rayon entirely: handing a pass to the pool and waiting for it costs tens of microseconds,
-//! which at 900 particles and ~20 passes per step was more than the work itself.
+//! which at a few hundred particles is more than the work itself.
 
 use rayon::prelude::*;
 
@@ -13,10 +13,13 @@ use rayon::prelude::*;
 pub const CHUNK: usize = 256;
 
 /// Fewest particles for which the passes run in parallel. `cargo bench --bench sph --
-/// threshold` (DFSPH falling square, 2 threads against 1) measured 1.6× at 2,500 and 1.8× at
-/// 6,400 particles; whether parallel passes already pay below 2,500 is not measured yet (the
-/// bench runs serially there).
-pub const PARALLEL_MIN: usize = 2500;
+/// threshold` (DFSPH falling square, 2 threads, passes forced serial against forced parallel,
+/// best of 3) measured 0.66× and 1.02× at 400 particles in two runs, 1.24× at 625, 1.19× at
+/// 784, 1.07–1.15× at 900, 1.19–1.36× at 1,600 and 1.4–1.7× from 2,500 up. With 600 instead
+/// of the earlier 2,500, `splash render --stats` at 1280×720 went from 24.6 to 27.0 frames/s
+/// (falling square, 900 particles) and 16.3 to 20.9 (dam break, 1,600); the emitter (up to
+/// 957) 36.3 to 34.8, within the machine's noise.
+pub const PARALLEL_MIN: usize = 600;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Exec {

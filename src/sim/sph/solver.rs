@@ -69,6 +69,9 @@ pub struct Solver {
     work: Work,
     pressure: PressureSolver,
     scratch: fluid::Scratch,
+    /// Parallel passes forced on or off whatever the size (`cargo bench --bench sph --
+    /// threshold` measures where they pay); None: `Exec::for_len`.
+    parallel: Option<bool>,
 }
 
 /// The solver's dynamic state, borrowed for saving.
@@ -112,6 +115,7 @@ impl Solver {
                 exec: Exec::for_len(fluid.len()),
             },
             pressure: PressureSolver::new(cfg.solver),
+            parallel: None,
             params,
             fluid,
             progress: Progress::default(),
@@ -166,17 +170,26 @@ impl Solver {
         self.fluid.push(p, v, self.params.rest_density);
     }
 
-    /// Acceleration of particle i from the last `evaluate` (non-pressure and, for WCSPH,
-    /// pressure; in the current cell order).
+    /// Acceleration of particle i from the last step (non-pressure and, for WCSPH, pressure;
+    /// in the current cell order).
     pub fn acc_of(&self, i: usize) -> DVec2 {
         self.work.acc[i]
     }
 
-    /// Sort into the grid, reorder the particles by cell, and build the neighbour lists and
-    /// densities.
+    /// Run the passes in parallel (or not) whatever the fluid's size, for measuring where
+    /// parallel passes pay; the results are the same either way.
+    pub fn force_parallel(&mut self, parallel: bool) {
+        self.parallel = Some(parallel);
+    }
+
+    /// Sort into the grid, reorder the particles by cell, and build the neighbour lists,
+    /// densities and gradient sums.
     pub fn search(&mut self) {
         let n = self.fluid.len();
-        let exec = Exec::for_len(n);
+        let exec = match self.parallel {
+            Some(parallel) => Exec { parallel },
+            None => Exec::for_len(n),
+        };
         self.work.exec = exec;
         self.work.grid.build(&self.fluid.pos, exec.parallel);
         self.progress.grid_builds += 1;

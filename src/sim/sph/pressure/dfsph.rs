@@ -1,11 +1,14 @@
 //! Divergence-free SPH (Bender & Koschier 2015; TVCG 2017).
 //!
 //! After the neighbour search and densities of a step:
-//! 1. the factor α_i = 1/(|Σ_j V∇W_ij + Σ_b Ψ_b∇W_ib|² + Σ_j |V∇W_ij|²) of each particle;
+//! 1. the factor α_i = 1/(|Σ_j V∇W_ij + Σ_b Ψ_b∇W_ib|² + Σ_j |V∇W_ij|²) of each particle, from
+//!    the gradient sums the neighbour search made;
 //! 2. the divergence solve: Jacobi iterations of a velocity potential μ until the mean density
 //!    change the velocities would make over a step is under `divergence_tolerance`;
 //! 3. non-pressure accelerations (gravity, viscosity, wall friction), the step from the CFL
-//!    condition on the spacing, and the velocity prediction v* = v + Δt·a;
+//!    condition on the spacing, and the velocity prediction v* = v + Δt·a; the accelerations
+//!    are made in the divergence solve's first sweep (the same lists and velocities) and made
+//!    again only if the solve iterates;
 //! 4. the constant-density solve: Jacobi iterations of the pressure k = ρ0·p/ρ² until the mean
 //!    predicted density error is under `density_tolerance` (at least `min_iterations`, at most
 //!    `max_iterations`);
@@ -25,7 +28,7 @@ use super::super::boundary::Boundary;
 use super::super::fluid::Fluid;
 use super::super::forces::{self, NonPressure};
 use super::super::neighbours::{Neighbours, sum_pairs};
-use super::super::par::{Exec, sum_of};
+use super::super::par::{Exec, max_of, sum_of};
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
 
@@ -142,8 +145,12 @@ impl Dfsph {
     }
 
     /// Make the velocity field divergence-free where the fluid is at or above rest density;
-    /// returns the iterations and the error reached (mean Δt·Dρ/Dt/ρ0).
-    #[allow(clippy::too_many_arguments)]
+    /// returns the iterations, the error reached (mean Δt·Dρ/Dt/ρ0) and, when the first sweep's
+    /// non-pressure accelerations in `work.acc` still hold, their largest magnitude.
+    ///
+    /// A step whose solve iterates throws those accelerations away and pays for the forces'
+    /// own pass as well, one pass more than unfused; on the peers' dam break no step iterates
+    /// (0.00 iterations per step), so the fusion saves a pass on every step there.
     fn divergence_solve(
         &mut self,
         p: &Params,
@@ -197,8 +204,9 @@ impl Dfsph {
                     }
                     (err, a_max)
                 });
-                forces_max = Some(parts.iter().map(|x| x.1).fold(0.0, f64::max));
-                parts.iter().map(|x| x.0).sum::<f64>() * dt / n
+                let (errors, maxima): (Vec<f64>, Vec<f64>) = parts.into_iter().unzip();
+                forces_max = Some(max_of(&maxima));
+                sum_of(&errors) * dt / n
             } else {
                 let parts = exec.chunks(&mut self.dk, |first, dk| {
                     let block = nb.block(first);
@@ -216,7 +224,7 @@ impl Dfsph {
                     error,
                     // Forces of the velocities the solve ends with: those of the first sweep
                     // only if it changed nothing since.
-                    forces_max: if iterations == 0 { forces_max } else { None },
+                    forces_max: forces_max.filter(|_| iterations == 0),
                 };
             }
             apply(

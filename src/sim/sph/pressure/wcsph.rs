@@ -111,8 +111,8 @@ impl Wcsph {
         self.active.clear();
         self.active.resize(w, false);
         for block in &work.neighbours.blocks {
-            for b in block.wall_pairs.iter().map(|q| q.j) {
-                self.active[b as usize] = true;
+            for q in &block.wall_pairs {
+                self.active[q.index()] = true;
             }
         }
         let (k, grid, pos, pr, rho, g, eos) = (
