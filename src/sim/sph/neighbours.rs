@@ -97,10 +97,15 @@ impl Block {
 /// sums a later pass over the lists would make, without that pass). WCSPH does not use them:
 /// they cost three multiply-adds per pair on values already in registers, less than a second
 /// compiled copy of the search would cost in code and tests.
+///
+/// `wall` is Σ_b Ψ_b∇W_ib alone: the walls do not move, so the solves' wall terms (the density
+/// change v_i·Σ Ψ∇W and the push k_i·Σ Ψ∇W) need only this sum, not a walk of the wall pairs.
+/// It is summed by `sum_pairs` over the same pairs, as the solves used to: the same bits.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GradSums {
     pub sum: DVec2,
     pub sq: f64,
+    pub wall: DVec2,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -193,6 +198,7 @@ fn fill_block<P: KernelPair>(
             }
         });
         let mut wall_sum = 0.0;
+        let wall_first = block.wall_pairs.len();
         if !walls.is_empty() && near_wall(xi, domain, k.h) {
             walls.grid.for_each_candidate(xi, |b| {
                 let d = xi - walls.pos[b];
@@ -207,7 +213,14 @@ fn fill_block<P: KernelPair>(
             });
         }
         *rho = volume * (sum + self_w) + wall_sum;
-        *gs = GradSums { sum: gsum, sq: gsq };
+        let wall = sum_pairs(&block.wall_pairs[wall_first..], |q| {
+            q.grad() * walls.volume[q.index()]
+        });
+        *gs = GradSums {
+            sum: gsum,
+            sq: gsq,
+            wall,
+        };
         block.start.push(block.pairs.len() as u32);
         block.wall_start.push(block.wall_pairs.len() as u32);
     }

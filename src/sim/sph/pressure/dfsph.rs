@@ -27,7 +27,7 @@ use glam::DVec2;
 use super::super::boundary::Boundary;
 use super::super::fluid::Fluid;
 use super::super::forces::{self, NonPressure};
-use super::super::neighbours::{Neighbours, sum_pairs};
+use super::super::neighbours::{Block, GradSums, Neighbours, sum_pairs};
 use super::super::par::{Exec, max_of, sum_of};
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
@@ -110,7 +110,7 @@ impl Dfsph {
         let dt = fit(limit, remaining);
         kick(&mut fluid.vel, &work.acc, dt, exec);
 
-        let (density_iterations, density_error) = self.density_solve(p, fluid, walls, work, dt);
+        let (density_iterations, density_error) = self.density_solve(p, fluid, work, dt);
 
         // Pressure for output: p = k·ρ²/ρ0.
         let (kappa, rho) = (&fluid.kappa, &fluid.density);
@@ -169,7 +169,7 @@ impl Dfsph {
         apply(
             p,
             nb,
-            walls,
+            &work.grads,
             &mut fluid.vel,
             &mut fluid.kappa_v,
             &self.dk,
@@ -180,12 +180,13 @@ impl Dfsph {
         let mut forces_max = None;
         loop {
             let (factor, ratio, vel, pos) = (&self.factor, &work.ratio, &fluid.vel, &fluid.pos);
-            let rate = |block, k, i, dk: &mut f64| -> f64 {
+            let grads = &work.grads;
+            let rate = |block: &Block, k: usize, i: usize, dk: &mut f64| -> f64 {
                 if ratio[i] < 1.0 {
                     *dk = 0.0;
                     return 0.0;
                 }
-                let rate = density_rate(p, block, k, vel, walls, vel[i]).max(0.0);
+                let rate = density_rate(p, block, k, vel, grads[i].wall, vel[i]).max(0.0);
                 *dk = rate * factor[i];
                 rate
             };
@@ -230,7 +231,7 @@ impl Dfsph {
             apply(
                 p,
                 nb,
-                walls,
+                &work.grads,
                 &mut fluid.vel,
                 &mut fluid.kappa_v,
                 &self.dk,
@@ -243,14 +244,7 @@ impl Dfsph {
 
     /// Correct the predicted velocities so the densities they lead to after `dt` are at rest;
     /// returns the iterations and the mean density error reached.
-    fn density_solve(
-        &mut self,
-        p: &Params,
-        fluid: &mut Fluid,
-        walls: &Boundary,
-        work: &Work,
-        dt: f64,
-    ) -> (u32, f64) {
+    fn density_solve(&mut self, p: &Params, fluid: &mut Fluid, work: &Work, dt: f64) -> (u32, f64) {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's pressure (all of it made a resting tank ring
         // up: kinetic energy grew to ~2 J/m within a second, where half lets it decay).
@@ -261,7 +255,7 @@ impl Dfsph {
         apply(
             p,
             nb,
-            walls,
+            &work.grads,
             &mut fluid.vel,
             &mut fluid.kappa,
             &self.dk,
@@ -272,12 +266,14 @@ impl Dfsph {
         let mut iterations = 0;
         loop {
             let (factor, ratio, vel, kappa) = (&self.factor, &work.ratio, &fluid.vel, &fluid.kappa);
+            let grads = &work.grads;
             let parts = exec.chunks(&mut self.dk, |first, dk| {
                 let block = nb.block(first);
                 let mut err = 0.0;
                 for (k, dk) in dk.iter_mut().enumerate() {
                     let i = first + k;
-                    let predicted = ratio[i] + dt * density_rate(p, block, k, vel, walls, vel[i]);
+                    let predicted =
+                        ratio[i] + dt * density_rate(p, block, k, vel, grads[i].wall, vel[i]);
                     let residual = predicted - 1.0;
                     err += residual.max(0.0);
                     let ki = kappa[i];
@@ -293,7 +289,7 @@ impl Dfsph {
             apply(
                 p,
                 nb,
-                walls,
+                &work.grads,
                 &mut fluid.vel,
                 &mut fluid.kappa,
                 &self.dk,
@@ -305,19 +301,12 @@ impl Dfsph {
     }
 }
 
-/// Dρ_i/Dt / ρ0 = Σ_j V (v_i − v_j)·∇W_ij + Σ_b Ψ_b v_i·∇W_ib (the walls at rest).
+/// Dρ_i/Dt / ρ0 = Σ_j V (v_i − v_j)·∇W_ij + Σ_b Ψ_b v_i·∇W_ib (the walls at rest), with
+/// `wall` = Σ_b Ψ_b ∇W_ib from the search.
 #[inline]
-fn density_rate(
-    p: &Params,
-    block: &super::super::neighbours::Block,
-    k: usize,
-    vel: &[DVec2],
-    walls: &Boundary,
-    vi: DVec2,
-) -> f64 {
+fn density_rate(p: &Params, block: &Block, k: usize, vel: &[DVec2], wall: DVec2, vi: DVec2) -> f64 {
     // Component by component: the dot product's halves are added once, after the sum.
     let fluid = sum_pairs(block.fluid(k), |q| (vi - vel[q.index()]) * q.grad());
-    let wall = sum_pairs(block.walls(k), |q| q.grad() * walls.volume[q.index()]);
     p.volume * (fluid.x + fluid.y) + vi.dot(wall)
 }
 
@@ -326,7 +315,7 @@ fn density_rate(
 fn apply(
     p: &Params,
     nb: &Neighbours,
-    walls: &Boundary,
+    grads: &[GradSums],
     vel: &mut [DVec2],
     total: &mut [f64],
     dk: &[f64],
@@ -340,8 +329,7 @@ fn apply(
             let i = first + k;
             let di = dk[i];
             let fluid = sum_pairs(block.fluid(k), |q| q.grad() * (di + dk[q.index()]));
-            let wall = sum_pairs(block.walls(k), |q| q.grad() * walls.volume[q.index()]);
-            vel[k] -= (fluid * v + wall * di) * dt;
+            vel[k] -= (fluid * v + grads[i].wall * di) * dt;
             total[k] += di;
         }
     });
