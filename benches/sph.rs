@@ -45,11 +45,11 @@ fn dam_break(particles: usize, solver: SolverKind) -> splash::scene::Sph {
 fn whole_run() {
     let threads = rayon::current_num_threads();
     println!(
-        "SPH dam-break block, walls included, the whole collapse to T = 3.2 ({threads} threads, one run each)"
+        "SPH dam-break block, walls included, the whole collapse to T = 3.2 ({threads} threads, one run each; p-steps/s = particle-steps per second)"
     );
     println!(
         "{:>6} {:>9} {:>8} {:>13} {:>11} {:>8} {:>11} {:>11}",
-        "solver", "particles", "wall s", "steps/s", "sim s/s", "steps", "dens it", "div it"
+        "solver", "particles", "wall s", "p-steps/s", "sim s/s", "steps", "dens it", "div it"
     );
     for particles in [10_000usize, 40_000] {
         for (solver, name) in SOLVERS {
