@@ -89,12 +89,12 @@ impl Study {
             t += &format!("error 2: {l}\n");
         }
         t += &format!(
-            "{:<28} {:<26} {:>10} {:>11} {:>11}  pareto\n",
+            "{:<36} {:<24} {:>10} {:>11} {:>11}  pareto\n",
             "method", "setting", "wall s", "error", "error 2"
         );
         for s in &self.samples {
             t += &format!(
-                "{:<28} {:<26} {:>10.3e} {:>11} {:>11}  {}\n",
+                "{:<36} {:<24} {:>10.3e} {:>11} {:>11}  {}\n",
                 s.method,
                 s.setting,
                 s.wall,

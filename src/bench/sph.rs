@@ -1,11 +1,11 @@
-//! SPH: the dam-break front (Z = x/a over T ∈ [1, 3]) against a converged high-resolution run of
-//! the same solver, and against Martin & Moyce's experiment, across particle spacing, CFL
-//! number, equation of state and kernel.
+//! SPH: the dam-break front (Z = x/a over T ∈ [1, 3]) against a converged high-resolution run
+//! (DFSPH, the scene's solver), and against Martin & Moyce's experiment: DFSPH across spacing
+//! and density tolerance beside WCSPH across spacing, CFL number, equation of state and kernel.
 
 use std::time::Instant;
 
 use super::{Sample, Study};
-use crate::scene::{self, KernelSet, Scene, StateEquation};
+use crate::scene::{self, KernelSet, Scene, SolverKind, StateEquation};
 use crate::sim::sph::validation::{MARTIN_MOYCE, dam_break_front, front_error, hydrostatic};
 
 fn dam_break() -> scene::Sph {
@@ -13,6 +13,11 @@ fn dam_break() -> scene::Sph {
         .expect("the built-in scene is valid")
         .sph
         .expect("it is an SPH scene")
+}
+
+fn with_solver(mut c: scene::Sph, solver: SolverKind) -> scene::Sph {
+    c.solver = solver;
+    c
 }
 
 /// Particles across the column's side a.
@@ -38,39 +43,60 @@ pub fn study(quick: bool) -> Study {
     let compare_at = 30;
 
     let t0 = Instant::now();
-    let r = dam_break_front(&with_resolution(base.clone(), reference_across))
-        .expect("the built-in dam break is stable at high resolution");
+    let r = dam_break_front(&with_resolution(
+        with_solver(base.clone(), SolverKind::Dfsph),
+        reference_across,
+    ))
+    .expect("the built-in dam break is stable at high resolution");
     let (ref_particles, reference) = (r.particles, r.max);
     let ref_wall = t0.elapsed().as_secs_f64();
 
+    let dfsph = with_solver(base.clone(), SolverKind::Dfsph);
+    let wcsph = with_solver(base.clone(), SolverKind::Wcsph);
     let mut variants = Vec::new();
     for &n in sizes {
         variants.push(Variant {
-            method: "Tait, Wendland, cfl 0.4",
+            method: "DFSPH, tolerance 0.05 %",
             setting: format!("{} particles", n * n),
-            cfg: with_resolution(base.clone(), n),
+            cfg: with_resolution(dfsph.clone(), n),
+        });
+        variants.push(Variant {
+            method: "WCSPH Tait, Wendland, cfl 0.4",
+            setting: format!("{} particles", n * n),
+            cfg: with_resolution(wcsph.clone(), n),
+        });
+    }
+    for tolerance in [0.005, 0.001, 0.0001] {
+        let mut c = with_resolution(dfsph.clone(), compare_at);
+        c.density_tolerance = tolerance;
+        variants.push(Variant {
+            method: "DFSPH, 900 p.: tolerance",
+            setting: format!("tolerance {} %", 100.0 * tolerance),
+            cfg: c,
         });
     }
     for cfl in [0.2, 0.4, 0.8] {
-        let mut c = with_resolution(base.clone(), compare_at);
+        let mut c = with_resolution(wcsph.clone(), compare_at);
         c.cfl = cfl;
         variants.push(Variant {
-            method: "Tait, Wendland, 900 p.: cfl",
+            method: "WCSPH Tait, Wendland, 900 p.: cfl",
             setting: format!("cfl {cfl}"),
             cfg: c,
         });
     }
     type Change = fn(&mut scene::Sph);
     let others: [(&str, Change); 3] = [
-        ("linear EOS, Wendland", |c| c.state = StateEquation::Linear),
-        ("Tait, spiky", |c| c.kernel = KernelSet::Spiky),
-        ("Tait, Müller (poly6 + spiky)", |c| {
+        ("WCSPH linear EOS, Wendland", |c| {
+            c.state = StateEquation::Linear
+        }),
+        ("WCSPH Tait, spiky", |c| c.kernel = KernelSet::Spiky),
+        ("WCSPH Tait, Müller (poly6 + spiky)", |c| {
             c.kernel = KernelSet::Muller
         }),
     ];
     for &n in &sizes[..sizes.len().min(3)] {
         for (method, change) in others {
-            let mut c = with_resolution(base.clone(), n);
+            let mut c = with_resolution(wcsph.clone(), n);
             change(&mut c);
             variants.push(Variant {
                 method,
@@ -113,8 +139,10 @@ pub fn study(quick: bool) -> Study {
 
     let mut study = Study {
         name: "sph",
-        title: format!("SPH dam break: front over T in [1, 3] vs a {ref_particles}-particle run"),
-        error_label: format!("worst front error vs the {ref_particles}-particle run"),
+        title: format!(
+            "SPH dam break: front over T in [1, 3] vs a {ref_particles}-particle DFSPH run"
+        ),
+        error_label: format!("worst front error vs the {ref_particles}-particle DFSPH run"),
         error2_label: Some("worst front error vs Martin & Moyce (1952)".into()),
         samples,
         conclusion: String::new(),
@@ -126,23 +154,27 @@ pub fn study(quick: bool) -> Study {
 
 /// Which setting the scene uses and how it fares, from the sweep's numbers.
 fn conclusion(s: &Study) -> String {
-    let default = s.find("Tait, Wendland, cfl 0.4", "1600 particles");
     let mut text = String::from(
-        "sph-dam-break uses Tait, Wendland C2, support 3 spacings, cfl 0.4 and 1600 particles",
+        "sph-dam-break uses DFSPH (density tolerance 0.05 %), Wendland C2, support 3 spacings, \
+         cfl 0.4 and 1600 particles",
     );
-    if let Some(d) = default {
-        text += &format!(
-            " ({:.2} s here; {:.1} % from the converged run, {:.1} % from the experiment)",
-            d.wall,
-            100.0 * d.error,
-            100.0 * d.error2
-        );
+    let describe = |x: &Sample| {
+        format!(
+            "{:.2} s, {:.1} % from the converged run, {:.1} % from the experiment",
+            x.wall,
+            100.0 * x.error,
+            100.0 * x.error2
+        )
+    };
+    if let Some(d) = s.find("DFSPH, tolerance 0.05 %", "1600 particles") {
+        text += &format!(" ({})", describe(d));
     }
-    text += ": it renders at video rate and stays within 5 % of the experiment. Finer spacing \
-             moves the front towards the converged run, which runs ahead of the experiment \
-             (the real gate's release slows the tank's front), so the experiment favours coarse \
-             runs; the scene's spacing is where both errors are about equal. Müller's poly6 \
-             density with spiky gradients is the least accurate at every size. Pareto front: ";
+    if let Some(w) = s.find("WCSPH Tait, Wendland, cfl 0.4", "1600 particles") {
+        text += &format!("; WCSPH at the same spacing: {}", describe(w));
+    }
+    text += ". The front is the rightmost particle; finer spacing moves it towards the converged \
+             run, which runs ahead of the experiment (see scenes/README.md for the convergence \
+             to 25,600 particles). Pareto front: ";
     let front: Vec<String> = s
         .samples
         .iter()
@@ -168,18 +200,35 @@ pub fn hydrostatic_study(quick: bool) -> Study {
         &[0.025, 0.0167, 0.0125, 0.01]
     };
     let mut samples = Vec::new();
-    for (method, state, kernel) in [
-        ("Tait, Wendland", StateEquation::Tait, KernelSet::Wendland),
+    for (method, solver, state, kernel) in [
         (
-            "linear EOS, Wendland",
+            "DFSPH, Wendland",
+            SolverKind::Dfsph,
+            StateEquation::Tait,
+            KernelSet::Wendland,
+        ),
+        (
+            "WCSPH Tait, Wendland",
+            SolverKind::Wcsph,
+            StateEquation::Tait,
+            KernelSet::Wendland,
+        ),
+        (
+            "WCSPH linear EOS, Wendland",
+            SolverKind::Wcsph,
             StateEquation::Linear,
             KernelSet::Wendland,
         ),
-        ("Tait, spiky", StateEquation::Tait, KernelSet::Spiky),
+        (
+            "WCSPH Tait, spiky",
+            SolverKind::Wcsph,
+            StateEquation::Tait,
+            KernelSet::Spiky,
+        ),
     ] {
         for &dx in spacings {
             let mut c = base.clone();
-            (c.spacing, c.state, c.kernel) = (dx, state, kernel);
+            (c.spacing, c.solver, c.state, c.kernel) = (dx, solver, state, kernel);
             let n = (0.5 / dx).round() as usize;
             let t0 = Instant::now();
             let run = hydrostatic(&c, seconds);
@@ -214,28 +263,31 @@ pub fn hydrostatic_study(quick: bool) -> Study {
         .filter(|x| x.pareto)
         .map(|x| format!("{} / {}", x.method, x.setting))
         .collect();
-    let tait: Vec<&Sample> = study
-        .samples
-        .iter()
-        .filter(|x| x.method == "Tait, Wendland" && x.error.is_finite())
-        .collect();
-    let range = |f: fn(&Sample) -> f64| {
-        let v = tait.iter().map(|x| f(x));
+    let range = |method: &str, f: fn(&Sample) -> f64| {
+        let v = study
+            .samples
+            .iter()
+            .filter(|x| x.method == method && x.error.is_finite())
+            .map(f);
         (
             v.clone().fold(f64::INFINITY, f64::min),
             v.fold(0.0f64, f64::max),
         )
     };
-    let (p0, p1) = range(|x| x.error);
-    let (d0, d1) = range(|x| x.error2);
+    let (dp0, dp1) = range("DFSPH, Wendland", |x| x.error);
+    let (dd0, dd1) = range("DFSPH, Wendland", |x| x.error2);
+    let (wp0, wp1) = range("WCSPH Tait, Wendland", |x| x.error);
     study.conclusion = format!(
-        "the SPH scenes use Tait with Wendland C2 (support 3 spacings, c0 = 10·v_max): pressure \
-         within {:.1}–{:.1} % of ρ0·g·d and density within {:.2}–{:.2} % of rest across the \
-         spacings tried; Pareto front: {}",
-        100.0 * p0,
-        100.0 * p1,
-        100.0 * d0,
-        100.0 * d1,
+        "the SPH scenes use DFSPH with Wendland C2 (support 3 spacings): pressure within \
+         {:.1}–{:.1} % of ρ0·g·d and interior density within {:.2}–{:.2} % of rest across the \
+         spacings tried (WCSPH Tait, c0 = 10·v_max: pressure within {:.1}–{:.1} %); Pareto \
+         front: {}",
+        100.0 * dp0,
+        100.0 * dp1,
+        100.0 * dd0,
+        100.0 * dd1,
+        100.0 * wp0,
+        100.0 * wp1,
         front.join("; ")
     );
     study
