@@ -198,37 +198,23 @@ impl Solver {
         self.work.ratio.resize(n, 1.0);
         self.work.acc.resize(n, DVec2::ZERO);
         self.work.grads.resize(n, GradSums::default());
-        let (p, w) = (&self.params, &mut self.work);
-        let args = (&w.grid, &self.fluid.pos[..], &self.boundary);
-        match p.kernel {
-            KernelSet::Wendland => w.neighbours.build::<Wendland>(
-                p,
-                args.0,
-                args.1,
-                args.2,
-                &mut w.ratio,
-                &mut w.grads,
-                exec,
-            ),
-            KernelSet::Spiky => w.neighbours.build::<Spiky>(
-                p,
-                args.0,
-                args.1,
-                args.2,
-                &mut w.ratio,
-                &mut w.grads,
-                exec,
-            ),
-            KernelSet::Muller => w.neighbours.build::<Muller>(
-                p,
-                args.0,
-                args.1,
-                args.2,
-                &mut w.ratio,
-                &mut w.grads,
-                exec,
-            ),
-        }
+        // The search is compiled once per kernel pair; the scene's choice picks the copy.
+        let build = match self.params.kernel {
+            KernelSet::Wendland => Neighbours::build::<Wendland>,
+            KernelSet::Spiky => Neighbours::build::<Spiky>,
+            KernelSet::Muller => Neighbours::build::<Muller>,
+        };
+        let w = &mut self.work;
+        build(
+            &mut w.neighbours,
+            &self.params,
+            &w.grid,
+            &self.fluid.pos,
+            &self.boundary,
+            &mut w.ratio,
+            &mut w.grads,
+            exec,
+        );
     }
 
     /// One step of the pressure solver, no longer than `remaining`.

@@ -162,19 +162,14 @@ impl Dfsph {
     ) -> Divergence {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's potential.
-        for (dk, mu) in self.dk.iter_mut().zip(fluid.kappa_v.iter_mut()) {
-            *dk = 0.5 * *mu;
-            *mu = 0.0;
-        }
-        apply(
+        warm_start(
             p,
-            nb,
-            &work.grads,
+            work,
             &mut fluid.vel,
             &mut fluid.kappa_v,
-            &self.dk,
+            &mut self.dk,
+            0.5,
             1.0,
-            exec,
         );
         let mut iterations = 0;
         let mut forces_max = None;
@@ -248,19 +243,14 @@ impl Dfsph {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's pressure (all of it made a resting tank ring
         // up: kinetic energy grew to ~2 J/m within a second, where half lets it decay).
-        for (dk, k) in self.dk.iter_mut().zip(fluid.kappa.iter_mut()) {
-            *dk = WARM_START * *k;
-            *k = 0.0;
-        }
-        apply(
+        warm_start(
             p,
-            nb,
-            &work.grads,
+            work,
             &mut fluid.vel,
             &mut fluid.kappa,
-            &self.dk,
+            &mut self.dk,
+            WARM_START,
             dt,
-            exec,
         );
         let inv_dt2 = 1.0 / (dt * dt);
         let mut iterations = 0;
@@ -308,6 +298,33 @@ fn density_rate(p: &Params, block: &Block, k: usize, vel: &[DVec2], wall: DVec2,
     // Component by component: the dot product's halves are added once, after the sum.
     let fluid = sum_pairs(block.fluid(k), |q| (vi - vel[q.index()]) * q.grad());
     p.volume * (fluid.x + fluid.y) + vi.dot(wall)
+}
+
+/// Start a solve from `share` of the last step's `total` (k or μ): that much is applied to the
+/// velocities again and becomes the new total.
+fn warm_start(
+    p: &Params,
+    work: &Work,
+    vel: &mut [DVec2],
+    total: &mut [f64],
+    dk: &mut [f64],
+    share: f64,
+    dt: f64,
+) {
+    for (dk, t) in dk.iter_mut().zip(total.iter_mut()) {
+        *dk = share * *t;
+        *t = 0.0;
+    }
+    apply(
+        p,
+        &work.neighbours,
+        &work.grads,
+        vel,
+        total,
+        dk,
+        dt,
+        work.exec,
+    );
 }
 
 /// v_i −= dt·(Σ_j V (dk_i + dk_j) ∇W_ij + Σ_b Ψ_b dk_i ∇W_ib), and total += dk.
