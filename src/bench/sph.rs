@@ -184,8 +184,8 @@ fn conclusion(s: &Study) -> String {
     text + &front.join("; ")
 }
 
-/// A 0.5 m column at rest in a 0.5 m wide tank, gravity eased in over 0.5 s, settled for 3 s:
-/// pressure against ρ0·g·d (error 1) and the interior density error (error 2), across spacing,
+/// A 0.5 m column at rest in a 0.5 m wide tank, gravity eased in over 0.5 s, settled for 4 s:
+/// pressure against the weight above, ρ0·g·d with d the depth the fluid above fills at rest density (error 1) and the interior density error (error 2), across spacing,
 /// equation of state and kernel.
 pub fn hydrostatic_study(quick: bool) -> Study {
     let mut base = dam_break();
@@ -193,7 +193,7 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     base.blocks = vec![[0.0, 0.0, 0.5, 0.5]];
     base.gravity_ramp = 0.5;
     base.sound_speed = 0.0;
-    let seconds = if quick { 2.0 } else { 3.0 };
+    let seconds = if quick { 3.0 } else { 4.0 };
     let spacings: &[f64] = if quick {
         &[0.025, 0.0167]
     } else {
@@ -203,6 +203,12 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     for (method, solver, state, kernel) in [
         (
             "DFSPH, Wendland",
+            SolverKind::Dfsph,
+            StateEquation::Tait,
+            KernelSet::Wendland,
+        ),
+        (
+            "DFSPH tolerance 0.01 %, Wendland",
             SolverKind::Dfsph,
             StateEquation::Tait,
             KernelSet::Wendland,
@@ -229,6 +235,9 @@ pub fn hydrostatic_study(quick: bool) -> Study {
         for &dx in spacings {
             let mut c = base.clone();
             (c.spacing, c.solver, c.state, c.kernel) = (dx, solver, state, kernel);
+            if method.starts_with("DFSPH tolerance 0.01 %") {
+                c.density_tolerance = 1e-4;
+            }
             let n = (0.5 / dx).round() as usize;
             let t0 = Instant::now();
             let run = hydrostatic(&c, seconds);
@@ -250,8 +259,8 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     }
     let mut study = Study {
         name: "sph-hydrostatic",
-        title: format!("SPH resting tank 0.5 m: pressure vs ρ0·g·d after {seconds} s"),
-        error_label: "worst depth-band error of pressure vs ρ0·g·d".into(),
+        title: format!("SPH resting tank 0.5 m: pressure vs the weight above after {seconds} s"),
+        error_label: "worst depth-band error of pressure vs the weight above (ρ0·g·d)".into(),
         error2_label: Some("largest interior |ρ/ρ0 − 1|".into()),
         samples,
         conclusion: String::new(),
@@ -276,16 +285,20 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     };
     let (dp0, dp1) = range("DFSPH, Wendland", |x| x.error);
     let (dd0, dd1) = range("DFSPH, Wendland", |x| x.error2);
+    let (tp0, tp1) = range("DFSPH tolerance 0.01 %, Wendland", |x| x.error);
     let (wp0, wp1) = range("WCSPH Tait, Wendland", |x| x.error);
     study.conclusion = format!(
         "the SPH scenes use DFSPH with Wendland C2 (support 3 spacings): pressure within \
-         {:.1}–{:.1} % of ρ0·g·d and interior density within {:.2}–{:.2} % of rest across the \
-         spacings tried (WCSPH Tait, c0 = 10·v_max: pressure within {:.1}–{:.1} %); Pareto \
-         front: {}",
+         {:.1}–{:.1} % of the weight above (the worst of three snapshots over the last second) \
+         and interior density within {:.2}–{:.2} % of rest across the spacings tried; at a \
+         0.01 % density tolerance pressure within {:.1}–{:.1} % (WCSPH Tait, c0 = 10·v_max: \
+         {:.1}–{:.1} %); Pareto front: {}",
         100.0 * dp0,
         100.0 * dp1,
         100.0 * dd0,
         100.0 * dd1,
+        100.0 * tp0,
+        100.0 * tp1,
         100.0 * wp0,
         100.0 * wp1,
         front.join("; ")

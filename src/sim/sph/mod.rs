@@ -336,16 +336,20 @@ mod tests {
 
     #[test]
     fn a_resting_tank_settles_and_is_hydrostatic() {
-        // WCSPH: Tait with c0 = 10·√(2gH); DFSPH at its default tolerance. Gravity eased in over
-        // 0.5 s so the column does not ring. DFSPH's pressure (its density solve's multiplier)
-        // measured 3.7 % off in the worst band, short of the 2 % the issue asks: the bound here
-        // is WCSPH's 5 % until the solve's pressure is made more accurate.
-        for (solver, pressure_tol) in [(SolverKind::Dfsph, 0.05), (SolverKind::Wcsph, 0.05)] {
-            let c = resting_tank(solver);
+        // WCSPH: Tait with c0 = 10·√(2gH). DFSPH asked for a 0.01 % density error: its
+        // pressure follows the density error its solve leaves, and at the default 0.05 % the
+        // snapshots of the settled tank measured 1.1–9.8 % off in the worst band (0.7–1.6 % at
+        // 0.01 %). Gravity eased in over 0.5 s so the column does not ring. Pressure is held
+        // against the weight of the fluid above; against the depth below the top particle
+        // DFSPH is 3 % off, because its top layer settles 0.4 spacing closer together.
+        for (solver, pressure_tol) in [(SolverKind::Dfsph, 0.02), (SolverKind::Wcsph, 0.05)] {
+            let mut c = resting_tank(solver);
+            c.density_tolerance = 1e-4;
             let r = validation::hydrostatic(&c, 4.0).unwrap();
             eprintln!(
-                "{solver:?} hydrostatic: worst band error {:.4}, interior density error max {:.4}, mean {:.2e}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
+                "{solver:?} hydrostatic: worst band error {:.4} (from the top particle {:.4}), interior density error max {:.4}, mean {:.2e}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
                 r.pressure_error,
+                r.pressure_error_geometric,
                 r.density_error,
                 r.density_error_mean,
                 r.kinetic_early,

@@ -1,6 +1,8 @@
 //! Experimental reference data and the measurement that compares the solver with it, shared by
 //! the tests and `cargo bench --bench sph -- accuracy`.
 
+use glam::DVec2;
+
 use super::solver::Solver;
 use crate::scene::{self, Scene};
 use crate::sim::SimError;
@@ -132,12 +134,60 @@ pub fn front_error(front: &[(f64, f64)], reference: impl Fn(usize) -> f64) -> (f
     (worst, sum / n.max(1) as f64)
 }
 
+/// The depth of rest-density fluid that the particles above height `y` would fill in a tank
+/// `width` wide: each particle's mass ρ0·spacing² spread over a slab one spacing high around it.
+/// ρ0·g times this is the weight above per unit width, the pressure hydrostatics asks for.
+fn weight_depth(pos: &[DVec2], y: f64, spacing: f64, width: f64) -> f64 {
+    let above: f64 = pos
+        .iter()
+        .map(|q| ((q.y + 0.5 * spacing - y) / spacing).clamp(0.0, 1.0))
+        .sum();
+    above * spacing * spacing / width
+}
+
+/// The worst depth-band pressure error of a resting tank now: against the weight above, and
+/// against ρ0·g·(depth below the top particle + half a spacing).
+fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
+    let (rho0, g, h) = (c.rest_density, c.gravity, s.params.h());
+    let f = &s.fluid;
+    let [x0, _, x1, _] = c.domain;
+    let b = c.blocks[0];
+    let depth = b[3] - b[1];
+    let top = f.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+    let band = (depth - 4.0 * h) / 4.0;
+    let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
+    for k in 0..4 {
+        let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
+        let (mut sum, mut weight, mut geometric) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..s.len() {
+            let (x, d) = (f.pos[i].x, top - f.pos[i].y);
+            if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
+                sum += f.pressure[i];
+                weight += rho0 * g * weight_depth(&f.pos, f.pos[i].y, c.spacing, x1 - x0);
+                geometric += rho0 * g * d;
+            }
+        }
+        if weight > 0.0 {
+            worst = worst.max((sum / weight - 1.0).abs());
+            worst_geometric = worst_geometric.max((sum / geometric - 1.0).abs());
+        }
+    }
+    (worst, worst_geometric)
+}
+
 /// How a resting tank compares with hydrostatics after settling.
 #[derive(Debug, Clone, Copy)]
 pub struct Hydrostatic {
     pub particles: usize,
-    /// Worst |p̄/(ρ0·g·d̄) − 1| over four depth bands, away from the surface and the side walls.
+    /// Worst |p̄/(ρ0·g·d̄) − 1| over four depth bands (away from the surface, the floor and the
+    /// side walls) and three snapshots over the last second, with d the depth the fluid above
+    /// would fill at rest density (its weight per unit width over ρ0·g: hydrostatics itself,
+    /// wherever the particles put the surface).
     pub pressure_error: f64,
+    /// The same with d measured from the top particle plus half a spacing. The particles of
+    /// the top layer miss neighbours above, so they settle closer together than the spacing
+    /// (DFSPH: 0.4 spacing lower) and this depth under-counts the weight above them.
+    pub pressure_error_geometric: f64,
     /// Largest |ρ/ρ0 − 1| below the surface layer.
     pub density_error: f64,
     /// Mean of max(ρ/ρ0 − 1, 0) over every particle: the measure DFSPH's tolerance bounds.
@@ -150,42 +200,42 @@ pub struct Hydrostatic {
 }
 
 /// Settle the fluid of `c` (one block filling the tank's width from the floor) for `seconds`
-/// and measure pressure against depth.
+/// and measure pressure against the weight above at the end and 0.5 s and 1 s before it: the
+/// worst of the three snapshots is kept, since the pressure of a settled DFSPH tank still
+/// fluctuates with the density its solve leaves (1.1–9.8 % between snapshots at the default
+/// 0.05 % tolerance, 0.7–1.3 % at 0.01 %).
 pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError> {
     let mut s = Solver::new(c);
     let frame = 0.02;
     let mut early = 0.0;
     let frames = (seconds / frame).ceil() as usize;
+    let per_half_second = (0.5 / frame).round() as usize;
+    let snapshots = [
+        frames.saturating_sub(2 * per_half_second),
+        frames.saturating_sub(per_half_second),
+        frames,
+    ];
+    let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
     for k in 1..=frames {
         s.advance_to(k as f64 * frame, c.max_substeps)?;
         s.check()?;
         if k == frames / 5 {
             early = s.kinetic_energy();
         }
+        if snapshots.contains(&k) {
+            let (w, g) = band_errors(c, &s);
+            worst = worst.max(w);
+            worst_geometric = worst_geometric.max(g);
+        }
     }
     let late = s.kinetic_energy();
-    let (rho0, g, h) = (c.rest_density, c.gravity, s.params.h());
+    let rho0 = c.rest_density;
     let f = &s.fluid;
     let [x0, _, x1, _] = c.domain;
     let b = c.blocks[0];
     let depth = b[3] - b[1];
+    let h = s.params.h();
     let top = f.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
-    let band = (depth - 4.0 * h) / 4.0;
-    let mut worst = 0.0f64;
-    for k in 0..4 {
-        let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
-        let (mut sum, mut expected) = (0.0f64, 0.0f64);
-        for i in 0..s.len() {
-            let (x, d) = (f.pos[i].x, top - f.pos[i].y);
-            if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
-                sum += f.pressure[i];
-                expected += rho0 * g * d;
-            }
-        }
-        if expected > 0.0 {
-            worst = worst.max((sum / expected - 1.0).abs());
-        }
-    }
     let density_error = (0..s.len())
         .filter(|&i| top - f.pos[i].y > 2.0 * h)
         .map(|i| (f.density[i] / rho0 - 1.0).abs())
@@ -199,10 +249,11 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
     Ok(Hydrostatic {
         particles: s.len(),
         pressure_error: worst,
+        pressure_error_geometric: worst_geometric,
         density_error,
         density_error_mean,
         kinetic_early: early,
         kinetic_late: late,
-        potential: 0.5 * rho0 * g * depth * depth * (x1 - x0),
+        potential: 0.5 * rho0 * c.gravity * depth * depth * (x1 - x0),
     })
 }
