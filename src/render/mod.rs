@@ -126,10 +126,17 @@ impl Renderer {
     ) -> Result<(), RenderError> {
         let t0 = Instant::now();
         self.target.bind();
+        // Depth matters only where a surface is drawn: a frame of sprites alone neither clears
+        // nor tests it (llvmpipe spent ~1 ms of a 1280×720 frame clearing it).
+        let depth = data.surface.is_some();
         unsafe {
             gl::ClearColor(background[0], background[1], background[2], 1.0);
             gl::ClearDepth(1.0);
-            gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
+            gl::Clear(if depth {
+                gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT
+            } else {
+                gl::COLOR_BUFFER_BIT
+            });
         }
         if let Some(s) = &data.surface {
             if self.surface.is_none() {
@@ -142,6 +149,7 @@ impl Renderer {
             &data.points,
             camera,
             (self.target.width, self.target.height),
+            depth,
         );
         self.target.resolve();
         unsafe { gl::Finish() };

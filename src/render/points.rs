@@ -60,9 +60,16 @@ impl Points {
         })
     }
 
-    /// Draw `points` in order, alpha-blended, depth-tested against what is already drawn but not
-    /// writing depth (translucent sprites must not hide each other by draw order).
-    pub fn draw(&self, points: &[PointSprite], camera: &Camera, viewport: (u32, u32)) -> u64 {
+    /// Draw `points` in order, alpha-blended, not writing depth (translucent sprites must not
+    /// hide each other by draw order); `depth_test` tests them against what is already drawn
+    /// (a surface), and is off when nothing is, so the depth buffer is never touched.
+    pub fn draw(
+        &self,
+        points: &[PointSprite],
+        camera: &Camera,
+        viewport: (u32, u32),
+        depth_test: bool,
+    ) -> u64 {
         if points.is_empty() {
             return 0;
         }
@@ -88,7 +95,11 @@ impl Points {
                 gl::ONE,
                 gl::ONE_MINUS_SRC_ALPHA,
             );
-            gl::Enable(gl::DEPTH_TEST);
+            if depth_test {
+                gl::Enable(gl::DEPTH_TEST);
+            } else {
+                gl::Disable(gl::DEPTH_TEST);
+            }
             gl::DepthMask(gl::FALSE);
             gl::DrawArrays(gl::POINTS, 0, points.len() as i32);
             gl::DepthMask(gl::TRUE);
