@@ -133,16 +133,20 @@ impl Grid {
     /// `p`, in a fixed order. The caller checks the distance.
     #[inline]
     pub fn for_each_candidate(&self, p: DVec2, mut f: impl FnMut(usize)) {
+        self.for_each_run(p, |run| run.for_each(&mut f));
+    }
+
+    /// Call `f(start..end)` for each stencil row around `p`, in a fixed order: the cells of one
+    /// row are contiguous in cell order, so each row's candidates are one run of positions.
+    #[inline]
+    pub fn for_each_run(&self, p: DVec2, mut f: impl FnMut(std::ops::Range<usize>)) {
         let (cx, cy) = self.coords(p);
         let r = self.reach;
         let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
         for y in cy.saturating_sub(r)..=(cy + r).min(self.ny - 1) {
-            // Cells x0..=x1 of one row are contiguous in cell order: one run.
             let start = self.cell_start[y * self.nx + x0] as usize;
             let end = self.cell_start[y * self.nx + x1 + 1] as usize;
-            for k in start..end {
-                f(k);
-            }
+            f(start..end);
         }
     }
 }

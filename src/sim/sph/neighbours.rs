@@ -78,6 +78,8 @@ pub struct Block {
     pub pairs: Vec<Pair>,
     pub wall_start: Vec<u32>,
     pub wall_pairs: Vec<Pair>,
+    /// The search's scratch: one particle's candidates within h, in stencil order.
+    hits: Vec<u32>,
 }
 
 impl Block {
@@ -184,19 +186,35 @@ fn fill_block<P: KernelPair>(
         let xi = pos[i];
         let mut sum = 0.0;
         let (mut gsum, mut gsq) = (DVec2::ZERO, 0.0);
-        grid.for_each_candidate(xi, |j| {
-            let d = xi - pos[j];
-            let r2 = d.length_squared();
-            if r2 < k.h2 && j != i {
-                let r = r2.sqrt();
-                sum += P::density(k, r2, r);
-                let pair = Pair::new(j, P::grad(k, d, r));
-                let g = pair.grad() * volume;
-                gsum += g;
-                gsq += g.length_squared();
-                block.pairs.push(pair);
+        // Two passes: the distance test over each stencil run first, writing every candidate
+        // and advancing past it only if it is within h (no branch: about half the candidates
+        // are, so a branch there was mispredicted on every other one), then the kernels over
+        // the hits alone. Hits keep the stencil order, so the sums are those of one pass.
+        let hits = &mut block.hits;
+        let mut n = 0;
+        grid.for_each_run(xi, |run| {
+            if hits.len() < n + run.len() {
+                hits.resize(n + run.len(), 0);
+            }
+            for slot in run {
+                let r2 = (xi - pos[slot]).length_squared();
+                hits[n] = slot as u32;
+                n += usize::from(r2 < k.h2 && slot != i);
             }
         });
+        // `extend` over a slice: one capacity check, not one per push.
+        block.pairs.extend(hits[..n].iter().map(|&j| {
+            let j = j as usize;
+            let d = xi - pos[j];
+            let r2 = d.length_squared();
+            let r = r2.sqrt();
+            sum += P::density(k, r2, r);
+            let pair = Pair::new(j, P::grad(k, d, r));
+            let g = pair.grad() * volume;
+            gsum += g;
+            gsq += g.length_squared();
+            pair
+        }));
         let mut wall_sum = 0.0;
         let wall_first = block.wall_pairs.len();
         if !walls.is_empty() && near_wall(xi, domain, k.h) {
