@@ -311,9 +311,16 @@ fn warm_start(
     share: f64,
     dt: f64,
 ) {
+    let mut any = false;
     for (dk, t) in dk.iter_mut().zip(total.iter_mut()) {
         *dk = share * *t;
         *t = 0.0;
+        any |= *dk != 0.0;
+    }
+    // Nothing to apply (the divergence solve of a step that did not iterate leaves μ at zero,
+    // so on the peers' dam break this is every step): the pass would subtract zeros.
+    if !any {
+        return;
     }
     apply(
         p,
