@@ -28,7 +28,7 @@ use salva2d::solver::DFSPHSolver;
 use splash::scene::{Scene, SolverKind};
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
-    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, peers_dam_break,
+    Fronts, MARTIN_MOYCE, SCORED, dam_break_front, experiment_error, peers_dam_break,
 };
 
 fn block(particles: usize) -> splash::scene::Sph {
@@ -256,8 +256,8 @@ impl SplishSplash {
 }
 
 /// (T, xmax/a, x99/a) of each row of the harness's CSV, checked: every field finite, T
-/// never decreasing, and the run reaching Martin & Moyce's last time (a run cut short would
-/// otherwise be scored on its last front held constant).
+/// never decreasing, and the run reaching the last Martin & Moyce time in the scored window
+/// (a run cut short would otherwise be scored on its last front held constant).
 fn front_rows(text: &str) -> Result<Vec<(f64, f64, f64)>, String> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
@@ -287,11 +287,17 @@ fn front_rows(text: &str) -> Result<Vec<(f64, f64, f64)>, String> {
         }
         rows.push(row);
     }
-    let last_t = MARTIN_MOYCE[MARTIN_MOYCE.len() - 1].0;
+    // The last time the score reads: the harness stops at T = 3.2, sometimes a step short of
+    // Martin & Moyce's 3.21, which lies outside the scored window anyway.
+    let last_t = MARTIN_MOYCE
+        .iter()
+        .map(|r| r.0)
+        .filter(|t| SCORED.contains(t))
+        .fold(f64::MIN, f64::max);
     match rows.last() {
         Some(r) if rows.len() >= 2 && r.0 >= last_t => Ok(rows),
         Some(r) => Err(format!(
-            "the run ends at T = {:.3}, before Martin & Moyce's last time {last_t}",
+            "the run ends at T = {:.3}, before Martin & Moyce's last scored time {last_t}",
             r.0
         )),
         None => Err("no rows".into()),
@@ -432,5 +438,31 @@ fn main() {
                 ours / theirs
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::front_rows;
+
+    const HEADER: &str = "T,xmax_over_a,x99_over_a\n";
+
+    #[test]
+    fn a_run_to_the_harness_end_is_scored_and_one_cut_short_is_not() {
+        // The harness stops at T = 3.2: one step past 3.2 is enough, 3.21 is not scored.
+        let full = format!("{HEADER}0.0,1.0,0.98\n1.5,2.1,2.0\n3.201,4.6,4.4\n");
+        assert_eq!(front_rows(&full).unwrap().len(), 3);
+        let short = format!("{HEADER}0.0,1.0,0.98\n2.5,3.6,3.5\n");
+        let e = front_rows(&short).unwrap_err();
+        assert!(e.contains("T = 2.500") && e.contains("2.87"), "{e}");
+    }
+
+    #[test]
+    fn bad_rows_are_refused_with_their_line() {
+        let nan = format!("{HEADER}0.0,1.0,0.98\n1.0,NaN,1.2\n3.3,4.6,4.4\n");
+        assert!(front_rows(&nan).unwrap_err().starts_with("line 3:"));
+        let back = format!("{HEADER}0.0,1.0,0.98\n2.0,3.0,2.9\n1.0,2.0,1.9\n3.3,4.6,4.4\n");
+        assert!(front_rows(&back).unwrap_err().contains("T decreases"));
+        assert!(front_rows("T,x\n").unwrap_err().contains("no column"));
     }
 }

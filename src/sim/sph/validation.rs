@@ -7,6 +7,10 @@ use super::solver::Solver;
 use crate::scene::{self, Scene};
 use crate::sim::SimError;
 
+/// The times T over which a front is scored against Martin & Moyce (the window: before
+/// T = 1 the front has barely moved, after T = 3 the surge reaches the far wall in some setups).
+pub const SCORED: std::ops::RangeInclusive<f64> = 1.0..=3.0;
+
 /// Martin & Moyce (1952), collapse of a square column: front position Z = x/a against
 /// T = t·√(g/a), as digitised in later papers (`../shared/reference/sph.md`).
 pub const MARTIN_MOYCE: [(f64, f64); 18] = [
@@ -124,7 +128,7 @@ pub fn dam_break_front(c: &scene::Sph) -> Result<Fronts, SimError> {
 pub fn front_error(front: &[(f64, f64)], reference: impl Fn(usize) -> f64) -> (f64, f64) {
     let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
     for (k, &(t_star, z)) in front.iter().enumerate() {
-        if (1.0..=3.0).contains(&t_star) {
+        if SCORED.contains(&t_star) {
             let e = (z / reference(k) - 1.0).abs();
             worst = worst.max(e);
             sum += e;
