@@ -149,6 +149,11 @@ fn weight_depth(pos: &[DVec2], y: f64, spacing: f64, width: f64) -> f64 {
     above * spacing * spacing / width
 }
 
+/// The height of the top particle plus half a spacing: where the lattice put the surface.
+fn top_surface(pos: &[DVec2], spacing: f64) -> f64 {
+    pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * spacing
+}
+
 /// The worst depth-band pressure error of a resting tank now: against the weight above, and
 /// against ρ0·g·(depth below the top particle + half a spacing).
 fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
@@ -157,7 +162,7 @@ fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
     let [x0, _, x1, _] = c.domain;
     let b = c.blocks[0];
     let depth = b[3] - b[1];
-    let top = f.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+    let top = top_surface(&f.pos, c.spacing);
     let band = (depth - 4.0 * h) / 4.0;
     let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
     for k in 0..4 {
@@ -239,7 +244,7 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
     let b = c.blocks[0];
     let depth = b[3] - b[1];
     let h = s.params.h();
-    let top = f.pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * c.spacing;
+    let top = top_surface(&f.pos, c.spacing);
     let density_error = (0..s.len())
         .filter(|&i| top - f.pos[i].y > 2.0 * h)
         .map(|i| (f.density[i] / rho0 - 1.0).abs())
