@@ -185,8 +185,10 @@ fn conclusion(s: &Study) -> String {
 }
 
 /// A 0.5 m column at rest in a 0.5 m wide tank, gravity eased in over 0.5 s, settled for 4 s:
-/// pressure against the weight above, ρ0·g·d with d the depth the fluid above fills at rest density (error 1) and the interior density error (error 2), across spacing,
-/// equation of state and kernel.
+/// pressure averaged over the last second against the weight above, ρ0·g·d with d the depth
+/// the fluid above fills at rest density (error 1), and the interior density error (error 2),
+/// across spacing, equation of state and kernel; the conclusion adds the instantaneous
+/// snapshots' spread.
 pub fn hydrostatic_study(quick: bool) -> Study {
     let mut base = dam_break();
     base.domain = [0.0, 0.0, 0.5, 0.7];
@@ -200,6 +202,8 @@ pub fn hydrostatic_study(quick: bool) -> Study {
         &[0.025, 0.0167, 0.0125, 0.01]
     };
     let mut samples = Vec::new();
+    // (method, worst instantaneous snapshot) of each run that finished.
+    let mut snapshots: Vec<(&str, f64)> = Vec::new();
     for (method, solver, state, kernel) in [
         (
             "DFSPH, Wendland",
@@ -244,6 +248,7 @@ pub fn hydrostatic_study(quick: bool) -> Study {
             let wall = t0.elapsed().as_secs_f64();
             samples.push(match run {
                 Ok(r) => {
+                    snapshots.push((method, r.pressure_error_snapshot));
                     let mut s = Sample::new(
                         method,
                         format!("{} particles", n * n),
@@ -260,7 +265,9 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     let mut study = Study {
         name: "sph-hydrostatic",
         title: format!("SPH resting tank 0.5 m: pressure vs the weight above after {seconds} s"),
-        error_label: "worst depth-band error of pressure vs the weight above (ρ0·g·d)".into(),
+        error_label:
+            "worst depth-band error of pressure (averaged over the last second) vs the weight above (ρ0·g·d)"
+                .into(),
         error2_label: Some("largest interior |ρ/ρ0 − 1|".into()),
         samples,
         conclusion: String::new(),
@@ -287,12 +294,23 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     let (dd0, dd1) = range("DFSPH, Wendland", |x| x.error2);
     let (tp0, tp1) = range("DFSPH tolerance 0.01 %, Wendland", |x| x.error);
     let (wp0, wp1) = range("WCSPH Tait, Wendland", |x| x.error);
+    let spread = |method: &str| {
+        let v = snapshots.iter().filter(|s| s.0 == method).map(|s| s.1);
+        (
+            v.clone().fold(f64::INFINITY, f64::min),
+            v.fold(0.0f64, f64::max),
+        )
+    };
+    let (ds0, ds1) = spread("DFSPH, Wendland");
+    let (ws0, ws1) = spread("WCSPH Tait, Wendland");
     study.conclusion = format!(
-        "the SPH scenes use DFSPH with Wendland C2 (support 3 spacings): pressure within \
-         {:.1}–{:.1} % of the weight above (the worst of three snapshots over the last second) \
-         and interior density within {:.2}–{:.2} % of rest across the spacings tried; at a \
-         0.01 % density tolerance pressure within {:.1}–{:.1} % (WCSPH Tait, c0 = 10·v_max: \
-         {:.1}–{:.1} %); Pareto front: {}",
+        "the SPH scenes use DFSPH with Wendland C2 (support 3 spacings): pressure averaged over \
+         the last second within {:.1}–{:.1} % of the weight above and interior density within \
+         {:.2}–{:.2} % of rest across the spacings tried; at a 0.01 % density tolerance \
+         pressure within {:.1}–{:.1} % (WCSPH Tait, c0 = 10·v_max: {:.1}–{:.1} %). One step's \
+         pressure scatters more: the worst of three instantaneous snapshots is {:.1}–{:.1} % off \
+         for DFSPH (each step's pressure is what its solve needed for that step's compression), \
+         {:.1}–{:.1} % for WCSPH; Pareto front: {}",
         100.0 * dp0,
         100.0 * dp1,
         100.0 * dd0,
@@ -301,6 +319,10 @@ pub fn hydrostatic_study(quick: bool) -> Study {
         100.0 * tp1,
         100.0 * wp0,
         100.0 * wp1,
+        100.0 * ds0,
+        100.0 * ds1,
+        100.0 * ws0,
+        100.0 * ws1,
         front.join("; ")
     );
     study

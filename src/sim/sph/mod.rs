@@ -336,20 +336,21 @@ mod tests {
 
     #[test]
     fn a_resting_tank_settles_and_is_hydrostatic() {
-        // WCSPH: Tait with c0 = 10·√(2gH). DFSPH asked for a 0.01 % density error: its
-        // pressure follows the density error its solve leaves, and at the default 0.05 % the
-        // snapshots of the settled tank measured 1.1–9.8 % off in the worst band (0.7–1.6 % at
-        // 0.01 %). Gravity eased in over 0.5 s so the column does not ring. Pressure is held
-        // against the weight of the fluid above; against the depth below the top particle
-        // DFSPH is 3 % off, because its top layer settles 0.4 spacing closer together.
-        for (solver, pressure_tol) in [(SolverKind::Dfsph, 0.02), (SolverKind::Wcsph, 0.05)] {
-            let mut c = resting_tank(solver);
-            c.density_tolerance = 1e-4;
+        // WCSPH: Tait with c0 = 10·√(2gH); DFSPH at its default 0.05 % density tolerance.
+        // Gravity eased in over 0.5 s so the column does not ring. Pressure is held against
+        // the weight of the fluid above (against the depth below the top particle DFSPH reads
+        // 3 % more, because its top layer settles 0.4 spacing closer together), averaged over
+        // the substeps of the last second. One DFSPH step's pressure is only what its solve
+        // needed for that step's compression: instantaneous snapshots scatter 10–18 % around
+        // the mean, which is what the bound is on.
+        for solver in [SolverKind::Dfsph, SolverKind::Wcsph] {
+            let c = resting_tank(solver);
             let r = validation::hydrostatic(&c, 4.0).unwrap();
             eprintln!(
-                "{solver:?} hydrostatic: worst band error {:.4} (from the top particle {:.4}), interior density error max {:.4}, mean {:.2e}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
+                "{solver:?} hydrostatic: worst band error {:.4} (from the top particle {:.4}; worst snapshot {:.4}), interior density error max {:.4}, mean {:.2e}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
                 r.pressure_error,
                 r.pressure_error_geometric,
+                r.pressure_error_snapshot,
                 r.density_error,
                 r.density_error_mean,
                 r.kinetic_early,
@@ -360,13 +361,16 @@ mod tests {
             // the settling, so the bound is on the energy left, not on how fast it decays.
             assert!(r.kinetic_late < 1e-5 * r.potential, "{solver:?}: {r:?}");
             assert!(
-                r.pressure_error < pressure_tol,
+                r.pressure_error < 0.02,
                 "{solver:?}: pressure vs depth off: {r:?}"
             );
             assert!(r.density_error < 0.01, "{solver:?}: density error: {r:?}");
             if solver == SolverKind::Dfsph {
+                // The solve stops as soon as its predicted mean error is under the tolerance,
+                // so the density the step arrives at lands on the tolerance, give or take the
+                // prediction's linearisation (measured 4.99e-4 of 5e-4).
                 assert!(
-                    r.density_error_mean < c.density_tolerance,
+                    r.density_error_mean < 1.1 * c.density_tolerance,
                     "mean density error over the tolerance: {r:?}"
                 );
             }

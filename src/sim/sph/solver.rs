@@ -248,6 +248,17 @@ impl Solver {
     /// Advance to `t_end` in substeps. `max_substeps` bounds the work so a collapsing step size
     /// ends in an error instead of a hang.
     pub fn advance_to(&mut self, t_end: f64, max_substeps: u32) -> Result<u32, SimError> {
+        self.advance_observed(t_end, max_substeps, |_, _| {})
+    }
+
+    /// `advance_to`, calling `observe(self, dt)` after every substep (validation averages
+    /// over substeps with it).
+    pub fn advance_observed(
+        &mut self,
+        t_end: f64,
+        max_substeps: u32,
+        mut observe: impl FnMut(&Solver, f64),
+    ) -> Result<u32, SimError> {
         let mut n = 0;
         while self.progress.time < t_end - 1e-12 {
             if self.is_empty() {
@@ -264,6 +275,7 @@ impl Solver {
             pr.last_dt = dt;
             pr.substeps += 1;
             pr.substeps_particles += self.fluid.len() as u64;
+            observe(self, dt);
             n += 1;
             if n > max_substeps {
                 return Err(SimError::BlowUp {

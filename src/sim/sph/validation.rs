@@ -154,9 +154,10 @@ fn top_surface(pos: &[DVec2], spacing: f64) -> f64 {
     pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * spacing
 }
 
-/// The worst depth-band pressure error of a resting tank now: against the weight above, and
-/// against ρ0·g·(depth below the top particle + half a spacing).
-fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
+/// The four depth bands of a resting tank now (away from the surface, the floor and the side
+/// walls): per band Σp, Σ ρ0·g·(depth of the weight above) and Σ ρ0·g·(depth below the top
+/// particle + half a spacing) over the particles in it.
+fn band_sums(c: &scene::Sph, s: &Solver) -> [[f64; 3]; 4] {
     let (rho0, g, h) = (c.rest_density, c.gravity, s.params.h());
     let f = &s.fluid;
     let [x0, _, x1, _] = c.domain;
@@ -164,21 +165,29 @@ fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
     let depth = b[3] - b[1];
     let top = top_surface(&f.pos, c.spacing);
     let band = (depth - 4.0 * h) / 4.0;
-    let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
-    for k in 0..4 {
+    let mut sums = [[0.0; 3]; 4];
+    for (k, sums) in sums.iter_mut().enumerate() {
         let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
-        let (mut sum, mut weight, mut geometric) = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..s.len() {
             let (x, d) = (f.pos[i].x, top - f.pos[i].y);
             if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
-                sum += f.pressure[i];
-                weight += rho0 * g * weight_depth(&f.pos, f.pos[i].y, c.spacing, x1 - x0);
-                geometric += rho0 * g * d;
+                sums[0] += f.pressure[i];
+                sums[1] += rho0 * g * weight_depth(&f.pos, f.pos[i].y, c.spacing, x1 - x0);
+                sums[2] += rho0 * g * d;
             }
         }
-        if weight > 0.0 {
-            worst = worst.max((sum / weight - 1.0).abs());
-            worst_geometric = worst_geometric.max((sum / geometric - 1.0).abs());
+    }
+    sums
+}
+
+/// The worst band's |Σp/Σρ0·g·d − 1|, against the weight above and against the depth below
+/// the top particle.
+fn band_errors(sums: &[[f64; 3]; 4]) -> (f64, f64) {
+    let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
+    for [p, weight, geometric] in sums {
+        if *weight > 0.0 {
+            worst = worst.max((p / weight - 1.0).abs());
+            worst_geometric = worst_geometric.max((p / geometric - 1.0).abs());
         }
     }
     (worst, worst_geometric)
@@ -189,14 +198,20 @@ fn band_errors(c: &scene::Sph, s: &Solver) -> (f64, f64) {
 pub struct Hydrostatic {
     pub particles: usize,
     /// Worst |p̄/(ρ0·g·d̄) − 1| over four depth bands (away from the surface, the floor and the
-    /// side walls) and three snapshots over the last second, with d the depth the fluid above
-    /// would fill at rest density (its weight per unit width over ρ0·g: hydrostatics itself,
-    /// wherever the particles put the surface).
+    /// side walls), with p̄ the pressure averaged over every substep of the last second
+    /// (weighted by the step: the impulse the fluid feels, what a gauge reads) and d the depth
+    /// the fluid above would fill at rest density (its weight per unit width over ρ0·g:
+    /// hydrostatics itself, wherever the particles put the surface).
     pub pressure_error: f64,
     /// The same with d measured from the top particle plus half a spacing. The particles of
     /// the top layer miss neighbours above, so they settle closer together than the spacing
     /// (DFSPH: 0.4 spacing lower) and this depth under-counts the weight above them.
     pub pressure_error_geometric: f64,
+    /// The worst band of three instantaneous snapshots (the end of the run, 0.5 s and 1 s
+    /// before it), against the weight above. A DFSPH step's pressure is whatever its solve
+    /// needed to correct that step's compression, so one step's field scatters around the
+    /// mean far more than WCSPH's.
+    pub pressure_error_snapshot: f64,
     /// Largest |ρ/ρ0 − 1| below the surface layer.
     pub density_error: f64,
     /// Mean of max(ρ/ρ0 − 1, 0) over every particle: the measure DFSPH's tolerance bounds.
@@ -209,10 +224,11 @@ pub struct Hydrostatic {
 }
 
 /// Settle the fluid of `c` (one block filling the tank's width from the floor) for `seconds`
-/// and measure pressure against the weight above at the end and 0.5 s and 1 s before it: the
-/// worst of the three snapshots is kept, since the pressure of a settled DFSPH tank still
-/// fluctuates with the density its solve leaves (1.1–9.8 % between snapshots at the default
-/// 0.05 % tolerance, 0.7–1.3 % at 0.01 %).
+/// and measure pressure against the weight above, averaged over the last second and in three
+/// snapshots of it. Frame ends alone do not average a DFSPH tank's pressure: the last steps of
+/// a frame are shortened to land on its time, and a short step's solve stops with less
+/// pressure (its compression is smaller): at 400 and 1,600 particles the frame ends' mean read
+/// 0.6–2.5 % off where the substeps' read 0.7–1.5 %.
 pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError> {
     let mut s = Solver::new(c);
     let frame = 0.02;
@@ -224,19 +240,32 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
         frames.saturating_sub(per_half_second),
         frames,
     ];
-    let (mut worst, mut worst_geometric) = (0.0f64, 0.0f64);
+    let mut snapshot = 0.0f64;
+    let mut averaged = [[0.0; 3]; 4];
     for k in 1..=frames {
-        s.advance_to(k as f64 * frame, c.max_substeps)?;
+        // Over the last second every substep's pressure enters the average, weighted by its
+        // length: the impulse the fluid feels. Frame ends alone would over-sample the shorter
+        // steps that land a frame on its time.
+        if k > snapshots[0] {
+            s.advance_observed(k as f64 * frame, c.max_substeps, |s, dt| {
+                for (total, now) in averaged.iter_mut().zip(&band_sums(c, s)) {
+                    for (t, v) in total.iter_mut().zip(now) {
+                        *t += dt * v;
+                    }
+                }
+            })?;
+        } else {
+            s.advance_to(k as f64 * frame, c.max_substeps)?;
+        }
         s.check()?;
         if k == frames / 5 {
             early = s.kinetic_energy();
         }
         if snapshots.contains(&k) {
-            let (w, g) = band_errors(c, &s);
-            worst = worst.max(w);
-            worst_geometric = worst_geometric.max(g);
+            snapshot = snapshot.max(band_errors(&band_sums(c, &s)).0);
         }
     }
+    let (worst, worst_geometric) = band_errors(&averaged);
     let late = s.kinetic_energy();
     let rho0 = c.rest_density;
     let f = &s.fluid;
@@ -259,6 +288,7 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
         particles: s.len(),
         pressure_error: worst,
         pressure_error_geometric: worst_geometric,
+        pressure_error_snapshot: snapshot,
         density_error,
         density_error_mean,
         kinetic_early: early,
