@@ -9,14 +9,15 @@
 //!    condition on the spacing, and the velocity prediction v* = v + Δt·a; the accelerations
 //!    are made in the divergence solve's first sweep (the same lists and velocities) and made
 //!    again only if the solve iterates;
-//! 4. the constant-density solve: Jacobi iterations of the pressure k = ρ0·p/ρ² until the mean
-//!    predicted density error is under `density_tolerance` (at least `min_iterations`, at most
-//!    `max_iterations`);
+//! 4. the constant-density solve: relaxed Jacobi iterations of the pressure k = ρ0·p/ρ²,
+//!    accelerated by a Chebyshev semi-iteration, until the mean predicted density error is
+//!    under `density_tolerance` (at least `min_iterations`, at most `max_iterations`);
 //! 5. positions x += Δt·v.
 //!
-//! Both solves start from the last step's values (warm start: all of k, half of μ, as
-//! SPlisHSPlasH does). Each Jacobi update is projected onto k ≥ 0 (no tension), so a
-//! particle at the free surface, under-dense, lets its pressure fall to zero. Walls enter the
+//! Both solves start from half of the last step's values (warm start, as SPlisHSPlasH does).
+//! Each Jacobi update is projected onto k ≥ 0 (no tension), so a particle at the free surface,
+//! under-dense, lets its pressure fall to zero; the Chebyshev blend can overshoot below zero,
+//! and a closing pass releases that. Walls enter the
 //! densities, α and the density changes through the wall particles' Akinci volumes Ψ_b, and
 //! push with the fluid particle's own pressure (pressure mirroring).
 //!
@@ -37,6 +38,17 @@ pub struct Dfsph {
     factor: Vec<f64>,
     /// This iteration's increment of k (or μ).
     dk: Vec<f64>,
+    /// The density solve's iterates before this iteration and before the last one, for the
+    /// Chebyshev blend.
+    now: Iterate,
+    before: Iterate,
+}
+
+/// One iterate of the density solve: the pressures and the velocities they leave.
+#[derive(Debug, Clone, Default)]
+struct Iterate {
+    kappa: Vec<f64>,
+    vel: Vec<DVec2>,
 }
 
 /// What the divergence solve did, and whether `Work::acc` already holds the non-pressure
@@ -54,6 +66,21 @@ const RELAX: f64 = 0.5;
 
 /// The share of the last step's density-solve pressure the next step starts from.
 const WARM_START: f64 = 0.5;
+
+/// ρ of the Chebyshev semi-iteration on the density solve (Wang 2015, for Jacobi-style
+/// solvers): iterate k+1 is ω_(k+1)·(Jacobi's iterate − iterate k−1) + iterate k−1, with
+/// ω_1 = 1, ω_2 = 2/(2 − ρ²), ω_(k+1) = 4/(4 − ρ²ω_k). It speeds up the long waves relaxed
+/// Jacobi leaves for last. Measured on the peers' dam break at 6,400 particles: iterations a
+/// step 5.67 without it, 3.62 / 3.26 / 3.94 at ρ = 0.8 / 0.9 / 0.95, the front unchanged; the
+/// resting tank's averaged pressure stays within 0.8–1.2 % from 400 to 6,400 particles.
+const CHEBYSHEV: f64 = 0.8;
+
+/// The blend is dropped for the rest of a solve once an iteration's error exceeds this
+/// multiple of the last one's. With far more neighbours than the default support gives (h = 6
+/// spacings, ~113) ρ = 0.8 over-extrapolates and the falling square blew up within 0.8 s; a
+/// guard at 1.0 (any growth) stops that but trips on the error's normal ups and downs (4.63
+/// iterations a step on the dam break instead of 3.58), 1.5 stops it and costs nothing there.
+const GUARD: f64 = 1.5;
 
 impl Dfsph {
     #[allow(clippy::too_many_arguments)]
@@ -254,6 +281,8 @@ impl Dfsph {
         );
         let inv_dt2 = 1.0 / (dt * dt);
         let mut iterations = 0;
+        let mut omega = 1.0;
+        let (mut blend, mut last_error) = (true, f64::INFINITY);
         loop {
             let (factor, ratio, vel, kappa) = (&self.factor, &work.ratio, &fluid.vel, &fluid.kappa);
             let grads = &work.grads;
@@ -274,8 +303,19 @@ impl Dfsph {
             let error = sum_of(&parts) / n;
             let done = error <= p.density_tolerance && iterations >= p.min_iterations;
             if done || iterations >= p.max_iterations {
+                // The error is the blended iterate's, measured before the closing pass; on
+                // the dam break at 1,600 particles that pass moved it by −0.5 % on average
+                // (4.70e-4 → 4.68e-4) and never above the tolerance.
+                self.release_tension(p, fluid, work, dt);
                 return (iterations, error);
             }
+            blend &= error <= GUARD * last_error;
+            last_error = error;
+            let now = &mut self.now;
+            now.kappa.clear();
+            now.kappa.extend_from_slice(&fluid.kappa);
+            now.vel.clear();
+            now.vel.extend_from_slice(&fluid.vel);
             apply(
                 p,
                 nb,
@@ -286,7 +326,47 @@ impl Dfsph {
                 dt,
                 exec,
             );
+            // The velocities are linear in k, so blending both keeps them consistent.
+            omega = match iterations {
+                0 => 1.0,
+                1 => 2.0 / (2.0 - CHEBYSHEV * CHEBYSHEV),
+                _ => 4.0 / (4.0 - CHEBYSHEV * CHEBYSHEV * omega),
+            };
+            if iterations > 0 && blend {
+                let before = &self.before;
+                exec.chunks2(&mut fluid.kappa, &mut fluid.vel, |first, kappa, vel| {
+                    let (k0, v0) = (&before.kappa[first..], &before.vel[first..]);
+                    for (m, (k, v)) in kappa.iter_mut().zip(vel.iter_mut()).enumerate() {
+                        *k = omega * (*k - k0[m]) + k0[m];
+                        *v = (*v - v0[m]) * omega + v0[m];
+                    }
+                });
+            }
+            std::mem::swap(&mut self.now, &mut self.before);
             iterations += 1;
+        }
+    }
+
+    /// The Chebyshev blend extrapolates, so a particle whose Jacobi update was cut at k = 0
+    /// (at the free surface) can end below it: tension. Set those k to 0 and take their push
+    /// back out of the velocities (one pass, only when some k is negative).
+    fn release_tension(&mut self, p: &Params, fluid: &mut Fluid, work: &Work, dt: f64) {
+        let mut any = false;
+        for (dk, &k) in self.dk.iter_mut().zip(&fluid.kappa) {
+            *dk = (-k).max(0.0);
+            any |= *dk > 0.0;
+        }
+        if any {
+            apply(
+                p,
+                &work.neighbours,
+                &work.grads,
+                &mut fluid.vel,
+                &mut fluid.kappa,
+                &self.dk,
+                dt,
+                work.exec,
+            );
         }
     }
 }
