@@ -367,10 +367,10 @@ mod tests {
             assert!(r.density_error < 0.01, "{solver:?}: density error: {r:?}");
             if solver == SolverKind::Dfsph {
                 // The solve stops as soon as its predicted mean error is under the tolerance,
-                // so the density the step arrives at lands on the tolerance, give or take the
-                // prediction's linearisation (measured 4.99e-4 of 5e-4).
+                // so the density the step arrives at lands just under it (measured 4.98e-4 of
+                // 5e-4).
                 assert!(
-                    r.density_error_mean < 1.1 * c.density_tolerance,
+                    r.density_error_mean < c.density_tolerance,
                     "mean density error over the tolerance: {r:?}"
                 );
             }

@@ -141,11 +141,21 @@ pub fn front_error(front: &[(f64, f64)], reference: impl Fn(usize) -> f64) -> (f
 /// The depth of rest-density fluid that the particles above height `y` would fill in a tank
 /// `width` wide: each particle's mass ρ0·spacing² spread over a slab one spacing high around it.
 /// ρ0·g times this is the weight above per unit width, the pressure hydrostatics asks for.
-fn weight_depth(pos: &[DVec2], y: f64, spacing: f64, width: f64) -> f64 {
-    let above: f64 = pos
+/// `heights` are the particles' y, sorted: those a half spacing or more above `y` count whole,
+/// and only the row around `y` needs its share worked out (the average over substeps calls
+/// this for every band particle of every substep, so one walk of all particles each time
+/// would make it quadratic).
+fn weight_depth(heights: &[f64], y: f64, spacing: f64, width: f64) -> f64 {
+    let half = 0.5 * spacing;
+    let (lo, hi) = (
+        heights.partition_point(|&q| q <= y - half),
+        heights.partition_point(|&q| q < y + half),
+    );
+    let row: f64 = heights[lo..hi]
         .iter()
-        .map(|q| ((q.y + 0.5 * spacing - y) / spacing).clamp(0.0, 1.0))
+        .map(|q| ((q + half - y) / spacing).clamp(0.0, 1.0))
         .sum();
+    let above = (heights.len() - hi) as f64 + row;
     above * spacing * spacing / width
 }
 
@@ -165,6 +175,8 @@ fn band_sums(c: &scene::Sph, s: &Solver) -> [[f64; 3]; 4] {
     let depth = b[3] - b[1];
     let top = top_surface(&f.pos, c.spacing);
     let band = (depth - 4.0 * h) / 4.0;
+    let mut heights: Vec<f64> = f.pos.iter().map(|p| p.y).collect();
+    heights.sort_by(f64::total_cmp);
     let mut sums = [[0.0; 3]; 4];
     for (k, sums) in sums.iter_mut().enumerate() {
         let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
@@ -172,7 +184,7 @@ fn band_sums(c: &scene::Sph, s: &Solver) -> [[f64; 3]; 4] {
             let (x, d) = (f.pos[i].x, top - f.pos[i].y);
             if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
                 sums[0] += f.pressure[i];
-                sums[1] += rho0 * g * weight_depth(&f.pos, f.pos[i].y, c.spacing, x1 - x0);
+                sums[1] += rho0 * g * weight_depth(&heights, f.pos[i].y, c.spacing, x1 - x0);
                 sums[2] += rho0 * g * d;
             }
         }
@@ -243,9 +255,7 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
     let mut snapshot = 0.0f64;
     let mut averaged = [[0.0; 3]; 4];
     for k in 1..=frames {
-        // Over the last second every substep's pressure enters the average, weighted by its
-        // length: the impulse the fluid feels. Frame ends alone would over-sample the shorter
-        // steps that land a frame on its time.
+        // Over the last second every substep enters the average, weighted by its length.
         if k > snapshots[0] {
             s.advance_observed(k as f64 * frame, c.max_substeps, |s, dt| {
                 for (total, now) in averaged.iter_mut().zip(&band_sums(c, s)) {

@@ -311,11 +311,14 @@ impl Dfsph {
             }
             blend &= error <= GUARD * last_error;
             last_error = error;
-            let now = &mut self.now;
-            now.kappa.clear();
-            now.kappa.extend_from_slice(&fluid.kappa);
-            now.vel.clear();
-            now.vel.extend_from_slice(&fluid.vel);
+            // A solve that dropped the blend never reads its iterates again.
+            if blend {
+                let now = &mut self.now;
+                now.kappa.clear();
+                now.kappa.extend_from_slice(&fluid.kappa);
+                now.vel.clear();
+                now.vel.extend_from_slice(&fluid.vel);
+            }
             apply(
                 p,
                 nb,
