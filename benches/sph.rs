@@ -35,7 +35,11 @@ const SOLVERS: [(SolverKind, &str); 2] =
     [(SolverKind::Wcsph, "wcsph"), (SolverKind::Dfsph, "dfsph")];
 
 fn dam_break(particles: usize, solver: SolverKind) -> splash::scene::Sph {
-    let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+    let mut c = Scene::load("sph-dam-break")
+        .unwrap()
+        .sph()
+        .cloned()
+        .unwrap();
     let a = c.blocks[0][2] - c.blocks[0][0];
     c.spacing = a / (particles as f64).sqrt();
     c.solver = solver;
@@ -111,7 +115,11 @@ fn threshold() {
         "particles", "serial s", "parallel s", "ratio"
     );
     for across in [20u32, 25, 28, 30, 40, 50, 60, 80] {
-        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        let mut c = Scene::load("sph-falling-square")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
         c.solver = SolverKind::Dfsph;
         c.spacing = (c.blocks[0][2] - c.blocks[0][0]) / across as f64;
         let time = |parallel| {

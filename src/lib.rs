@@ -10,7 +10,6 @@ pub mod compare;
 pub mod draw;
 pub mod font;
 pub mod output;
-pub mod overrides;
 pub mod render;
 pub mod run;
 pub mod scene;

@@ -353,18 +353,18 @@ fn render(args: RenderArgs, stop: Arc<AtomicBool>) -> Result<ExitCode> {
 
 /// Load a scene, apply the flags, check everything, and find where it starts.
 fn prepare(spec: &str, args: &RenderArgs, several: bool) -> Result<Job> {
-    let mut scene = Scene::load_with(spec, &args.set)?;
-    let o = &mut scene.output;
-    o.frames = args.frames.unwrap_or(o.frames);
-    o.width = args.width.unwrap_or(o.width);
-    o.height = args.height.unwrap_or(o.height);
-    o.samples = args.samples.unwrap_or(o.samples);
-    o.fps = args.fps.unwrap_or(o.fps);
-    if let Some(seed) = args.seed {
-        scene.set_seed(seed);
-    }
     // Flags go through the same checks as the file.
-    scene.validate("command-line flags")?;
+    let scene = Scene::load_edited(spec, &args.set, |scene| {
+        let o = &mut scene.output;
+        o.frames = args.frames.unwrap_or(o.frames);
+        o.width = args.width.unwrap_or(o.width);
+        o.height = args.height.unwrap_or(o.height);
+        o.samples = args.samples.unwrap_or(o.samples);
+        o.fps = args.fps.unwrap_or(o.fps);
+        if let Some(seed) = args.seed {
+            scene.set_seed(seed);
+        }
+    })?;
     let name = folder_name(&scene.name);
     if several && name.chars().all(|c| c == '.') {
         bail!(

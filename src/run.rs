@@ -221,9 +221,7 @@ pub fn render(
     sink: &mut dyn FrameSink,
 ) -> Result<RunReport, RunError> {
     let start = Instant::now();
-    // Cheap, and it means no caller can hand the loop an unchecked scene.
-    scene.validate(&format!("scene `{}`", scene.name))?;
-    if opts.export_particles.is_some() && scene.sph.is_none() {
+    if opts.export_particles.is_some() && scene.sph().is_none() {
         return Err(RunError::Scene(SceneError::Invalid {
             origin: format!("scene `{}`", scene.name),
             key: "sph".into(),

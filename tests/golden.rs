@@ -157,7 +157,7 @@ fn png_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
     let mut scene = small("fountain", 96, 25);
     // Enough particles (≈ 40k alive) that the particle update takes its parallel path.
-    let f = scene.fountain.as_mut().unwrap();
+    let f = scene.fountain_mut().unwrap();
     f.batch_size = 2000;
     let run_with = |scene: &Scene, sim_threads: usize, encoders: usize| {
         let dir = tempfile::tempdir().unwrap();
@@ -188,7 +188,7 @@ fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
         "frames differ between two identical runs"
     );
     let mut other = scene.clone();
-    other.fountain.as_mut().unwrap().seed += 1;
+    other.fountain_mut().unwrap().seed += 1;
     assert!(
         a != run_with(&other, 1, 1),
         "another seed must give other frames"

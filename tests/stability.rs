@@ -83,7 +83,7 @@ proptest! {
         seed in any::<u64>(),
     ) {
         let mut s = Scene::load("fountain").unwrap();
-        let f = s.fountain.as_mut().unwrap();
+        let f = s.fountain_mut().unwrap();
         (f.dt, f.gravity, f.batch_every, f.batch_size) = (dt, gravity, batch_every, batch_size);
         f.layers[0].speed = speed;
         f.layers[0].elevation_deg = elevation;
@@ -106,13 +106,15 @@ proptest! {
         rain in prop::option::of((-10.0f64..400.0, -1.0f64..20.0, -0.01f64..0.1)),
     ) {
         let mut s = Scene::load("waves-drop").unwrap();
-        let w = s.surface.as_mut().unwrap();
+        let scene::SimConfig::Waves { surface: w, rain: r } = &mut s.sim else {
+            panic!("waves-drop is a wave scene")
+        };
         (w.cols, w.rows, w.cell_size, w.wave_speed, w.dt) = (cols, rows, cell, speed, dt);
         w.auto_substeps = auto;
         w.damping = damping;
         w.initial = Initial::Bump { amplitude, centre: [0.0, 0.0], width };
         if let Some((rate, impact, radius)) = rain {
-            s.rain = Some(scene::Rain { rate, impact, radius, ..Default::default() });
+            *r = Some(scene::Rain { rate, impact, radius, ..Default::default() });
         }
         check(run(&s, 25, 10.0), &["surface.", "rain."]);
     }
@@ -135,7 +137,7 @@ proptest! {
         max_iterations in 0u32..200,
     ) {
         let mut s = Scene::load("sph-falling-square").unwrap();
-        let c = s.sph.as_mut().unwrap();
+        let c = s.sph_mut().unwrap();
         c.spacing = spacing;
         c.support = support;
         c.sound_speed = sound_speed;
@@ -160,7 +162,9 @@ proptest! {
 #[test]
 fn regression_heavy_rain_on_a_tiny_grid_stops_instead_of_drawing_metre_high_waves() {
     let mut s = Scene::load("waves-drop").unwrap();
-    let w = s.surface.as_mut().unwrap();
+    let scene::SimConfig::Waves { surface: w, rain } = &mut s.sim else {
+        panic!("waves-drop is a wave scene")
+    };
     (w.cols, w.rows, w.cell_size, w.wave_speed, w.dt) = (
         2,
         3,
@@ -175,7 +179,7 @@ fn regression_heavy_rain_on_a_tiny_grid_stops_instead_of_drawing_metre_high_wave
         centre: [0.0, 0.0],
         width: 0.18365251880173758,
     };
-    s.rain = Some(scene::Rain {
+    *rain = Some(scene::Rain {
         rate: 196.07072688933945,
         impact: 17.58215592657226,
         radius: 0.0016667768850941356,

@@ -32,7 +32,11 @@ use splash::sim::sph::validation::{
 };
 
 fn block(particles: usize) -> splash::scene::Sph {
-    let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+    let mut c = Scene::load("sph-dam-break")
+        .unwrap()
+        .sph()
+        .cloned()
+        .unwrap();
     let a = c.blocks[0][2] - c.blocks[0][0];
     c.spacing = a / (particles as f64).sqrt();
     c

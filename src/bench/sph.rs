@@ -11,7 +11,8 @@ use crate::sim::sph::validation::{MARTIN_MOYCE, dam_break_front, front_error, hy
 fn dam_break() -> scene::Sph {
     Scene::load("sph-dam-break")
         .expect("the built-in scene is valid")
-        .sph
+        .sph()
+        .cloned()
         .expect("it is an SPH scene")
 }
 

@@ -6,7 +6,7 @@ use std::io::Write;
 
 use plotters::prelude::*;
 
-use crate::scene::{self, Initial, Scene};
+use crate::scene::{self, Initial, Scene, SimConfig};
 use crate::sim::heightfield::HeightField;
 use crate::sim::sph::solver::Solver;
 
@@ -256,7 +256,7 @@ pub fn surface_map(quick: bool) -> Map {
         ("damping, 1/s", dampings),
         |r, d| {
             let mut s = Scene::load("waves-drop").expect("built-in scene");
-            let w = s.surface.as_mut().expect("a wave scene");
+            let w = s.surface_mut().expect("a wave scene");
             (w.cols, w.rows, w.cell_size, w.wave_speed) = (32, 32, 0.01, 0.5);
             w.dt = r * w.cell_size / w.wave_speed;
             w.auto_substeps = false;
@@ -303,7 +303,7 @@ fn sph_stays_bounded(c: &scene::Sph, seconds: f64) -> bool {
 fn sph_cell(c: scene::Sph, seconds: f64) -> Cell {
     let stable = sph_stays_bounded(&c, seconds);
     let mut s = Scene::load("sph-falling-square").expect("built-in scene");
-    s.sph = Some(c);
+    s.sim = SimConfig::Sph(c);
     Cell {
         accepted: s.validate("stability map").is_ok(),
         stable,
@@ -313,7 +313,8 @@ fn sph_cell(c: scene::Sph, seconds: f64) -> Cell {
 fn falling_square(quick: bool) -> scene::Sph {
     let mut c = Scene::load("sph-falling-square")
         .expect("built-in scene")
-        .sph
+        .sph()
+        .cloned()
         .expect("an SPH scene");
     if quick {
         // A smaller block: 0.15 m square.

@@ -8,7 +8,7 @@ pub mod sph;
 pub mod waves;
 
 use crate::draw::DrawData;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Scene, SceneError, SimConfig};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -99,20 +99,16 @@ pub struct ParticleFields<'a> {
     pub pressure: &'a [f64],
 }
 
-/// The simulation a scene names, and nothing else.
+/// The simulation a scene names, and nothing else. It fails only on a wave scene whose stroke
+/// points miss the water, which needs the camera to tell.
 pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
-    match (&scene.fountain, &scene.surface, &scene.sph) {
-        (Some(f), _, _) => Ok(Box::new(fountain::Fountain::new(f))),
-        (None, Some(_), _) => Ok(Box::new(waves::Waves::new(scene)?)),
-        (None, None, Some(s)) => Ok(Box::new(sph::SphSim::new(s))),
-        (None, None, None) => Err(SceneError::Invalid {
-            origin: format!("scene `{}`", scene.name),
-            key: "fountain".into(),
-            problem:
-                "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])"
-                    .into(),
-        }),
-    }
+    Ok(match &scene.sim {
+        SimConfig::Fountain(f) => Box::new(fountain::Fountain::new(f)),
+        SimConfig::Waves { surface, rain } => {
+            Box::new(waves::Waves::new(scene, surface, rain.as_ref())?)
+        }
+        SimConfig::Sph(s) => Box::new(sph::SphSim::new(s)),
+    })
 }
 
 #[cfg(test)]

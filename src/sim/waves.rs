@@ -35,8 +35,14 @@ pub struct Waves {
 }
 
 impl Waves {
-    pub fn new(scene: &Scene) -> Result<Waves, SceneError> {
-        let cfg = scene.surface.clone().expect("Waves needs a [surface]");
+    /// The water of `surface` with `rain` on it; `scene` gives the camera and frame size the
+    /// strokes' screen points are aimed with.
+    pub fn new(
+        scene: &Scene,
+        surface: &scene::Surface,
+        rain: Option<&scene::Rain>,
+    ) -> Result<Waves, SceneError> {
+        let cfg = surface.clone();
         let field = HeightField::new(&cfg);
         let camera = Camera::new(&scene.camera, scene.output.width, scene.output.height);
         let strokes = cfg
@@ -45,7 +51,7 @@ impl Waves {
             .enumerate()
             .map(|(i, s)| StrokePath::new(i, s, &camera, scene, &field))
             .collect::<Result<Vec<_>, _>>()?;
-        let rain = scene.rain.as_ref().map(|r| Rain::new(r, &field));
+        let rain = rain.map(|r| Rain::new(r, &field));
         let energy_ref = field.energy();
         Ok(Waves {
             field,
@@ -528,6 +534,11 @@ mod tests {
         Scene::from_toml(text, "test.toml", "test").unwrap()
     }
 
+    /// The waves of a wave scene.
+    fn waves(s: &Scene) -> Result<Waves, SceneError> {
+        Waves::new(s, s.surface().expect("a wave scene"), s.rain())
+    }
+
     const BASE: &str = "[output]\nwidth = 320\nheight = 180\n[camera]\neye = [0.0, 1.55, 2.25]\nlook_at = [0.0, -0.25, -0.15]\n[surface]\ncols = 96\nrows = 96\ncell_size = 0.02\n";
 
     #[test]
@@ -552,7 +563,7 @@ mod tests {
 
     #[test]
     fn a_scene_without_rain_or_strokes_runs_neither() {
-        let mut w = Waves::new(&scene(BASE)).unwrap();
+        let mut w = waves(&scene(BASE)).unwrap();
         for _ in 0..20 {
             w.step().unwrap();
         }
@@ -572,7 +583,7 @@ mod tests {
             "{BASE}[[surface.strokes]]\npoints = [[0.35, 0.6], [0.65, 0.6]]\nstart = 0.0\nduration = 0.01\nstrength = 0.1\nradius = 0.06\n"
         );
         let s = scene(&text);
-        let mut w = Waves::new(&s).unwrap();
+        let mut w = waves(&s).unwrap();
         w.apply_strokes();
         let cam = Camera::new(&s.camera, 320, 180);
         let f = w.field();
@@ -598,7 +609,7 @@ mod tests {
         let text = format!(
             "{BASE}[[surface.strokes]]\npoints = [[0.3, 0.5], [0.6, 0.7], [0.4, 0.8]]\nstart = 0.05\nduration = 0.5\n[rain]\nrate = 200.0\nheight = 0.3\n"
         );
-        let mut w = Waves::new(&scene(&text)).unwrap();
+        let mut w = waves(&scene(&text)).unwrap();
         let v0 = w.field().volume();
         for _ in 0..150 {
             w.step().unwrap();
@@ -619,7 +630,7 @@ mod tests {
     fn rain_drops_die_at_the_water_and_splash() {
         let text =
             format!("{BASE}[rain]\nrate = 500.0\nheight = 0.2\nvelocity = [0.0, -1.0, 0.0]\n");
-        let mut w = Waves::new(&scene(&text)).unwrap();
+        let mut w = waves(&scene(&text)).unwrap();
         for _ in 0..60 {
             w.step().unwrap();
             let f = w.field();
@@ -640,7 +651,7 @@ mod tests {
     #[test]
     fn a_stroke_above_the_horizon_is_refused_with_its_key() {
         let text = format!("{BASE}[[surface.strokes]]\npoints = [[0.5, 0.5], [0.5, -3.0]]\n");
-        match Waves::new(&scene(&text)) {
+        match waves(&scene(&text)) {
             Err(SceneError::Invalid { key, problem, .. }) => {
                 assert_eq!(key, "surface.strokes[0].points[1]");
                 assert!(problem.contains("horizon"), "{problem}");
@@ -653,7 +664,7 @@ mod tests {
     fn a_blow_up_stops_the_run_with_the_step_and_the_fix() {
         // Bypass validation (as a scene built in code could): r = 0.9 is unstable.
         let mut s = scene(BASE);
-        let surface = s.surface.as_mut().unwrap();
+        let surface = s.surface_mut().unwrap();
         surface.dt = 0.9 * surface.cell_size / surface.wave_speed;
         surface.initial = Initial::Drops {
             count: 3,
@@ -661,7 +672,7 @@ mod tests {
             width: 0.05,
             seed: 2,
         };
-        let mut w = Waves::new(&s).unwrap();
+        let mut w = waves(&s).unwrap();
         let err = (0..500)
             .find_map(|_| {
                 (0..2).for_each(|_| w.step().unwrap());
@@ -680,7 +691,7 @@ mod tests {
         let text = format!(
             "{BASE}[surface.initial]\nshape = \"drops\"\ncount = 5\namplitude = 0.02\nwidth = 0.04\n[[surface.strokes]]\npoints = [[0.3, 0.5], [0.7, 0.6]]\n"
         );
-        let mut w = Waves::new(&scene(&text)).unwrap();
+        let mut w = waves(&scene(&text)).unwrap();
         for _ in 0..400 {
             w.step().unwrap();
             w.step().unwrap();

@@ -142,7 +142,11 @@ mod tests {
 
     #[test]
     fn a_particle_against_a_wall_sums_the_rest_density() {
-        let c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+        let c = Scene::load("sph-dam-break")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
         let p = Params::new(&c);
         let b = Boundary::new(&p, WallRule::Particles);
         // A fluid particle half a spacing above the floor, with a full fluid lattice above it

@@ -239,7 +239,8 @@ mod tests {
     fn cfg(text: &str) -> scene::Sph {
         Scene::from_toml(text, "test.toml", "test")
             .unwrap()
-            .sph
+            .sph()
+            .cloned()
             .unwrap()
     }
 
@@ -314,7 +315,11 @@ mod tests {
                     .num_threads(threads)
                     .build()
                     .unwrap();
-                let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+                let mut c = Scene::load("sph-dam-break")
+                    .unwrap()
+                    .sph()
+                    .cloned()
+                    .unwrap();
                 c.spacing = 0.005;
                 c.solver = solver;
                 let mut s = Solver::new(&c);
@@ -425,7 +430,11 @@ mod tests {
     }
 
     fn falling_square(walls: WallRule, solver: SolverKind) -> SphSim {
-        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        let mut c = Scene::load("sph-falling-square")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
         c.spacing = 0.02;
         c.walls = walls;
         c.solver = solver;
@@ -460,7 +469,11 @@ mod tests {
 
     #[test]
     fn a_restored_dfsph_state_continues_bit_for_bit() {
-        let mut c = Scene::load("sph-dam-break").unwrap().sph.unwrap();
+        let mut c = Scene::load("sph-dam-break")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
         c.spacing = 0.02;
         c.solver = SolverKind::Dfsph;
         let mut a = SphSim::new(&c);
@@ -500,7 +513,11 @@ mod tests {
     fn a_blow_up_names_the_time_and_what_to_change() {
         // Bypassing validation, as a scene built in code could: 50× the stable substep.
         for solver in SOLVERS {
-            let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+            let mut c = Scene::load("sph-falling-square")
+                .unwrap()
+                .sph()
+                .cloned()
+                .unwrap();
             c.spacing = 0.02;
             c.solver = solver;
             c.fixed_dt = Some(50.0 * c.dt_limit());
@@ -515,7 +532,11 @@ mod tests {
 
     #[test]
     fn dfsph_metrics_report_the_solves() {
-        let mut c = Scene::load("sph-falling-square").unwrap().sph.unwrap();
+        let mut c = Scene::load("sph-falling-square")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
         c.spacing = 0.02;
         c.solver = SolverKind::Dfsph;
         let mut sim = SphSim::new(&c);

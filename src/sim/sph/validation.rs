@@ -62,7 +62,8 @@ pub struct Fronts {
 pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
     let mut c = Scene::load("sph-dam-break")
         .expect("the built-in scene is valid")
-        .sph
+        .sph()
+        .cloned()
         .expect("it is an SPH scene");
     let a = 0.5;
     c.domain = [0.0, 0.0, 8.0 * a, 2.0 * a];
@@ -76,7 +77,8 @@ pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
 pub fn dam_break_error(spacing: f64) -> DamBreakError {
     let mut c = Scene::load("sph-dam-break")
         .expect("the built-in scene is valid")
-        .sph
+        .sph()
+        .cloned()
         .expect("it is an SPH scene");
     c.spacing = spacing;
     let f = dam_break_front(&c).expect("the built-in dam break is stable");

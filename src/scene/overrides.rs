@@ -1,5 +1,6 @@
 //! `--set key.path=value`: one edit of a scene document before it is read, so an override goes
-//! through the same deserialisation and checks as the file itself.
+//! through the same deserialisation and checks as the file itself. The same key paths name the
+//! values validation errors are about, and `lookup` finds them again.
 
 use toml::{Table, Value};
 
@@ -64,6 +65,19 @@ pub fn apply(doc: &mut Table, assignment: &str) -> Result<(), String> {
         *doc = t;
     }
     Ok(())
+}
+
+/// The value `path` names in `scene`, a scene as JSON (what `checkpoint::fingerprint` hashes);
+/// `None` where nothing is there. How `Scene::load_edited` tells whether an edit set the value a
+/// validation error names: the error's key is a path like `sph.blocks[0][2]`.
+pub fn lookup<'a>(scene: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
+    parse_path(path)
+        .ok()?
+        .iter()
+        .try_fold(scene, |at, step| match step {
+            Step::Key(k) => at.get(k),
+            Step::Index(i) => at.get(i),
+        })
 }
 
 fn set(at: &mut Value, steps: &[Step], value: Value, path: &str) -> Result<(), String> {
@@ -143,5 +157,17 @@ mod tests {
         }
         // A failed edit leaves the document as it was.
         assert_eq!(d, doc());
+    }
+
+    #[test]
+    fn lookup_follows_a_validation_key() {
+        let v = serde_json::json!({"sph": {"spacing": 0.02, "blocks": [[0.0, 0.0, 0.4, 0.4]]}});
+        assert_eq!(
+            lookup(&v, "sph.blocks[0][2]"),
+            Some(&serde_json::json!(0.4))
+        );
+        assert_eq!(lookup(&v, "sph.spacing"), Some(&serde_json::json!(0.02)));
+        assert_eq!(lookup(&v, "sph.blocks[1]"), None);
+        assert_eq!(lookup(&v, "rain.rate"), None);
     }
 }

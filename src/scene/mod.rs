@@ -1,0 +1,563 @@
+//! Scene files: typed, validated configuration.
+//!
+//! A scene is a TOML document with one table per concern (`[output]`, `[camera]`, in `view`) and
+//! one per simulation (`[fountain]`, `[surface]` with `[rain]`, `[sph]`, each in its module beside
+//! its checks). Unknown keys are refused by serde; the document is then turned into a [`Scene`]
+//! whose [`SimConfig`] holds exactly one simulation, and `Scene::validate` checks every value, so
+//! nothing downstream has to re-check a size, guard against a NaN, or ask which tables are
+//! there. Every key, its unit and its default is documented in `scenes/README.md`; the
+//! `Default` impls are the single source of those defaults.
+
+mod fountain;
+mod overrides;
+mod sph;
+mod surface;
+mod validate;
+mod view;
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+pub use fountain::{Fountain, Layer};
+pub use sph::{
+    ColourBy, Emitter, KernelSet, MAX_PARTICLES, SolverKind, Sph, StateEquation, WallRule,
+};
+pub use surface::{COURANT_LIMIT, COURANT_TARGET, Initial, Rain, Stroke, Surface};
+pub use view::{Camera, MAX_EDGE, Output};
+
+use validate::Validator;
+
+/// The scenes shipped inside the binary, so `splash render fountain` works from any folder.
+pub const BUILTIN: &[(&str, &str, &str)] = &[
+    (
+        "fountain",
+        "two-layer particle fountain (thesis ch. 4)",
+        include_str!("../../scenes/fountain.toml"),
+    ),
+    (
+        "waves-drop",
+        "height-field water: a Gaussian bump spreading into rings (thesis ch. 5)",
+        include_str!("../../scenes/waves-drop.toml"),
+    ),
+    (
+        "waves-standing",
+        "height-field water: a standing cos·cos mode",
+        include_str!("../../scenes/waves-standing.toml"),
+    ),
+    (
+        "waves-strokes",
+        "height-field water: calm water stirred by scripted mouse strokes",
+        include_str!("../../scenes/waves-strokes.toml"),
+    ),
+    (
+        "waves-rain",
+        "height-field water: rain drops (fountain particles) falling on calm water",
+        include_str!("../../scenes/waves-rain.toml"),
+    ),
+    (
+        "sph-falling-square",
+        "2D SPH: a square block of fluid falling in a closed box (thesis ch. 6)",
+        include_str!("../../scenes/sph-falling-square.toml"),
+    ),
+    (
+        "sph-dam-break",
+        "2D SPH: a square water column collapsing along a tank (Martin & Moyce)",
+        include_str!("../../scenes/sph-dam-break.toml"),
+    ),
+    (
+        "sph-emitter",
+        "2D SPH: an empty box filled by an emitter (thesis ch. 6)",
+        include_str!("../../scenes/sph-emitter.toml"),
+    ),
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("{origin}: `{key}` {problem}")]
+    Invalid {
+        origin: String,
+        key: String,
+        problem: String,
+    },
+    #[error("cannot read scene file {path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
+    #[error(
+        "unknown scene `{0}`: not a built-in scene (run `splash scenes` to list them) and no such .toml file"
+    )]
+    Unknown(String),
+}
+
+/// A scene: its view, and the one simulation it runs. The loaders hand it out validated; code
+/// that edits one afterwards (a study, a property test) calls `validate` itself.
+///
+/// It serialises as the file's flat shape (`fountain`, `surface`, `rain`, `sph`, the absent ones
+/// `null`), because `checkpoint::fingerprint` is that JSON and `checkpoint::difference` names
+/// its keys (`sph.spacing`): a checkpoint written before `SimConfig` existed still matches.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(into = "SceneFile")]
+pub struct Scene {
+    /// Human-readable name; defaults to the file stem or built-in name.
+    pub name: String,
+    pub output: Output,
+    pub camera: Camera,
+    pub sim: SimConfig,
+}
+
+/// The simulation a scene runs, with its tables.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimConfig {
+    /// `[fountain]`: the two-layer particle fountain.
+    Fountain(Fountain),
+    /// `[surface]`: height-field water, with `[rain]` falling on it if the file has one.
+    Waves {
+        surface: Surface,
+        rain: Option<Rain>,
+    },
+    /// `[sph]`: 2D smoothed-particle hydrodynamics in the x–y plane.
+    Sph(Sph),
+}
+
+/// The document as written: every simulation table optional. Only `into_scene` reads it, so the
+/// rule of one simulation per scene is written once.
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename = "Scene")]
+struct SceneFile {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    output: Output,
+    #[serde(default)]
+    camera: Camera,
+    fountain: Option<Fountain>,
+    surface: Option<Surface>,
+    /// Rain drops falling onto the `[surface]`.
+    rain: Option<Rain>,
+    /// 2D smoothed-particle hydrodynamics in the x–y plane.
+    sph: Option<Sph>,
+}
+
+impl SceneFile {
+    /// The scene these tables describe: exactly one simulation table, `[rain]` only with a
+    /// `[surface]`. `origin` names the document in the error.
+    fn into_scene(self, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
+        let invalid = |key: &str, problem: &str| SceneError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            problem: problem.to_string(),
+        };
+        let SceneFile {
+            name,
+            output,
+            camera,
+            fountain,
+            surface,
+            mut rain,
+            sph,
+        } = self;
+        let sim = match (fountain, surface, sph) {
+            (Some(f), None, None) => SimConfig::Fountain(f),
+            (None, Some(surface), None) => SimConfig::Waves {
+                surface,
+                rain: rain.take(),
+            },
+            (None, None, Some(s)) => SimConfig::Sph(s),
+            (None, None, None) => {
+                return Err(invalid(
+                    "fountain",
+                    "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])",
+                ));
+            }
+            (_, _, sph) => {
+                return Err(invalid(
+                    if sph.is_some() { "sph" } else { "surface" },
+                    "cannot be combined with another simulation table: a scene runs one simulation",
+                ));
+            }
+        };
+        if rain.is_some() {
+            return Err(invalid("rain", "needs a [surface] to fall on"));
+        }
+        let name = if name.is_empty() {
+            default_name.to_string()
+        } else {
+            name
+        };
+        Ok(Scene {
+            name,
+            output,
+            camera,
+            sim,
+        })
+    }
+}
+
+impl From<Scene> for SceneFile {
+    fn from(scene: Scene) -> SceneFile {
+        let (mut fountain, mut surface, mut rain, mut sph) = (None, None, None, None);
+        match scene.sim {
+            SimConfig::Fountain(f) => fountain = Some(f),
+            SimConfig::Waves {
+                surface: s,
+                rain: r,
+            } => (surface, rain) = (Some(s), r),
+            SimConfig::Sph(s) => sph = Some(s),
+        }
+        SceneFile {
+            name: scene.name,
+            output: scene.output,
+            camera: scene.camera,
+            fountain,
+            surface,
+            rain,
+            sph,
+        }
+    }
+}
+
+impl Scene {
+    /// Parse and validate a scene document. `origin` names it in errors (a path or `built-in x`).
+    pub fn from_toml(text: &str, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
+        let scene = Scene::parse(text, origin, default_name)?;
+        scene.validate(origin)?;
+        Ok(scene)
+    }
+
+    /// A built-in scene by name, or a `.toml` file by path.
+    pub fn load(spec: &str) -> Result<Scene, SceneError> {
+        Scene::load_with(spec, &[])
+    }
+
+    /// `load`, with `key.path=value` overrides (`--set`) applied to the document before it is
+    /// read, so they pass the same checks as the file. A value is TOML (`0.01`, `[0, 2, 5]`,
+    /// `true`, `"text"`); a bare word is taken as a string (`sph.state=linear`). Tables that do
+    /// not exist are created (`--set rain.rate=50` adds rain).
+    pub fn load_with(spec: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+        let (scene, origin) = Scene::read(spec, overrides)?;
+        scene.validate(&origin)?;
+        Ok(scene)
+    }
+
+    /// `load_with`, then `edit` (the command line's flags: `--width`, `--seed`, …) on the typed
+    /// scene, then the one validation of the result, so a flag passes the same checks as the
+    /// file, and a file value a flag replaces is not checked. An error about a value the edit
+    /// set names the origin `command-line flags`; one about a value from the file names the
+    /// file (and its `--set`s), as `load_with` would.
+    pub fn load_edited(
+        spec: &str,
+        sets: &[String],
+        edit: impl FnOnce(&mut Scene),
+    ) -> Result<Scene, SceneError> {
+        let (mut scene, origin) = Scene::read(spec, sets)?;
+        let unedited = serde_json::to_value(&scene).expect("a scene serialises to JSON");
+        edit(&mut scene);
+        scene.validate(&origin).map_err(|e| match e {
+            SceneError::Invalid { key, problem, .. } => {
+                let edited = serde_json::to_value(&scene).expect("a scene serialises to JSON");
+                let set_by_edit =
+                    overrides::lookup(&edited, &key) != overrides::lookup(&unedited, &key);
+                SceneError::Invalid {
+                    origin: if set_by_edit {
+                        "command-line flags".into()
+                    } else {
+                        origin
+                    },
+                    key,
+                    problem,
+                }
+            }
+            other => other,
+        })?;
+        Ok(scene)
+    }
+
+    /// A document's tables as a scene, not yet validated.
+    fn parse(text: &str, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
+        let file: SceneFile = toml::from_str(text).map_err(|e| SceneError::Parse {
+            origin: origin.to_string(),
+            // toml's message spans lines (the line, a caret); indented under the origin.
+            message: e.to_string().trim_end().replace('\n', "\n  "),
+        })?;
+        file.into_scene(origin, default_name)
+    }
+
+    /// The scene `spec` names with `overrides` applied, not yet validated, and how errors name
+    /// it.
+    fn read(spec: &str, overrides: &[String]) -> Result<(Scene, String), SceneError> {
+        let (text, origin, stem) = Scene::source(spec)?;
+        if overrides.is_empty() {
+            let scene = Scene::parse(&text, &origin, &stem)?;
+            return Ok((scene, origin));
+        }
+        let parse_err = |origin: &str, message: String| SceneError::Parse {
+            origin: origin.to_string(),
+            message,
+        };
+        let mut doc: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| parse_err(&origin, e.to_string().trim_end().into()))?;
+        for o in overrides {
+            overrides::apply(&mut doc, o)
+                .map_err(|problem| parse_err(&format!("--set {o}"), problem))?;
+        }
+        let origin = format!("{origin} with --set {}", overrides.join(" --set "));
+        // Edited, the document has lost its line numbers: the message is one line.
+        let file = SceneFile::deserialize(toml::Value::Table(doc))
+            .map_err(|e| parse_err(&origin, e.to_string().trim_end().replace('\n', " ")))?;
+        let scene = file.into_scene(&origin, &stem)?;
+        Ok((scene, origin))
+    }
+
+    /// The text of a built-in scene or a file, how errors name it, and its default name.
+    fn source(spec: &str) -> Result<(String, String, String), SceneError> {
+        if let Some((name, _, text)) = BUILTIN.iter().find(|(n, _, _)| *n == spec) {
+            return Ok((
+                text.to_string(),
+                format!("built-in scene `{name}`"),
+                name.to_string(),
+            ));
+        }
+        let path = Path::new(spec);
+        if !path.exists() {
+            return Err(SceneError::Unknown(spec.to_string()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
+            path: spec.to_string(),
+            cause,
+        })?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scene".into());
+        Ok((text, spec.to_string(), stem))
+    }
+
+    /// Check every value; the error names the key and what would be accepted.
+    pub fn validate(&self, origin: &str) -> Result<(), SceneError> {
+        let mut v = Validator::new(origin);
+        view::validate_output(&mut v, &self.output);
+        view::validate_camera(&mut v, &self.camera);
+        match &self.sim {
+            SimConfig::Fountain(f) => fountain::validate_fountain(&mut v, f),
+            SimConfig::Waves { surface, rain } => {
+                surface::validate_surface(&mut v, surface);
+                if let Some(r) = rain {
+                    surface::validate_rain(&mut v, r, surface);
+                }
+            }
+            SimConfig::Sph(s) => sph::validate_sph(&mut v, s),
+        }
+        v.finish()
+    }
+
+    /// Give every random generator of the scene this seed (`--seed`).
+    pub fn set_seed(&mut self, seed: u64) {
+        match &mut self.sim {
+            SimConfig::Fountain(f) => f.seed = seed,
+            SimConfig::Waves { surface, rain } => {
+                if let Some(r) = rain {
+                    r.seed = seed;
+                }
+                if let Initial::Drops { seed: s, .. } = &mut surface.initial {
+                    *s = seed;
+                }
+            }
+            SimConfig::Sph(s) => s.seed = seed,
+        }
+    }
+
+    /// Non-fatal advice: settings that work but sit close to a limit.
+    pub fn warnings(&self) -> Vec<String> {
+        match &self.sim {
+            SimConfig::Sph(s) => sph::sph_warnings(s),
+            SimConfig::Fountain(_) | SimConfig::Waves { .. } => Vec::new(),
+        }
+    }
+
+    // Projections for code that knows which simulation it holds (tests, benches, a study
+    // editing one table); code that handles every simulation matches on `sim`.
+
+    pub fn fountain(&self) -> Option<&Fountain> {
+        match &self.sim {
+            SimConfig::Fountain(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    pub fn fountain_mut(&mut self) -> Option<&mut Fountain> {
+        match &mut self.sim {
+            SimConfig::Fountain(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    pub fn surface(&self) -> Option<&Surface> {
+        match &self.sim {
+            SimConfig::Waves { surface, .. } => Some(surface),
+            _ => None,
+        }
+    }
+
+    pub fn surface_mut(&mut self) -> Option<&mut Surface> {
+        match &mut self.sim {
+            SimConfig::Waves { surface, .. } => Some(surface),
+            _ => None,
+        }
+    }
+
+    /// The rain of a wave scene that has one.
+    pub fn rain(&self) -> Option<&Rain> {
+        match &self.sim {
+            SimConfig::Waves { rain, .. } => rain.as_ref(),
+            _ => None,
+        }
+    }
+
+    pub fn sph(&self) -> Option<&Sph> {
+        match &self.sim {
+            SimConfig::Sph(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    pub fn sph_mut(&mut self) -> Option<&mut Sph> {
+        match &mut self.sim {
+            SimConfig::Sph(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use validate::testing::{assert_refused, parse};
+
+    #[test]
+    fn builtin_scenes_parse_and_validate() {
+        for (name, _, _) in BUILTIN {
+            let s = Scene::load(name).unwrap();
+            assert_eq!(&s.name, name);
+        }
+    }
+
+    #[test]
+    fn unknown_key_is_refused_with_its_name_and_line() {
+        let e = parse("[fountain]\nseed = 3\nsped = 2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("test.toml"), "{e}");
+        assert!(e.contains("sped"), "{e}");
+        assert!(e.contains("line 3"), "{e}");
+    }
+
+    #[test]
+    fn a_scene_runs_exactly_one_simulation() {
+        let sph = "[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 0.5, 0.5]]\n";
+        assert_refused(&[
+            ("[output]\n", "fountain"),
+            ("[rain]\n[fountain]\n", "rain"),
+            ("[rain]\n", "fountain"),
+            ("[surface]\n[fountain]\n", "surface"),
+            (&format!("{sph}[fountain]\n"), "sph"),
+            (&format!("{sph}[surface]\n[rain]\n"), "sph"),
+        ]);
+        // The wording a user sees is what it was before `SimConfig`.
+        let problem = |text: &str| match parse(text) {
+            Err(SceneError::Invalid { problem, .. }) => problem,
+            other => panic!("{text}: {other:?}"),
+        };
+        assert_eq!(
+            problem("[output]\n"),
+            "is missing: a scene needs one simulation table ([fountain], [surface] or [sph])"
+        );
+        assert_eq!(
+            problem("[surface]\n[fountain]\n"),
+            "cannot be combined with another simulation table: a scene runs one simulation"
+        );
+        assert_eq!(
+            problem("[rain]\n[fountain]\n"),
+            "needs a [surface] to fall on"
+        );
+        let s = parse("[surface]\n[rain]\n").unwrap();
+        assert!(matches!(s.sim, SimConfig::Waves { rain: Some(_), .. }));
+    }
+
+    #[test]
+    fn seed_reaches_every_generator() {
+        let mut s = parse("[surface]\n[surface.initial]\nshape = \"drops\"\ncount = 2\namplitude = 0.01\nwidth = 0.02\n[rain]\n").unwrap();
+        s.set_seed(77);
+        assert_eq!(s.rain().unwrap().seed, 77);
+        assert!(matches!(
+            s.surface().unwrap().initial,
+            Initial::Drops { seed: 77, .. }
+        ));
+    }
+
+    #[test]
+    fn unknown_scene_name_says_how_to_list() {
+        let e = Scene::load("no-such-scene").unwrap_err().to_string();
+        assert!(e.contains("splash scenes"), "{e}");
+    }
+
+    /// What `checkpoint::fingerprint` hashes into every checkpoint: computed on the scene as it
+    /// was before `SimConfig` (one optional field per table), so old checkpoints still resume.
+    #[test]
+    fn a_scene_serialises_in_the_flat_file_shape() {
+        let rain = Scene::load("waves-rain").unwrap();
+        assert_eq!(
+            serde_json::to_string(&rain).unwrap(),
+            r#"{"name":"waves-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
+        );
+        let emitter = Scene::load("sph-emitter").unwrap();
+        assert_eq!(
+            crate::checkpoint::fingerprint(&emitter),
+            r#"{"camera":{"eye":[0.5,0.5,2.0999999046325684],"far":100.0,"fov_y_deg":30.0,"look_at":[0.5,0.5,0.0],"near":0.10000000149011612,"up":[0.0,1.0,0.0]},"fountain":null,"name":"sph-emitter","output":{"background":[0.019999999552965164,0.029999999329447746,0.05999999865889549],"height":720,"samples":1,"steps_per_frame":2,"width":1280},"rain":null,"sph":{"artificial_viscosity":0.1,"blocks":[],"cfl":0.4,"colour_by":"speed","colour_range":null,"density_tolerance":0.0005,"divergence_tolerance":0.001,"domain":[0.0,0.0,1.0,1.0],"dt":0.01,"emitter":{"direction_deg":-15.0,"max_particles":1200,"position":[0.08,0.85],"rate":120.0,"speed":1.5,"start":0.0},"fixed_dt":null,"gamma":7.0,"gravity":9.81,"gravity_ramp":0.0,"kernel":"wendland","max_iterations":100,"max_substeps":10000,"min_iterations":2,"point_size":null,"rest_density":1000.0,"seed":1,"solver":"dfsph","sound_speed":0.0,"spacing":0.01,"state":"tait","support":3.0,"viscosity":1e-6,"wall_friction":0.005,"walls":"particles"},"surface":null}"#
+        );
+        let mut finer = emitter.clone();
+        finer.sph_mut().unwrap().spacing = 0.005;
+        let now = crate::checkpoint::fingerprint(&finer);
+        let saved = crate::checkpoint::fingerprint(&emitter);
+        let d = crate::checkpoint::difference(&saved, &now).unwrap();
+        assert!(d.starts_with("sph.spacing: 0.01"), "{d}");
+    }
+
+    #[test]
+    fn an_edit_is_validated_once_with_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("narrow.toml");
+        std::fs::write(&path, "[output]\nwidth = 0\n[fountain]\ndt = nan\n").unwrap();
+        let spec = path.to_str().unwrap();
+        // The file alone is refused, naming it and nothing else.
+        let e = Scene::load_edited(spec, &[], |_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(&format!("{spec}: `output.width`")), "{e}");
+        // An edit that fixes both values makes it valid: it was not checked before the edit.
+        let s = Scene::load_edited(spec, &[], |s| {
+            s.output.width = 64;
+            s.fountain_mut().unwrap().dt = 0.01;
+        })
+        .unwrap();
+        assert_eq!(s.output.width, 64);
+        // A bad value the edit set is named as the flags'; one from the file, as the file's.
+        let e = Scene::load_edited("fountain", &[], |s| s.output.width = 0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("command-line flags: `output.width`"), "{e}");
+        let sets = ["fountain.dt=-1".to_string()];
+        let e = Scene::load_edited("fountain", &sets, |s| s.output.frames = 3)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("built-in scene `fountain` with --set fountain.dt=-1: `fountain.dt`"),
+            "{e}"
+        );
+        let e = Scene::load_edited(spec, &[], |s| s.output.width = 64)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(&format!("{spec}: `fountain.dt`")), "{e}");
+    }
+}

@@ -1,0 +1,557 @@
+//! The `[sph]` table: 2D smoothed-particle hydrodynamics in the x–y plane (thesis ch. 6), its
+//! solver choices, and the physics derived from it (expected speeds, the substep limit) that
+//! both the validation and the solver use.
+
+use serde::{Deserialize, Serialize};
+
+use super::validate::Validator;
+
+/// Most particles a scene may hold.
+pub const MAX_PARTICLES: u64 = 5_000_000;
+
+/// How the SPH fluid meets the box walls.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallRule {
+    /// Layers of boundary particles behind each wall that take part in density and pressure
+    /// (Akinci et al. 2012, with Adami et al. 2012 pressures): no sticking, leaking or piling up.
+    Particles,
+    /// The thesis's first rule: mirror the wall-normal velocity (elastic).
+    Reflect,
+    /// The thesis's second rule: stop a particle that reaches a wall.
+    NoSlip,
+    /// The thesis's third rule: zero only the wall-normal velocity.
+    Slip,
+}
+
+/// The equation of state.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum StateEquation {
+    /// The thesis's `p = k·(ρ − ρ0)`, with k = c0² (c0 the speed of sound).
+    Linear,
+    /// Tait: `p = B·((ρ/ρ0)^γ − 1)`, `B = c0²·ρ0/γ`.
+    Tait,
+}
+
+/// The kernels for density and pressure gradient (viscosity always uses Müller's Laplacian).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum KernelSet {
+    /// Wendland quintic C2 for both: smooth at the origin, the most accurate pressure
+    /// gradients on disordered particles (hydrostatic pressure within 5 %).
+    Wendland,
+    /// Müller's spiky kernel for both (consistent, but its cusp biases pressure gradients).
+    Spiky,
+    /// The thesis's pair: poly6 density, spiky gradient (inconsistent; jitters at rest).
+    Muller,
+}
+
+/// How the SPH pressure is found.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Weakly compressible SPH: pressure from an equation of state, substeps limited by the
+    /// speed of sound (Becker & Teschner 2007).
+    Wcsph,
+    /// Divergence-free SPH (Bender & Koschier 2015/2017): two Jacobi solves per step keep the
+    /// density at rest and the velocity divergence-free; the step is limited by the flow speed.
+    Dfsph,
+}
+
+/// What the particle colour shows.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColourBy {
+    Speed,
+    Density,
+    Pressure,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sph {
+    /// Seed (the emitter's jitter).
+    pub seed: u64,
+    /// The closed box [x_min, y_min, x_max, y_max], m.
+    pub domain: [f64; 4],
+    /// Fluid blocks [x_min, y_min, x_max, y_max] filled with particles at `spacing`, m.
+    pub blocks: Vec<[f64; 4]>,
+    /// Particle spacing, m.
+    pub spacing: f64,
+    /// Kernel support radius h in spacings.
+    pub support: f64,
+    /// Rest density ρ0, kg/m³.
+    pub rest_density: f64,
+    /// The pressure solver.
+    pub solver: SolverKind,
+    /// DFSPH: the density solve iterates until the mean density error is under this fraction
+    /// of ρ0 (0.0005 = 0.05 %).
+    pub density_tolerance: f64,
+    /// DFSPH: the divergence solve iterates until the mean density change over one step is
+    /// under this fraction of ρ0.
+    pub divergence_tolerance: f64,
+    /// DFSPH: fewest iterations of the density solve per step.
+    pub min_iterations: u32,
+    /// DFSPH: most iterations of each solve per step (the step goes on with the error reached).
+    pub max_iterations: u32,
+    pub state: StateEquation,
+    pub kernel: KernelSet,
+    /// Speed of sound c0, m/s; 0 = 10 × the largest expected speed (√(2·g·H) of the highest
+    /// fluid, or the emitter's speed).
+    pub sound_speed: f64,
+    /// Tait exponent γ.
+    pub gamma: f64,
+    /// Physical kinematic viscosity ν, m²/s (water: 1.0e-6).
+    pub viscosity: f64,
+    /// Monaghan's artificial viscosity α: approaching pairs get ν_art = α·h·c0/8 on top of ν,
+    /// which vanishes as the spacing (and h) goes to zero.
+    pub artificial_viscosity: f64,
+    /// Wall friction α_wall: the fluid sliding along a wall feels the viscosity
+    /// ν_wall = α_wall·h·c0/8 against it, a drag whose stress does not depend on the spacing.
+    pub wall_friction: f64,
+    /// Gravitational acceleration along −y, m/s².
+    pub gravity: f64,
+    /// Seconds over which gravity eases in from zero (0 = at once). A resting column released
+    /// at full gravity rings with an acoustic mode; easing in does not excite it (PySPH's
+    /// hydrostatic tank does the same).
+    pub gravity_ramp: f64,
+    pub walls: WallRule,
+    /// Time advanced per step, s (a frame is `output.steps_per_frame` steps); each step is made
+    /// of CFL-limited substeps.
+    pub dt: f64,
+    /// CFL number λ in `dt ≤ λ·h/(c0 + v_max)`.
+    pub cfl: f64,
+    /// A fixed substep instead of the adaptive one, s (checked against the same limits).
+    pub fixed_dt: Option<f64>,
+    /// Most substeps one step may take before the run stops as stuck.
+    pub max_substeps: u32,
+    /// An emitter adding particles over time.
+    pub emitter: Option<Emitter>,
+    pub colour_by: ColourBy,
+    /// Values mapped to the ends of the colour map; default per quantity (speed 0..√(2gH),
+    /// density ρ0·(1 ± 2 %), pressure 0..ρ0·g·H).
+    pub colour_range: Option<[f64; 2]>,
+    /// Sprite diameter, m; default 1.5 × spacing.
+    pub point_size: Option<f32>,
+}
+
+impl Default for Sph {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            domain: [0.0, 0.0, 1.0, 1.0],
+            blocks: Vec::new(),
+            spacing: 0.02,
+            support: 3.0,
+            rest_density: 1000.0,
+            solver: SolverKind::Wcsph,
+            density_tolerance: 0.0005,
+            divergence_tolerance: 0.001,
+            min_iterations: 2,
+            max_iterations: 100,
+            state: StateEquation::Tait,
+            kernel: KernelSet::Wendland,
+            sound_speed: 0.0,
+            gamma: 7.0,
+            viscosity: 1.0e-6,
+            artificial_viscosity: 0.1,
+            wall_friction: 0.005,
+            gravity: 9.81,
+            gravity_ramp: 0.0,
+            walls: WallRule::Particles,
+            dt: 0.01,
+            cfl: 0.4,
+            fixed_dt: None,
+            max_substeps: 10_000,
+            emitter: None,
+            colour_by: ColourBy::Speed,
+            colour_range: None,
+            point_size: None,
+        }
+    }
+}
+
+impl Sph {
+    /// Height of the highest fluid above the floor (blocks' tops, or the emitter), m.
+    pub fn fluid_height(&self) -> f64 {
+        let floor = self.domain[1];
+        let blocks = self.blocks.iter().map(|b| b[3] - floor).fold(0.0, f64::max);
+        let emitter = self.emitter.as_ref().map_or(0.0, |e| e.position[1] - floor);
+        blocks.max(emitter).max(self.spacing)
+    }
+
+    /// The largest speed expected: free fall from the highest fluid, or the emitter's speed.
+    pub fn expected_max_speed(&self) -> f64 {
+        let fall = (2.0 * self.gravity.abs() * self.fluid_height()).sqrt();
+        let emit = self.emitter.as_ref().map_or(0.0, |e| e.speed + fall);
+        fall.max(emit)
+    }
+
+    /// The speed of sound in use, m/s.
+    pub fn sound_speed(&self) -> f64 {
+        if self.sound_speed > 0.0 {
+            self.sound_speed
+        } else {
+            (10.0 * self.expected_max_speed()).max(1e-3)
+        }
+    }
+
+    /// The largest kinematic viscosity any pair sees: ν + ν_art, or the wall friction, m²/s.
+    pub fn max_viscosity(&self) -> f64 {
+        let h = self.support * self.spacing;
+        let scale = h * self.sound_speed() / 8.0;
+        (self.viscosity + self.artificial_viscosity * scale).max(self.wall_friction * scale)
+    }
+
+    /// The substep limit at the expected maximum speed: CFL (WCSPH: `cfl·h/(c0 + v)`; DFSPH:
+    /// `cfl·spacing/v`), viscous and force terms, s.
+    pub fn dt_limit(&self) -> f64 {
+        let h = self.support * self.spacing;
+        let cfl = match self.solver {
+            SolverKind::Wcsph => self.cfl * h / (self.sound_speed() + self.expected_max_speed()),
+            SolverKind::Dfsph => self.cfl * self.spacing / self.expected_max_speed().max(1e-9),
+        };
+        let nu = self.max_viscosity();
+        let viscous = if nu > 0.0 {
+            0.125 * h * h / nu
+        } else {
+            f64::INFINITY
+        };
+        let force = if self.gravity != 0.0 {
+            0.25 * (h / self.gravity.abs()).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        cfl.min(viscous).min(force)
+    }
+}
+
+/// Non-fatal advice on an SPH table: settings that work but sit close to a limit.
+pub(super) fn sph_warnings(s: &Sph) -> Vec<String> {
+    let mut w = Vec::new();
+    if s.sound_speed > 0.0 && s.solver == SolverKind::Wcsph {
+        let v = s.expected_max_speed();
+        if s.sound_speed < 10.0 * v {
+            w.push(format!(
+                "sph.sound_speed = {} m/s is under 10× the expected top speed {v:.2} m/s: expect density errors of several per cent (0 picks 10×)",
+                s.sound_speed
+            ));
+        }
+    }
+    w
+}
+
+/// Particles emitted one at a time from a nozzle.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Emitter {
+    /// Nozzle position [x, y], m.
+    pub position: [f64; 2],
+    /// Direction, degrees from +x towards +y.
+    pub direction_deg: f64,
+    /// Exit speed, m/s.
+    pub speed: f64,
+    /// Particles per second.
+    pub rate: f64,
+    /// Stop emitting at this many particles in the scene.
+    pub max_particles: u32,
+    /// Start time, s.
+    pub start: f64,
+}
+
+impl Default for Emitter {
+    fn default() -> Self {
+        Self {
+            position: [0.1, 0.8],
+            direction_deg: -30.0,
+            speed: 1.5,
+            rate: 100.0,
+            max_particles: 1000,
+            start: 0.0,
+        }
+    }
+}
+
+pub(super) fn validate_sph(v: &mut Validator, s: &Sph) {
+    validate_box_and_fluid(v, s);
+    validate_solver(v, s);
+    if s.blocks.is_empty() && s.emitter.is_none() {
+        v.fail(
+            "sph.blocks",
+            "is empty and there is no [sph.emitter]: the scene has no fluid",
+        );
+    }
+    // Counting particles divides by the spacing, and the limits below derive from values
+    // checked above: only on a table whose values passed.
+    if v.failed() {
+        return;
+    }
+    let count = validate_blocks(v, s) + validate_emitter(v, s);
+    if count > MAX_PARTICLES {
+        v.fail(
+            "sph.spacing",
+            &format!("gives {count} particles, more than {MAX_PARTICLES}; use a larger spacing"),
+        );
+    }
+    if count == 0 {
+        v.fail(
+            "sph.blocks",
+            "hold no particle at this spacing: make them larger or the spacing smaller",
+        );
+    }
+    validate_stiffness(v, s);
+}
+
+/// The box, the particles' spacing and kernel, and the fluid's material.
+fn validate_box_and_fluid(v: &mut Validator, s: &Sph) {
+    let d = s.domain;
+    v.finite_all("sph.domain", &d);
+    if !(d[2] > d[0] && d[3] > d[1]) {
+        v.fail(
+            "sph.domain",
+            "must be [x_min, y_min, x_max, y_max] with max > min",
+        );
+    }
+    v.positive("sph.spacing", s.spacing);
+    if !(s.support >= 1.0 && s.support <= 6.0) {
+        v.fail(
+            "sph.support",
+            &format!("must be in 1..=6 spacings (got {}); 2 is usual", s.support),
+        );
+    }
+    // Measured (`splash bench stability`, particle mass × support): DFSPH at 1.07 spacings
+    // blew up on the falling square (a particle then has four neighbours at the edge of its
+    // kernel, and the solves have nothing to push with); 1.9 and above ran.
+    if s.solver == SolverKind::Dfsph && s.support < 1.5 {
+        v.fail(
+            "sph.support",
+            &format!(
+                "is {} spacings, too few neighbours for sph.solver = \"dfsph\" (at least 1.5; 3 is the default)",
+                s.support
+            ),
+        );
+    }
+    v.positive("sph.rest_density", s.rest_density);
+    v.non_negative("sph.sound_speed", s.sound_speed);
+    if !(s.gamma >= 1.0 && s.gamma <= 10.0) {
+        v.fail("sph.gamma", &format!("must be in 1..=10 (got {})", s.gamma));
+    }
+    v.non_negative("sph.viscosity", s.viscosity);
+    v.non_negative("sph.artificial_viscosity", s.artificial_viscosity);
+    if s.artificial_viscosity > 1.0 {
+        v.fail(
+            "sph.artificial_viscosity",
+            &format!(
+                "must be in 0..=1 (got {}); 0.01 to 0.1 is usual",
+                s.artificial_viscosity
+            ),
+        );
+    }
+    v.non_negative("sph.wall_friction", s.wall_friction);
+    if s.wall_friction > 1.0 {
+        v.fail(
+            "sph.wall_friction",
+            &format!("must be in 0..=1 (got {})", s.wall_friction),
+        );
+    }
+}
+
+/// The pressure solve, the time step and the colouring.
+fn validate_solver(v: &mut Validator, s: &Sph) {
+    for (key, tol) in [
+        ("sph.density_tolerance", s.density_tolerance),
+        ("sph.divergence_tolerance", s.divergence_tolerance),
+    ] {
+        if !(tol > 0.0 && tol <= 0.1) {
+            v.fail(
+                key,
+                &format!("must be a fraction of the rest density in (0, 0.1] (got {tol}); 0.0005 = 0.05 % is usual"),
+            );
+        }
+    }
+    v.range_u32("sph.max_iterations", s.max_iterations, 1, 10_000);
+    if s.min_iterations > s.max_iterations {
+        v.fail(
+            "sph.min_iterations",
+            &format!(
+                "is {}, more than sph.max_iterations = {}; lower it or raise sph.max_iterations",
+                s.min_iterations, s.max_iterations
+            ),
+        );
+    }
+    v.finite("sph.gravity", s.gravity);
+    v.non_negative("sph.gravity_ramp", s.gravity_ramp);
+    v.positive("sph.dt", s.dt);
+    if !(s.cfl > 0.0 && s.cfl <= 1.0) {
+        v.fail(
+            "sph.cfl",
+            &format!("must be in (0, 1] (got {}); 0.4 is usual", s.cfl),
+        );
+    }
+    v.range_u32("sph.max_substeps", s.max_substeps, 1, 10_000_000);
+    if let Some(r) = s.colour_range {
+        v.finite("sph.colour_range[0]", r[0]);
+        v.finite("sph.colour_range[1]", r[1]);
+        if r[1] <= r[0] {
+            v.fail("sph.colour_range", "must be [low, high] with high > low");
+        }
+    }
+    if let Some(p) = s.point_size {
+        v.positive("sph.point_size", p as f64);
+    }
+}
+
+/// Each block inside the box; returns the particles they hold.
+fn validate_blocks(v: &mut Validator, s: &Sph) -> u64 {
+    let d = s.domain;
+    let mut count = 0u64;
+    for (i, b) in s.blocks.iter().enumerate() {
+        v.finite_all(&format!("sph.blocks[{i}]"), b);
+        if !(b[2] > b[0] && b[3] > b[1]) {
+            v.fail(
+                &format!("sph.blocks[{i}]"),
+                "must be [x_min, y_min, x_max, y_max] with max > min",
+            );
+        }
+        if b[0] < d[0] || b[1] < d[1] || b[2] > d[2] || b[3] > d[3] {
+            v.fail(&format!("sph.blocks[{i}]"), "must lie inside sph.domain");
+        }
+        let nx = ((b[2] - b[0]) / s.spacing).round().max(0.0);
+        let ny = ((b[3] - b[1]) / s.spacing).round().max(0.0);
+        count += (nx * ny) as u64;
+    }
+    count
+}
+
+/// The emitter inside the box and not too dense; returns the particles it may add.
+fn validate_emitter(v: &mut Validator, s: &Sph) -> u64 {
+    let d = s.domain;
+    let Some(e) = &s.emitter else {
+        return 0;
+    };
+    v.finite_all("sph.emitter.position", &e.position);
+    let p = e.position;
+    if !(p[0] > d[0] && p[0] < d[2] && p[1] > d[1] && p[1] < d[3]) {
+        v.fail("sph.emitter.position", "must lie inside sph.domain");
+    }
+    v.finite("sph.emitter.direction_deg", e.direction_deg);
+    v.positive("sph.emitter.speed", e.speed);
+    v.positive("sph.emitter.rate", e.rate);
+    v.non_negative("sph.emitter.start", e.start);
+    // Particles born closer than about a spacing apart overlap and explode.
+    let max_rate = e.speed / (0.8 * s.spacing);
+    if e.rate > max_rate {
+        v.fail(
+            "sph.emitter.rate",
+            &format!(
+                "is {} particles/s, but at speed {} m/s particles would be born closer than 0.8 spacings apart; use rate ≤ {max_rate:.1} or a higher speed",
+                e.rate, e.speed
+            ),
+        );
+    }
+    e.max_particles as u64
+}
+
+/// The speed of sound against the flow, and a fixed step against the stability limit.
+fn validate_stiffness(v: &mut Validator, s: &Sph) {
+    // Measured (`splash bench stability`, SPH stiffness × time step): on the falling square a
+    // fixed step 1.8× the limit blew up, and so did every speed of sound under the top speed.
+    let top = s.expected_max_speed();
+    if s.solver == SolverKind::Wcsph && s.sound_speed > 0.0 && s.sound_speed < 2.0 * top {
+        v.fail(
+            "sph.sound_speed",
+            &format!(
+                "is {} m/s, under twice the expected top speed {top:.2} m/s (√(2·g·H) of the fluid's height): the fluid would be supersonic and blow up; use at least {:.1} m/s, 10× for density errors under 1 %, or 0 for 10× automatically",
+                s.sound_speed,
+                2.0 * top
+            ),
+        );
+    }
+    if let Some(fixed) = s.fixed_dt {
+        v.positive("sph.fixed_dt", fixed);
+        let limit = s.dt_limit();
+        if fixed > limit {
+            v.fail(
+                "sph.fixed_dt",
+                &format!(
+                    "is {fixed} s, above the stability limit {limit:.3e} s ({} CFL {} with c0 = {:.2} m/s, h = {} m and top speed {top:.2} m/s, viscous and force limits); lower it, or remove it to let the step adapt",
+                    match s.solver {
+                        SolverKind::Wcsph => "WCSPH",
+                        SolverKind::Dfsph => "DFSPH",
+                    },
+                    s.cfl,
+                    s.sound_speed(),
+                    s.support * s.spacing
+                ),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::SceneError;
+    use crate::scene::validate::testing::parse;
+
+    #[test]
+    fn sph_tables_are_checked() {
+        let base = "[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 0.5, 0.5]]\n";
+        let cases = [
+            ("fixed_dt = 0.01\n", "sph.fixed_dt"),
+            ("support = 0.5\n", "sph.support"),
+            ("cfl = 1.5\n", "sph.cfl"),
+            ("spacing = 0.0001\n", "sph.spacing"),
+            (
+                "[sph.emitter]\nspeed = 1.0\nrate = 1000.0\n",
+                "sph.emitter.rate",
+            ),
+            (
+                "[sph.emitter]\nposition = [2, 0.5]\n",
+                "sph.emitter.position",
+            ),
+            ("density_tolerance = -0.001\n", "sph.density_tolerance"),
+            ("density_tolerance = 0.0\n", "sph.density_tolerance"),
+            ("divergence_tolerance = 0.5\n", "sph.divergence_tolerance"),
+            ("max_iterations = 0\n", "sph.max_iterations"),
+            (
+                "min_iterations = 20\nmax_iterations = 10\n",
+                "sph.min_iterations",
+            ),
+            ("artificial_viscosity = -0.1\n", "sph.artificial_viscosity"),
+            ("artificial_viscosity = 2.0\n", "sph.artificial_viscosity"),
+            ("wall_friction = -1.0\n", "sph.wall_friction"),
+            ("solver = \"dfsph\"\nsupport = 1.2\n", "sph.support"),
+        ];
+        for (extra, key) in cases {
+            let text = format!("{base}{extra}");
+            match parse(&text) {
+                Err(SceneError::Invalid {
+                    key: k, problem, ..
+                }) => {
+                    assert_eq!(k, key, "{text}: {problem}")
+                }
+                other => panic!("{text}: expected invalid {key}, got {other:?}"),
+            }
+        }
+        let e = parse("[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 2, 0.5]]\n").unwrap_err();
+        assert!(e.to_string().contains("sph.blocks[0]"), "{e}");
+        let e = parse(&format!("{base}solver = \"iisph\"\n")).unwrap_err();
+        assert!(
+            e.to_string().contains("solver") && e.to_string().contains("dfsph"),
+            "{e}"
+        );
+        // Over the limit is refused, naming it; at the limit it runs.
+        let limit = parse(base).unwrap().sph().unwrap().dt_limit();
+        let e = parse(&format!("{base}fixed_dt = {}\n", 1.2 * limit)).unwrap_err();
+        assert!(e.to_string().contains("stability limit"), "{e}");
+        assert!(parse(&format!("{base}fixed_dt = {}\n", 0.99 * limit)).is_ok());
+        // A slow speed of sound: under 2× the top speed refused, under 10× a warning.
+        let top = parse(base).unwrap().sph().unwrap().expected_max_speed();
+        let e = parse(&format!("{base}sound_speed = {}\n", 1.5 * top)).unwrap_err();
+        assert!(e.to_string().contains("sph.sound_speed"), "{e}");
+        let s = parse(&format!("{base}sound_speed = {}\n", 5.0 * top)).unwrap();
+        assert_eq!(s.warnings().len(), 1, "{:?}", s.warnings());
+        assert!(parse(base).unwrap().warnings().is_empty());
+    }
+}

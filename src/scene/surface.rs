@@ -1,0 +1,454 @@
+//! The `[surface]` and `[rain]` tables: height-field water (thesis ch. 5), stirred by scripted
+//! strokes and by rain drops falling on it.
+
+use serde::{Deserialize, Serialize};
+
+use super::validate::Validator;
+
+/// Largest stable Courant number `c·dt/h` of the 2D leapfrog wave update.
+pub const COURANT_LIMIT: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// The Courant number auto-substepping aims for (the course notes' r = 0.5).
+pub const COURANT_TARGET: f64 = 0.5;
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Surface {
+    /// Cells along x.
+    pub cols: u32,
+    /// Cells along z.
+    pub rows: u32,
+    /// Edge of a (square) cell, metres. The grid is centred on the origin of the x–z plane.
+    pub cell_size: f64,
+    /// Wave speed c, m/s.
+    pub wave_speed: f64,
+    /// Physics time step, seconds.
+    pub dt: f64,
+    /// Split each step into equal substeps so that c·dt/h ≤ 0.5, instead of refusing an
+    /// unstable dt.
+    pub auto_substeps: bool,
+    /// Largest number of substeps `auto_substeps` may use.
+    pub max_substeps: u32,
+    /// Velocity damping rate, 1/s: `v *= exp(−damping·dt)` per step. 0 = undamped.
+    pub damping: f64,
+    /// Velocity damping factor per step instead (the course notes' 0.99), in (0, 1].
+    pub damping_per_step: Option<f64>,
+    /// The surface at t = 0.
+    pub initial: Initial,
+    /// Scripted mouse strokes.
+    pub strokes: Vec<Stroke>,
+    /// Water colour (RGB 0..1) seen looking straight down.
+    pub colour: [f32; 3],
+    /// Sky colour (RGB 0..1) reflected at grazing angles.
+    pub sky_colour: [f32; 3],
+    /// Direction towards the light (need not be unit length).
+    pub light_dir: [f32; 3],
+    /// Specular exponent of the highlight.
+    pub shininess: f32,
+}
+
+impl Default for Surface {
+    fn default() -> Self {
+        Self {
+            cols: 256,
+            rows: 256,
+            cell_size: 0.01,
+            wave_speed: 0.5,
+            dt: 0.01,
+            auto_substeps: false,
+            max_substeps: 16,
+            damping: 0.0,
+            damping_per_step: None,
+            initial: Initial::default(),
+            strokes: Vec::new(),
+            colour: [0.05, 0.25, 0.45],
+            sky_colour: [0.65, 0.78, 0.92],
+            light_dir: [0.0, 0.5, -1.0],
+            shininess: 100.0,
+        }
+    }
+}
+
+impl Surface {
+    /// Courant number r = c·dt/h of one (whole) step.
+    pub fn courant(&self) -> f64 {
+        self.wave_speed * self.dt / self.cell_size
+    }
+
+    /// Substeps per step: 1, or with `auto_substeps` enough to bring r down to 0.5.
+    pub fn substeps(&self) -> u32 {
+        if self.auto_substeps && self.courant() > COURANT_TARGET {
+            (self.courant() / COURANT_TARGET)
+                .ceil()
+                .min(u32::MAX as f64) as u32
+        } else {
+            1
+        }
+    }
+
+    /// Size of the grid in x and z, metres.
+    pub fn extent(&self) -> [f64; 2] {
+        [
+            self.cols as f64 * self.cell_size,
+            self.rows as f64 * self.cell_size,
+        ]
+    }
+}
+
+/// The initial surface, chosen by `shape` (the thesis chose them with keys 1..n).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Initial {
+    /// Calm water. (A struct variant, so serde refuses keys given with it.)
+    Flat {},
+    /// One Gaussian bump `amplitude·exp(−r²/(2·width²))`.
+    Bump {
+        /// Height of the bump, m.
+        amplitude: f64,
+        /// Centre [x, z], m.
+        #[serde(default)]
+        centre: [f64; 2],
+        /// Standard deviation, m.
+        width: f64,
+    },
+    /// `count` Gaussian bumps at random places.
+    Drops {
+        count: u32,
+        /// Height of each, m.
+        amplitude: f64,
+        /// Standard deviation, m.
+        width: f64,
+        #[serde(default = "default_seed")]
+        seed: u64,
+    },
+    /// The standing eigenmode `amplitude·cos(π m (j+½)/cols)·cos(π n (i+½)/rows)`.
+    Standing { amplitude: f64, m: u32, n: u32 },
+    /// A travelling plane wave `amplitude·cos(k·x)` moving along `direction_deg`.
+    Plane {
+        amplitude: f64,
+        /// Wavelength, m (at least two cells).
+        wavelength: f64,
+        /// Direction of travel in the x–z plane, degrees from +x towards +z.
+        #[serde(default)]
+        direction_deg: f64,
+    },
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial::Flat {}
+    }
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// A scripted mouse drag: the pointer moves along `points` at constant screen speed from
+/// `start` for `duration` seconds, disturbing every cell it passes.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Stroke {
+    /// Polyline in normalised screen coordinates: [0, 0] top left, [1, 1] bottom right.
+    pub points: Vec<[f64; 2]>,
+    /// Start time, s.
+    pub start: f64,
+    /// Duration, s (> 0; a click is one point with a short duration).
+    pub duration: f64,
+    /// Peak downward velocity impulse per cell passed, m/s (negative pulls water up).
+    pub strength: f64,
+    /// Brush radius, m (the dip's 3σ; a raised ring out to twice this keeps the volume).
+    pub radius: f64,
+}
+
+impl Default for Stroke {
+    fn default() -> Self {
+        Self {
+            points: Vec::new(),
+            start: 0.0,
+            duration: 1.0,
+            strength: 0.05,
+            radius: 0.03,
+        }
+    }
+}
+
+/// Rain: particles (the fountain's particle system) falling onto the surface.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rain {
+    pub seed: u64,
+    /// Drops born per second.
+    pub rate: f64,
+    /// Where drops are born, [x_min, z_min, x_max, z_max] in m; default: over the whole grid.
+    pub area: Option<[f64; 4]>,
+    /// Birth height above the rest level, m.
+    pub height: f64,
+    /// Initial velocity [vx, vy, vz], m/s.
+    pub velocity: [f64; 3],
+    /// Each velocity component varies uniformly by ± this, m/s.
+    pub speed_variance: f64,
+    /// Gravitational acceleration along −y, m/s².
+    pub gravity: f64,
+    /// Drop diameter, m.
+    pub size: f32,
+    /// Coupling: 1 shares a drop's momentum with a water column of one cell times one brush
+    /// radius (the brush's peak impulse is `impact · |v_y| · V_drop / (h² · radius)`).
+    pub impact: f64,
+    /// Brush radius of a drop's splash, m.
+    pub radius: f64,
+    /// Drop colour, RGBA 0..1.
+    pub colour: [f32; 4],
+}
+
+impl Default for Rain {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            rate: 40.0,
+            area: None,
+            height: 1.0,
+            velocity: [0.0, -2.0, 0.0],
+            speed_variance: 0.2,
+            gravity: 9.81,
+            size: 0.012,
+            impact: 1.0,
+            radius: 0.02,
+            colour: [0.75, 0.85, 1.0, 0.8],
+        }
+    }
+}
+
+pub(super) fn validate_surface(v: &mut Validator, s: &Surface) {
+    v.range_u32("surface.cols", s.cols, 2, 8192);
+    v.range_u32("surface.rows", s.rows, 2, 8192);
+    v.positive("surface.cell_size", s.cell_size);
+    v.positive("surface.wave_speed", s.wave_speed);
+    v.positive("surface.dt", s.dt);
+    v.range_u32("surface.max_substeps", s.max_substeps, 1, 1000);
+    v.non_negative("surface.damping", s.damping);
+    if let Some(d) = s.damping_per_step {
+        if !(d > 0.0 && d <= 1.0) {
+            v.fail(
+                "surface.damping_per_step",
+                &format!("must be in (0, 1] (got {d}); 1 = undamped"),
+            );
+        }
+        if s.damping != 0.0 {
+            v.fail(
+                "surface.damping_per_step",
+                "cannot be combined with surface.damping: give one of them",
+            );
+        }
+    }
+    // The Courant number divides by the cell size and needs a positive speed and step.
+    if !v.failed() {
+        validate_courant(v, s);
+    }
+    validate_initial(v, &s.initial, s);
+    validate_strokes(v, &s.strokes);
+    v.colour("surface.colour", &s.colour);
+    v.colour("surface.sky_colour", &s.sky_colour);
+    for (i, x) in s.light_dir.iter().enumerate() {
+        v.finite(&format!("surface.light_dir[{i}]"), *x as f64);
+    }
+    if glam::Vec3::from(s.light_dir).length() < 1e-6 {
+        v.fail("surface.light_dir", "must not be the zero vector");
+    }
+    v.positive("surface.shininess", s.shininess as f64);
+}
+
+/// The leapfrog update is stable up to r = 1/√2: a larger step is refused, or split into
+/// substeps where `auto_substeps` allows it.
+fn validate_courant(v: &mut Validator, s: &Surface) {
+    let r = s.courant();
+    let dt_max = COURANT_LIMIT * s.cell_size / s.wave_speed;
+    if r > COURANT_LIMIT && !s.auto_substeps {
+        v.fail(
+            "surface.dt",
+            &format!(
+                "gives Courant number c·dt/h = {r:.4}, above the 2D stability limit 1/√2 ≈ 0.7071 \
+                 (wave_speed {} m/s, cell_size {} m): use dt ≤ {dt_max:.6} s, a smaller \
+                 wave_speed or larger cells, or set surface.auto_substeps = true",
+                s.wave_speed, s.cell_size
+            ),
+        );
+    } else if s.auto_substeps && s.substeps() > s.max_substeps {
+        v.fail(
+            "surface.max_substeps",
+            &format!(
+                "is {} but Courant number {r:.3} needs {} substeps to reach r ≤ {COURANT_TARGET}",
+                s.max_substeps,
+                s.substeps()
+            ),
+        );
+    }
+}
+
+fn validate_strokes(v: &mut Validator, strokes: &[Stroke]) {
+    for (i, st) in strokes.iter().enumerate() {
+        let k = |x: &str| format!("surface.strokes[{i}].{x}");
+        if st.points.is_empty() {
+            v.fail(&k("points"), "must list at least one [x, y] screen point");
+        }
+        for (j, p) in st.points.iter().enumerate() {
+            v.finite_all(&format!("surface.strokes[{i}].points[{j}]"), p);
+        }
+        v.non_negative(&k("start"), st.start);
+        v.positive(&k("duration"), st.duration);
+        v.finite(&k("strength"), st.strength);
+        v.positive(&k("radius"), st.radius);
+    }
+}
+
+fn validate_initial(v: &mut Validator, init: &Initial, s: &Surface) {
+    match init {
+        Initial::Flat {} => {}
+        Initial::Bump {
+            amplitude,
+            centre,
+            width,
+        } => {
+            v.finite("surface.initial.amplitude", *amplitude);
+            v.finite("surface.initial.centre[0]", centre[0]);
+            v.finite("surface.initial.centre[1]", centre[1]);
+            v.positive("surface.initial.width", *width);
+        }
+        Initial::Drops {
+            count,
+            amplitude,
+            width,
+            seed: _,
+        } => {
+            v.range_u32("surface.initial.count", *count, 1, 10_000);
+            v.finite("surface.initial.amplitude", *amplitude);
+            v.positive("surface.initial.width", *width);
+        }
+        Initial::Standing { amplitude, m, n } => {
+            v.finite("surface.initial.amplitude", *amplitude);
+            v.range_u32("surface.initial.m", *m, 0, s.cols.saturating_sub(1));
+            v.range_u32("surface.initial.n", *n, 0, s.rows.saturating_sub(1));
+        }
+        Initial::Plane {
+            amplitude,
+            wavelength,
+            direction_deg,
+        } => {
+            v.finite("surface.initial.amplitude", *amplitude);
+            v.finite("surface.initial.direction_deg", *direction_deg);
+            if !(wavelength.is_finite() && *wavelength >= 2.0 * s.cell_size) {
+                v.fail(
+                    "surface.initial.wavelength",
+                    &format!(
+                        "must be at least two cells ({} m) so the grid can carry it (got {wavelength})",
+                        2.0 * s.cell_size
+                    ),
+                );
+            }
+        }
+    }
+}
+
+pub(super) fn validate_rain(v: &mut Validator, r: &Rain, s: &Surface) {
+    v.non_negative("rain.rate", r.rate);
+    if r.rate * s.dt > 100_000.0 {
+        v.fail(
+            "rain.rate",
+            &format!("gives {} drops per step; at most 100000", r.rate * s.dt),
+        );
+    }
+    if let Some(a) = r.area {
+        v.finite_all("rain.area", &a);
+        if !(a[2] > a[0] && a[3] > a[1]) {
+            v.fail(
+                "rain.area",
+                "must be [x_min, z_min, x_max, z_max] with max > min",
+            );
+        }
+    }
+    v.finite("rain.height", r.height);
+    v.finite_all("rain.velocity", &r.velocity);
+    v.non_negative("rain.speed_variance", r.speed_variance);
+    v.finite("rain.gravity", r.gravity);
+    v.positive("rain.size", r.size as f64);
+    v.non_negative("rain.impact", r.impact);
+    v.positive("rain.radius", r.radius);
+    v.colour("rain.colour", &r.colour);
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::validate::testing::{assert_refused, parse};
+
+    #[test]
+    fn unstable_courant_number_is_refused_with_the_largest_stable_dt() {
+        // c·dt/h = 0.5·0.0142/0.01 = 0.71 > 1/√2.
+        let e = parse("[surface]\ncell_size = 0.01\nwave_speed = 0.5\ndt = 0.0142\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("surface.dt") && e.contains("0.7100"), "{e}");
+        assert!(e.contains("dt ≤ 0.014142"), "{e}");
+        // Just under the limit is accepted.
+        parse("[surface]\ncell_size = 0.01\nwave_speed = 0.5\ndt = 0.01414\n").unwrap();
+    }
+
+    #[test]
+    fn auto_substeps_split_an_unstable_step() {
+        let s = parse(
+            "[surface]\ncell_size = 0.01\nwave_speed = 2.0\ndt = 0.01\nauto_substeps = true\n",
+        )
+        .unwrap();
+        let surf = s.surface().unwrap();
+        assert_eq!(surf.substeps(), 4, "r = 2 needs 4 substeps to reach 0.5");
+        let e = parse(
+            "[surface]\ncell_size = 0.01\nwave_speed = 20.0\ndt = 0.01\nauto_substeps = true\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("surface.max_substeps"), "{e}");
+    }
+
+    #[test]
+    fn surface_tables_are_checked() {
+        assert_refused(&[
+            (
+                "[surface]\ndamping = 0.1\ndamping_per_step = 0.99\n",
+                "surface.damping_per_step",
+            ),
+            (
+                "[surface]\ndamping_per_step = 1.5\n",
+                "surface.damping_per_step",
+            ),
+            ("[surface]\ncols = 1\n", "surface.cols"),
+            (
+                "[surface]\n[surface.initial]\nshape = \"bump\"\namplitude = 0.1\nwidth = 0\n",
+                "surface.initial.width",
+            ),
+            (
+                "[surface]\n[surface.initial]\nshape = \"standing\"\namplitude = 0.1\nm = 300\nn = 1\n",
+                "surface.initial.m",
+            ),
+            (
+                "[surface]\n[surface.initial]\nshape = \"plane\"\namplitude = 0.1\nwavelength = 0.001\n",
+                "surface.initial.wavelength",
+            ),
+            (
+                "[surface]\n[[surface.strokes]]\npoints = []\n",
+                "surface.strokes[0].points",
+            ),
+            (
+                "[surface]\n[[surface.strokes]]\npoints = [[0.5, 0.5]]\nduration = 0\n",
+                "surface.strokes[0].duration",
+            ),
+            ("[surface]\n[rain]\narea = [1, 1, 0, 2]\n", "rain.area"),
+        ]);
+        let e = parse("[surface]\n[surface.initial]\nshape = \"wobbly\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("wobbly") && e.contains("bump"), "{e}");
+        let e = parse("[surface]\n[surface.initial]\nshape = \"flat\"\namplitude = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("amplitude"), "{e}");
+    }
+}

@@ -1,0 +1,102 @@
+//! The helper every table's checks report through, and the checks they share.
+
+use super::SceneError;
+
+/// Collects the first validation failure with its key, so the checks can run straight through
+/// without an early return after each, and the user still sees the first problem in file order.
+pub(super) struct Validator<'a> {
+    origin: &'a str,
+    error: Option<SceneError>,
+}
+
+impl<'a> Validator<'a> {
+    pub(super) fn new(origin: &'a str) -> Self {
+        Validator {
+            origin,
+            error: None,
+        }
+    }
+
+    /// Whether a check has failed: later checks that would divide by, or loop over, a refused
+    /// value stop here.
+    pub(super) fn failed(&self) -> bool {
+        self.error.is_some()
+    }
+
+    pub(super) fn finish(self) -> Result<(), SceneError> {
+        self.error.map_or(Ok(()), Err)
+    }
+
+    pub(super) fn fail(&mut self, key: &str, problem: &str) {
+        if self.error.is_none() {
+            self.error = Some(SceneError::Invalid {
+                origin: self.origin.to_string(),
+                key: key.to_string(),
+                problem: problem.to_string(),
+            });
+        }
+    }
+
+    pub(super) fn finite(&mut self, key: &str, x: f64) {
+        if !x.is_finite() {
+            self.fail(key, &format!("must be a finite number (got {x})"));
+        }
+    }
+
+    pub(super) fn positive(&mut self, key: &str, x: f64) {
+        if !(x.is_finite() && x > 0.0) {
+            self.fail(key, &format!("must be a finite number > 0 (got {x})"));
+        }
+    }
+
+    pub(super) fn non_negative(&mut self, key: &str, x: f64) {
+        if !(x.is_finite() && x >= 0.0) {
+            self.fail(key, &format!("must be a finite number ≥ 0 (got {x})"));
+        }
+    }
+
+    pub(super) fn unit(&mut self, key: &str, x: f64) {
+        if !(0.0..=1.0).contains(&x) {
+            self.fail(key, &format!("must be in 0..1 (got {x})"));
+        }
+    }
+
+    pub(super) fn range_u32(&mut self, key: &str, x: u32, lo: u32, hi: u32) {
+        if x < lo || x > hi {
+            self.fail(key, &format!("must be in {lo}..={hi} (got {x})"));
+        }
+    }
+
+    /// Each component of a colour in 0..1, keyed `key[i]`.
+    pub(super) fn colour(&mut self, key: &str, c: &[f32]) {
+        for (i, x) in c.iter().enumerate() {
+            self.unit(&format!("{key}[{i}]"), *x as f64);
+        }
+    }
+
+    /// Each component finite, keyed `key[i]`.
+    pub(super) fn finite_all(&mut self, key: &str, xs: &[f64]) {
+        for (i, x) in xs.iter().enumerate() {
+            self.finite(&format!("{key}[{i}]"), *x);
+        }
+    }
+}
+
+#[cfg(test)]
+pub(super) mod testing {
+    use crate::scene::{Scene, SceneError};
+
+    pub fn parse(text: &str) -> Result<Scene, SceneError> {
+        Scene::from_toml(text, "test.toml", "test")
+    }
+
+    /// Each document is refused naming its key.
+    pub fn assert_refused(cases: &[(&str, &str)]) {
+        for (text, key) in cases {
+            match parse(text) {
+                Err(SceneError::Invalid { key: k, .. }) => assert_eq!(&k, key, "{text}"),
+                other => panic!("{text}: expected invalid {key}, got {other:?}"),
+            }
+        }
+    }
+}
