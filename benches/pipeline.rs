@@ -6,9 +6,9 @@
 use std::time::{Duration, Instant};
 
 use splash::draw::DrawData;
+use splash::job::{self, RunOptions, RunReport};
 use splash::output::png::{PngSequence, write_png};
 use splash::output::{Frame, MemorySink};
-use splash::run::{self, RunOptions, RunReport};
 use splash::scene::Scene;
 use splash::sim;
 
@@ -45,7 +45,7 @@ fn run_best(scene: &Scene) -> RunReport {
         let dir = tempfile::tempdir().unwrap();
         let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
         let mut sink = PngSequence::new(dir.path(), jobs, 1280 * 720 * 4).unwrap();
-        let r = run::render(scene, &RunOptions::default(), &mut sink).unwrap();
+        let r = job::render(scene, &RunOptions::default(), &mut sink).unwrap();
         (r.wall, r)
     })
     .1
@@ -93,7 +93,7 @@ fn main() {
         keep: vec![frames as u64 - 1],
         frames: Vec::new(),
     };
-    let r = run::render(&s, &RunOptions::default(), &mut keep_last).unwrap();
+    let r = job::render(&s, &RunOptions::default(), &mut keep_last).unwrap();
     let frame: Frame = keep_last.frames.pop().unwrap();
     println!(
         "(the in-memory run reads back only its last frame: {} drawn, {} read)",

@@ -10,8 +10,8 @@ use std::sync::Mutex;
 
 use image::RgbaImage;
 use splash::compare::{self, Tolerance};
+use splash::job::{self, RunOptions};
 use splash::output::{MemorySink, png::PngSequence};
-use splash::run::{self, RunOptions};
 use splash::scene::Scene;
 
 /// One GL context at a time: the tests compete for two cores with llvmpipe's own threads.
@@ -35,7 +35,7 @@ fn render_kept(scene: &Scene, keep: &[u64]) -> Vec<(u64, RgbaImage)> {
         keep: keep.to_vec(),
         frames: Vec::new(),
     };
-    let report = run::render(scene, &RunOptions::default(), &mut sink).unwrap();
+    let report = job::render(scene, &RunOptions::default(), &mut sink).unwrap();
     eprintln!("renderer: {}", report.info.gl_renderer);
     assert_eq!(
         report.render.frames_read,
@@ -168,7 +168,7 @@ fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
         let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
         let mut sink = PngSequence::new(dir.path(), encoders, 96 * 96 * 4).unwrap();
         let report = pool
-            .install(|| run::render(scene, &RunOptions::default(), &mut sink))
+            .install(|| job::render(scene, &RunOptions::default(), &mut sink))
             .unwrap();
         assert!(
             report.counters.particles > 8192,

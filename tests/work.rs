@@ -3,8 +3,8 @@
 
 use std::sync::Mutex;
 
+use splash::job::{self, RunOptions, RunReport};
 use splash::output::MemorySink;
-use splash::run::{self, RunOptions, RunReport};
 use splash::scene::Scene;
 
 /// One GL context at a time (llvmpipe's threads compete for the same two cores).
@@ -21,7 +21,7 @@ fn run(name: &str, frames: u32, every: u64) -> (RunReport, Vec<u64>) {
         every,
         ..Default::default()
     };
-    let report = run::render(&scene, &opts, &mut sink).unwrap();
+    let report = job::render(&scene, &opts, &mut sink).unwrap();
     let written = sink.frames.iter().map(|f| f.index).collect();
     (report, written)
 }
@@ -96,6 +96,6 @@ fn frames_a_sink_does_not_want_are_neither_drawn_nor_read() {
         keep: vec![2, 7],
         frames: Vec::new(),
     };
-    let r = run::render(&scene, &RunOptions::default(), &mut sink).unwrap();
+    let r = job::render(&scene, &RunOptions::default(), &mut sink).unwrap();
     assert_eq!((r.render.frames_drawn, r.render.frames_read), (2, 2));
 }

@@ -5,6 +5,8 @@
 //! the Pareto front ringed).
 
 pub mod fountain;
+mod run;
+pub use run::run;
 mod plot;
 pub mod sph;
 pub mod stability;
@@ -142,7 +144,7 @@ fn csv_field(s: &str) -> String {
 }
 
 /// What `splash bench` can study: a simulation's run time against error, or the stability maps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Which {
     Fountain,
     Surface,

@@ -9,7 +9,7 @@ use serde_json::{Map, Value};
 
 use super::OutputError;
 use super::png::prepare_folder;
-use crate::sim::{ParticleFields, Simulation};
+use crate::measure::{Metrics, ParticleFields};
 
 /// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
 /// (shorter) file.
@@ -93,12 +93,12 @@ impl MetricsWriter {
 
     /// `frame`, `time`, `particles`, then the simulation's own keys. Non-finite numbers are
     /// written as null (JSON has no NaN).
-    pub fn write(&mut self, frame: u64, sim: &dyn Simulation) -> Result<(), OutputError> {
+    pub fn write(&mut self, frame: u64, metrics: &Metrics) -> Result<(), OutputError> {
         let mut m = Map::new();
         m.insert("frame".into(), frame.into());
-        m.insert("time".into(), number(sim.time()));
-        m.insert("particles".into(), sim.counters().particles.into());
-        for (k, v) in sim.metrics() {
+        m.insert("time".into(), number(metrics.time));
+        m.insert("particles".into(), metrics.particles.into());
+        for &(k, v) in &metrics.values {
             m.insert(k.into(), number(v));
         }
         let err = |cause| OutputError::Write {
@@ -116,7 +116,7 @@ fn number(x: f64) -> Value {
 }
 
 /// The file formats `--export-particles` can write.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ExportFormat {
     /// `frame_00000.csv`: a header `x,y,vx,vy,density,pressure`, one row per particle.
     #[default]
@@ -142,18 +142,15 @@ impl ParticleExport {
         })
     }
 
-    pub fn write(&self, frame: u64, sim: &dyn Simulation) -> Result<(), OutputError> {
-        let fields = sim.particle_fields().ok_or_else(|| OutputError::Write {
-            path: self.dir.clone(),
-            cause: std::io::Error::other("this simulation has no SPH particles to export"),
-        })?;
+    /// Frame `frame`'s particles, at simulated time `time` (the VTK title shows it).
+    pub fn write(&self, frame: u64, time: f64, fields: &ParticleFields) -> Result<(), OutputError> {
         if self.format != ExportFormat::Vtk {
-            self.write_file(&format!("frame_{frame:05}.csv"), |w| write_csv(w, &fields))?;
+            self.write_file(&format!("frame_{frame:05}.csv"), |w| write_csv(w, fields))?;
         }
         if self.format != ExportFormat::Csv {
-            let title = format!("splash frame {frame}, t = {} s", sim.time());
+            let title = format!("splash frame {frame}, t = {time} s");
             self.write_file(&format!("frame_{frame:05}.vtk"), |w| {
-                write_vtk(w, &title, &fields)
+                write_vtk(w, &title, fields)
             })?;
         }
         Ok(())

@@ -112,7 +112,7 @@ pub trait FrameSink {
 
 /// Hands every frame to each of its sinks (PNG frames and an animation in one run).
 pub struct Tee<'a> {
-    pub sinks: Vec<&'a mut dyn FrameSink>,
+    pub sinks: Vec<Box<dyn FrameSink + 'a>>,
 }
 
 impl Tee<'_> {

@@ -8,6 +8,8 @@ pub mod sph;
 pub mod waves;
 
 use crate::draw::DrawData;
+use crate::measure::Metrics;
+pub use crate::measure::ParticleFields;
 use crate::scene::{Scene, SceneError};
 
 #[derive(Debug, thiserror::Error)]
@@ -78,6 +80,14 @@ pub trait Simulation: Send {
     fn metrics(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+    /// This state's `--metrics` line: time, particles and the scene's own values.
+    fn measure(&self) -> Metrics {
+        Metrics {
+            time: self.time(),
+            particles: self.counters().particles,
+            values: self.metrics(),
+        }
+    }
     /// The fluid particles' state for `--export-particles`; `None` if the simulation has no
     /// such particles.
     fn particle_fields(&self) -> Option<ParticleFields<'_>> {
@@ -88,15 +98,6 @@ pub trait Simulation: Send {
     fn save_state(&self) -> Vec<u8>;
     /// Restore what `save_state` wrote (from a simulation of the same scene).
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError>;
-}
-
-/// SPH particle state in SI units, one entry per particle in each slice.
-#[derive(Debug, Clone, Copy)]
-pub struct ParticleFields<'a> {
-    pub pos: &'a [glam::DVec2],
-    pub vel: &'a [glam::DVec2],
-    pub density: &'a [f64],
-    pub pressure: &'a [f64],
 }
 
 /// The simulation a scene names, and nothing else.

@@ -1,0 +1,47 @@
+//! `splash bench`: run the chosen studies and maps, print their tables and write their files.
+
+use std::path::Path;
+
+use super::Which;
+
+/// Run `which` (all when empty) with `quick` sweeps, printing each table and writing its CSV
+/// and plot into `out`. The folder is checked before minutes of work.
+pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
+    use anyhow::Context;
+    crate::output::png::prepare_folder(out)?;
+    let all = [
+        Which::Fountain,
+        Which::Surface,
+        Which::Sph,
+        Which::Stability,
+    ];
+    let which = if which.is_empty() { &all[..] } else { which };
+    for &w in which {
+        eprintln!("splash bench: {} ...", w.name());
+        if w == Which::Stability {
+            for map in super::stability::maps(quick) {
+                println!("{}", map.table());
+                let written = super::write_map(&map, out)
+                    .with_context(|| format!("writing {} to {}", map.name, out.display()))?;
+                println!(
+                    "wrote {} and {}\n",
+                    written.csv.display(),
+                    written.plot.display()
+                );
+            }
+            continue;
+        }
+        for study in w.studies(quick) {
+            println!("{}", study.table());
+            let written = super::write(&study, out).with_context(|| {
+                format!("writing the {} study to {}", study.name, out.display())
+            })?;
+            println!(
+                "wrote {} and {}\n",
+                written.csv.display(),
+                written.plot.display()
+            );
+        }
+    }
+    Ok(())
+}

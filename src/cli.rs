@@ -1,0 +1,267 @@
+//! The command line's types (clap): flags and their help, and their translation into the
+//! library's plain [`Request`]. The library itself has no clap types.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use splash::bench::Which;
+use splash::compare::Tolerance;
+use splash::job::{Files, Overrides, Request, Show};
+use splash::output::diagnostics::ExportFormat;
+use splash::render::DeviceChoice;
+
+#[derive(Parser)]
+#[command(
+    name = "splash",
+    version,
+    about = "Particle-based fluid simulations rendered off-screen (headless EGL/OpenGL) into PNG sequences"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Simulate a scene and write its frames as OUT/frame_00000.png, frame_00001.png, …
+    Render(Box<RenderArgs>),
+    /// Print the EGL and OpenGL implementation splash would render with, and every EGL device.
+    Info {
+        /// EGL device: auto, hardware, software, surfaceless or an index from this list
+        /// [env: SPLASH_DEVICE]
+        #[arg(long)]
+        device: Option<DeviceChoice>,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// Compare two images with tolerances; exit 0 if they match, 1 if not, 2 on error.
+    Compare(CompareArgs),
+    /// Run time against error: sweep the settings that trade speed for accuracy, print a table
+    /// and write OUT/<simulation>.csv and OUT/<simulation>.png (error vs wall time, log-log,
+    /// Pareto front ringed).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// What to study [default: all].
+    pub simulation: Option<WhichArg>,
+    /// Folder for the CSV files and plots (created if missing).
+    #[arg(long, short, default_value = "bench")]
+    pub out: PathBuf,
+    /// A smaller sweep (seconds instead of about a minute).
+    #[arg(long)]
+    pub quick: bool,
+}
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Built-in scene names (see `splash scenes`) or paths to scene .toml files. With several,
+    /// each renders into OUT/<scene name>/ and file flags (--video, --apng, --contact-sheet,
+    /// --metrics) get "-<scene name>" before their extension (--export-particles: DIR/<name>).
+    #[arg(required = true, value_name = "SCENE")]
+    pub scenes: Vec<String>,
+    /// Output folder for the PNG frames (created if missing).
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Override a scene value, checked like the file (repeatable): --set sph.spacing=0.01
+    /// --set camera.eye=[0,2,5] --set sph.state=linear. Applied before the flags below.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Number of frames to write [default: the scene's output.frames].
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Frame width in pixels [default: the scene's output.width].
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Frame height in pixels [default: the scene's output.height].
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Random seed of the simulation [default: the scene's seed].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// MSAA samples per pixel, 1 = off [default: the scene's output.samples].
+    #[arg(long)]
+    pub samples: Option<u32>,
+    /// EGL device: auto (a GPU if there is one, else llvmpipe), hardware, software,
+    /// surfaceless, or an index from `splash info` [env: SPLASH_DEVICE]
+    #[arg(long)]
+    pub device: Option<DeviceChoice>,
+    /// PNG encoder threads [default: the number of CPU cores].
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Print the time per frame of each stage (simulate, draw, readback, encode) at the end.
+    #[arg(long)]
+    pub stats: bool,
+    /// Write one JSON object per frame to this file (frame, time, particles, and per scene:
+    /// surface energy and volume; SPH substeps, dt, max_speed, kinetic_energy,
+    /// density_error_mean, density_error_max).
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub metrics: Option<PathBuf>,
+    /// Write the SPH particles of every frame as DIR/frame_00000.csv (x,y,vx,vy,density,pressure)
+    /// and/or DIR/frame_00000.vtk (for ParaView), as --export-format says.
+    #[arg(long, value_name = "DIR")]
+    pub export_particles: Option<PathBuf>,
+    /// The files --export-particles writes per frame.
+    #[arg(long, value_enum, default_value_t, requires = "export_particles")]
+    pub export_format: ExportArg,
+    /// Write only every K-th frame (frame numbers keep their place: 0, K, 2K, ...); the frames
+    /// between are simulated but not drawn, read back, encoded or written to --metrics and
+    /// --export-particles.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub every: u64,
+    /// Print the run summary as one JSON object on stdout (scene, frames, times per stage,
+    /// counters, output folder, GL renderer), for scripts and CI.
+    #[arg(long)]
+    pub json: bool,
+    /// First frame to write (frames before it are simulated, not drawn) [default: 0].
+    #[arg(long, value_name = "N")]
+    pub start: Option<u64>,
+    /// Last frame to write, inclusive; the run stops after it [default: the scene's last].
+    /// With --start, splits a render over a job array: --start 0 --end 99, --start 100 ...
+    #[arg(long, value_name = "M")]
+    pub end: Option<u64>,
+    /// Also write the frames as one animated PNG (APNG, played at the scene's output.fps), for
+    /// reports and browsers; pure Rust, no ffmpeg needed.
+    #[arg(long, value_name = "FILE.png")]
+    pub apng: Option<PathBuf>,
+    /// Also write the frames as an H.264 MP4 (yuv420p, odd sizes padded by a pixel) through
+    /// ffmpeg, which must be installed (`apt-get install ffmpeg`; checked before any work;
+    /// [env: SPLASH_FFMPEG] names another executable). The PNG frames are written too.
+    #[arg(long, value_name = "FILE.mp4")]
+    pub video: Option<PathBuf>,
+    /// Frame rate of --video and --apng [default: the scene's output.fps].
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Also write one image of --sheet-frames evenly spaced frames in a grid, each labelled
+    /// with its frame number and simulated time, for a printed report.
+    #[arg(long, value_name = "FILE.png")]
+    pub contact_sheet: Option<PathBuf>,
+    /// Frames on the contact sheet (first and last included).
+    #[arg(long, value_name = "N", default_value_t = 12, requires = "contact_sheet",
+          value_parser = clap::value_parser!(u64).range(1..=400))]
+    pub sheet_frames: u64,
+    /// Write the complete simulation state every K frames into OUT/checkpoints/ (versioned,
+    /// checksummed, written atomically), so --resume can continue a stopped run.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
+    /// Checkpoints kept (the newest); 0 keeps all.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub keep_checkpoints: usize,
+    /// Continue the render in --out from its newest valid checkpoint (the frames are
+    /// byte-identical to an uninterrupted run's; video, APNG and contact sheet are rebuilt
+    /// whole). Run the same command with --resume added; without a checkpoint it starts at 0.
+    #[arg(long, conflicts_with = "from_checkpoint")]
+    pub resume: bool,
+    /// Start the simulation from this checkpoint file instead of t = 0 (with --start, a job of a
+    /// job array need not simulate the frames before its own) [default --start: the frame after
+    /// the checkpoint's].
+    #[arg(long, value_name = "FILE")]
+    pub from_checkpoint: Option<PathBuf>,
+    /// No progress bar and no summary line.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// The reference image.
+    pub expected: PathBuf,
+    /// The image to check.
+    pub actual: PathBuf,
+    /// Largest per-channel difference (0-255) that still counts as equal.
+    #[arg(long, default_value_t = Tolerance::default().channel)]
+    pub threshold: u8,
+    /// Largest fraction of pixels (0-1) allowed to differ by more than the threshold.
+    #[arg(long, default_value_t = Tolerance::default().max_fraction)]
+    pub max_fraction: f64,
+    /// Write a picture of the differing pixels here.
+    #[arg(long)]
+    pub diff: Option<PathBuf>,
+}
+
+/// `--export-format`: the command line's names for [`ExportFormat`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ExportArg {
+    /// `frame_00000.csv`: a header `x,y,vx,vy,density,pressure`, one row per particle.
+    #[default]
+    Csv,
+    /// `frame_00000.vtk`: legacy VTK polydata (points, velocity, density, pressure) for ParaView.
+    Vtk,
+    /// Both files per frame.
+    Both,
+}
+
+impl From<ExportArg> for ExportFormat {
+    fn from(a: ExportArg) -> ExportFormat {
+        match a {
+            ExportArg::Csv => ExportFormat::Csv,
+            ExportArg::Vtk => ExportFormat::Vtk,
+            ExportArg::Both => ExportFormat::Both,
+        }
+    }
+}
+
+/// `splash bench`'s subjects: the command line's names for [`Which`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WhichArg {
+    Fountain,
+    Surface,
+    Sph,
+    /// Stability maps (height field: Courant × damping; SPH: stiffness × dt, mass × h).
+    Stability,
+}
+
+impl From<WhichArg> for Which {
+    fn from(a: WhichArg) -> Which {
+        match a {
+            WhichArg::Fountain => Which::Fountain,
+            WhichArg::Surface => Which::Surface,
+            WhichArg::Sph => Which::Sph,
+            WhichArg::Stability => Which::Stability,
+        }
+    }
+}
+
+impl RenderArgs {
+    /// The flags as the library's plain request.
+    pub fn request(self) -> Request {
+        Request {
+            scenes: self.scenes,
+            out: self.out,
+            sets: self.set,
+            overrides: Overrides {
+                frames: self.frames,
+                width: self.width,
+                height: self.height,
+                samples: self.samples,
+                fps: self.fps,
+                seed: self.seed,
+            },
+            device: self.device,
+            jobs: self.jobs,
+            files: Files {
+                video: self.video,
+                apng: self.apng,
+                contact_sheet: self.contact_sheet,
+                metrics: self.metrics,
+                export_particles: self.export_particles,
+            },
+            export_format: self.export_format.into(),
+            sheet_frames: self.sheet_frames,
+            every: self.every,
+            start: self.start,
+            end: self.end,
+            checkpoint_every: self.checkpoint_every,
+            keep_checkpoints: self.keep_checkpoints,
+            resume: self.resume,
+            from_checkpoint: self.from_checkpoint,
+            show: Show {
+                stats: self.stats,
+                json: self.json,
+                quiet: self.quiet,
+            },
+        }
+    }
+}

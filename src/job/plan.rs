@@ -1,0 +1,297 @@
+//! A request checked and planned before any work: each scene loaded with the flags, its output
+//! folder and file names, the frames it writes and where it starts. Every scene of a call is
+//! planned before any renders, so a bad last scene fails before minutes of work on the first.
+
+use std::path::{Path, PathBuf};
+
+use super::JobError;
+use super::request::{Files, Overrides, Request};
+use super::resume::{self, Resume};
+use super::selection::Selection;
+use crate::checkpoint;
+use crate::output::video::{self, VideoError};
+use crate::render::DeviceChoice;
+use crate::scene::Scene;
+
+/// One scene of a `render` call, checked and ready.
+#[derive(Debug)]
+pub struct Job {
+    pub scene: Scene,
+    /// The folder of this scene's frames.
+    pub out: PathBuf,
+    /// `--start`/`--end` (or the frame after `--from-checkpoint`), checked against the scene.
+    pub range: Option<(u64, u64)>,
+    /// The frames this run writes.
+    pub selection: Selection,
+    /// The request's files, named for this scene.
+    pub files: Files,
+    pub resume: Option<Resume>,
+    /// `checkpoint::fingerprint` of the scene.
+    pub fingerprint: String,
+}
+
+/// Every scene of a request, and what they share.
+#[derive(Debug)]
+pub struct Plan {
+    pub jobs: Vec<Job>,
+    pub device: DeviceChoice,
+    /// PNG encoder threads.
+    pub workers: usize,
+}
+
+/// Check `request` and plan each of its scenes; nothing is written yet.
+pub fn plan(request: &Request) -> Result<Plan, JobError> {
+    let several = request.scenes.len() > 1;
+    if several && request.from_checkpoint.is_some() {
+        return Err(JobError::invalid(
+            "--from-checkpoint holds one scene's state: give it with one scene",
+        ));
+    }
+    if let Some(v) = &request.files.video
+        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
+    {
+        return Err(VideoError::Extension { path: v.clone() }.into());
+    }
+    let mut jobs: Vec<Job> = Vec::new();
+    for spec in &request.scenes {
+        let job = plan_scene(spec, request, several)?;
+        if let Some(other) = jobs.iter().find(|j| j.out == job.out) {
+            return Err(JobError::invalid(format!(
+                "scenes `{}` and `{}` would both render into {}: give one another `name` in its file",
+                other.scene.name,
+                job.scene.name,
+                job.out.display()
+            )));
+        }
+        jobs.push(job);
+    }
+    if request.files.video.is_some() {
+        video::check_ffmpeg(&video::ffmpeg_program())?;
+    }
+    let device = DeviceChoice::resolve(request.device)?;
+    let workers = request
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    if workers == 0 {
+        return Err(JobError::invalid("--jobs must be at least 1"));
+    }
+    Ok(Plan {
+        jobs,
+        device,
+        workers,
+    })
+}
+
+/// Load a scene with the flags, name its outputs, and find its frames and where it starts.
+fn plan_scene(spec: &str, request: &Request, several: bool) -> Result<Job, JobError> {
+    let scene = load(spec, request)?;
+    let name = folder_name(&scene.name);
+    if several && name.chars().all(|c| c == '.') {
+        return Err(JobError::invalid(format!(
+            "scene `{spec}` is named `{}`, which cannot be its folder under --out: set another `name` in the scene",
+            scene.name
+        )));
+    }
+    let (out, files) = if several {
+        (request.out.join(&name), files_for(&request.files, &name))
+    } else {
+        (request.out.clone(), request.files.clone())
+    };
+    let fingerprint = checkpoint::fingerprint(&scene);
+    let from = request
+        .from_checkpoint
+        .as_deref()
+        .map(|path| resume::from_file(path, &fingerprint))
+        .transpose()?;
+    let frames = scene.output.frames as u64;
+    let range = range(request, frames - 1, from.as_ref())?;
+    let selection = Selection::new(range, request.every, frames);
+    let resume = match request.resume {
+        true => resume::find(
+            &out,
+            &fingerprint,
+            selection,
+            files.metrics.as_deref(),
+            &scene.name,
+            request.show.quiet,
+        )?,
+        false => from,
+    };
+    Ok(Job {
+        scene,
+        out,
+        range,
+        selection,
+        files,
+        resume,
+        fingerprint,
+    })
+}
+
+/// The scene with `--set` and the flags applied; flags go through the same checks as the file.
+fn load(spec: &str, request: &Request) -> Result<Scene, JobError> {
+    let mut scene = Scene::load_with(spec, &request.sets)?;
+    let Overrides {
+        frames,
+        width,
+        height,
+        samples,
+        fps,
+        seed,
+    } = request.overrides;
+    let o = &mut scene.output;
+    o.frames = frames.unwrap_or(o.frames);
+    o.width = width.unwrap_or(o.width);
+    o.height = height.unwrap_or(o.height);
+    o.samples = samples.unwrap_or(o.samples);
+    o.fps = fps.unwrap_or(o.fps);
+    if let Some(seed) = seed {
+        scene.set_seed(seed);
+    }
+    scene.validate("command-line flags")?;
+    Ok(scene)
+}
+
+/// The frames to write from `--start`/`--end` (a run from a checkpoint starts after it by
+/// default), checked against the scene's `last_frame`; `None` writes them all.
+fn range(
+    request: &Request,
+    last_frame: u64,
+    from: Option<&Resume>,
+) -> Result<Option<(u64, u64)>, JobError> {
+    let after_checkpoint = from.map(|r| r.checkpoint.frame + 1);
+    if let (Some(next), None, Some(r)) = (after_checkpoint, request.start, from)
+        && next > last_frame
+    {
+        return Err(JobError::invalid(format!(
+            "checkpoint {} is at frame {}, the scene's last (it has {} frames): nothing is left to render; raise --frames",
+            r.path.display(),
+            r.checkpoint.frame,
+            last_frame + 1
+        )));
+    }
+    let (start, end) = match (request.start.or(after_checkpoint), request.end) {
+        (None, None) => return Ok(None),
+        (start, end) => (start.unwrap_or(0), end.unwrap_or(last_frame)),
+    };
+    if end > last_frame {
+        return Err(JobError::invalid(format!(
+            "--end {end} is past the scene's last frame {last_frame} (it has {} frames; raise --frames)",
+            last_frame + 1
+        )));
+    }
+    if start > end {
+        return Err(JobError::invalid(format!(
+            "--start {start} is after --end {end}: the range would write no frame"
+        )));
+    }
+    if let Some(r) = from
+        && start <= r.checkpoint.frame
+    {
+        return Err(JobError::invalid(format!(
+            "--start {start} is not after frame {} of checkpoint {}: a run from a checkpoint writes the frames after it",
+            r.checkpoint.frame,
+            r.path.display()
+        )));
+    }
+    Ok(Some((start, end)))
+}
+
+/// The request's files for scene `name` of a several-scene call: `v.mp4` → `v-name.mp4`, the
+/// particle folder `DIR` → `DIR/name`.
+fn files_for(files: &Files, name: &str) -> Files {
+    let file = |p: &Option<PathBuf>| p.as_deref().map(|p| per_scene(p, name));
+    Files {
+        video: file(&files.video),
+        apng: file(&files.apng),
+        contact_sheet: file(&files.contact_sheet),
+        metrics: file(&files.metrics),
+        export_particles: files.export_particles.as_ref().map(|d| d.join(name)),
+    }
+}
+
+/// `report/video.mp4` → `report/video-<name>.mp4`: one file per scene of a several-scene call.
+fn per_scene(path: &Path, name: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or("out".into(), |s| s.to_string_lossy());
+    let file = match path.extension() {
+        Some(ext) => format!("{stem}-{name}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{name}"),
+    };
+    path.with_file_name(file)
+}
+
+/// A scene name as one path component.
+fn folder_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(scenes: &[&str]) -> Request {
+        Request {
+            scenes: scenes.iter().map(|s| s.to_string()).collect(),
+            out: PathBuf::from("out"),
+            every: 1,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn several_scenes_get_a_folder_and_file_names_each() {
+        let mut r = request(&["fountain", "waves-drop"]);
+        r.files.video = Some(PathBuf::from("report/v.mp4"));
+        r.files.export_particles = Some(PathBuf::from("parts"));
+        let files = files_for(&r.files, "waves-drop");
+        assert_eq!(files.video, Some(PathBuf::from("report/v-waves-drop.mp4")));
+        assert_eq!(
+            files.export_particles,
+            Some(PathBuf::from("parts/waves-drop"))
+        );
+        assert_eq!(per_scene(Path::new("m"), "x"), PathBuf::from("m-x"));
+        assert_eq!(folder_name("a b/c"), "a_b_c");
+    }
+
+    #[test]
+    fn a_range_is_checked_against_the_scene() {
+        let mut r = request(&["fountain"]);
+        assert_eq!(range(&r, 99, None).unwrap(), None);
+        r.start = Some(10);
+        assert_eq!(range(&r, 99, None).unwrap(), Some((10, 99)));
+        r.end = Some(100);
+        let e = range(&r, 99, None).unwrap_err().to_string();
+        assert!(
+            e.contains("--end 100 is past the scene's last frame 99"),
+            "{e}"
+        );
+        r.end = Some(5);
+        let e = range(&r, 99, None).unwrap_err().to_string();
+        assert!(e.contains("--start 10 is after --end 5"), "{e}");
+    }
+
+    #[test]
+    fn flags_pass_the_scene_checks_and_name_the_flag_source() {
+        let mut r = request(&["fountain"]);
+        r.overrides.width = Some(0);
+        let e = load("fountain", &r).unwrap_err().to_string();
+        assert!(
+            e.contains("command-line flags") && e.contains("output.width"),
+            "{e}"
+        );
+        r.overrides.width = Some(64);
+        r.overrides.seed = Some(9);
+        let s = load("fountain", &r).unwrap();
+        assert_eq!(s.output.width, 64);
+    }
+}

@@ -1,0 +1,159 @@
+//! Runs that do not start at t = 0: finding the checkpoint `--resume` continues from, loading
+//! `--from-checkpoint`, cleaning what an earlier run left in the folder, restoring the state and
+//! replaying the earlier frames to the sinks that rebuild a whole file.
+
+use std::path::{Path, PathBuf};
+
+use super::run::RunError;
+use super::selection::Selection;
+use crate::checkpoint::{self, Checkpoint, CheckpointError};
+use crate::output::diagnostics::MetricsWriter;
+use crate::output::{Frame, FrameSink, png};
+use crate::scene::Output;
+use crate::sim::Simulation;
+
+/// Where a run starts when it does not start at t = 0.
+#[derive(Debug, Clone)]
+pub struct Resume {
+    pub path: PathBuf,
+    pub checkpoint: Checkpoint,
+    /// The folder of the earlier run's PNG frames, handed again to the sinks that rebuild a
+    /// whole file (video, animation, contact sheet); `None` replays nothing.
+    pub replay_from: Option<PathBuf>,
+}
+
+/// `--from-checkpoint FILE`: its state, if it was made from this scene. The frames it logs
+/// belong to another job, so none is replayed or counted as written by this one.
+pub fn from_file(path: &Path, fingerprint: &str) -> Result<Resume, CheckpointError> {
+    let mut c = checkpoint::read(path)?;
+    checkpoint::check_scene(path, &c, fingerprint)?;
+    c.written.clear();
+    Ok(Resume {
+        path: path.to_path_buf(),
+        checkpoint: c,
+        replay_from: None,
+    })
+}
+
+/// `--resume`: the newest checkpoint in `out` whose frames are all done (each PNG complete and,
+/// with `metrics`, its line there), or `None` to start at frame 0. Passed-over checkpoints are
+/// noted on stderr.
+pub fn find(
+    out: &Path,
+    fingerprint: &str,
+    selection: Selection,
+    metrics: Option<&Path>,
+    scene: &str,
+    quiet: bool,
+) -> Result<Option<Resume>, CheckpointError> {
+    let dir = checkpoint::folder(out);
+    let metrics_frames = metrics.map(MetricsWriter::frames_in);
+    let (found, notes) = checkpoint::newest_usable(
+        &dir,
+        fingerprint,
+        |i| selection.contains(i),
+        |i| png::is_complete(out, i) && metrics_frames.as_ref().is_none_or(|m| m.contains(&i)),
+        selection.last(),
+    )?;
+    for n in notes {
+        eprintln!("splash: note: {n}");
+    }
+    let Some((path, c)) = found else {
+        eprintln!(
+            "splash: note: {scene}: no usable checkpoint in {}; starting from frame 0",
+            dir.display()
+        );
+        return Ok(None);
+    };
+    if !quiet {
+        eprintln!(
+            "splash: {scene}: resuming after frame {} from {}",
+            c.frame,
+            path.display()
+        );
+    }
+    Ok(Some(Resume {
+        path,
+        checkpoint: c,
+        replay_from: Some(out.to_path_buf()),
+    }))
+}
+
+/// Before a run writes into `out`: a resume removes the temporaries a killed run left; any other
+/// run deletes the checkpoints of other scenes (it overwrites the frames they vouch for), never
+/// `keep` (its `--from-checkpoint`). Frame files past the scene's end are only warned about.
+pub fn clean(out: &Path, resuming: bool, fingerprint: &str, keep: Option<&Path>, frames: u64) {
+    let dir = checkpoint::folder(out);
+    if resuming {
+        checkpoint::remove_temporaries(&dir, "ckpt_");
+        checkpoint::remove_temporaries(out, "frame_");
+    } else {
+        for n in checkpoint::remove_foreign(&dir, fingerprint, keep) {
+            eprintln!("splash: note: {n}");
+        }
+    }
+    let stale = png::stale_frames(out, frames);
+    if stale > 0 {
+        eprintln!(
+            "splash: warning: {} holds {stale} frame file(s) numbered {frames} or above from an earlier run; they are not part of this one",
+            out.display(),
+        );
+    }
+}
+
+/// Load the checkpoint's state into `simulation`; returns the first frame left to run and the
+/// frames already written with their times.
+pub fn restore(
+    r: &Resume,
+    simulation: &mut dyn Simulation,
+) -> Result<(u64, Vec<(u64, f64)>), RunError> {
+    let c = &r.checkpoint;
+    simulation
+        .load_state(&c.state)
+        .map_err(|e| failed(r, e.to_string()))?;
+    Ok((c.frame + 1, c.written.clone()))
+}
+
+/// Hand the earlier run's frames, read back from its PNG files, to the sinks that rebuild a
+/// whole file (a video, an animation, a contact sheet).
+pub fn replay(
+    r: &Resume,
+    selection: Selection,
+    output: &Output,
+    sink: &mut dyn FrameSink,
+) -> Result<(), RunError> {
+    let Some(dir) = &r.replay_from else {
+        return Ok(());
+    };
+    for &(index, time) in &r.checkpoint.written {
+        if !selection.contains(index) || !sink.wants_replay(index) {
+            continue;
+        }
+        let (width, height, rgba) = png::read_frame(dir, index)
+            .map_err(|e| failed(r, format!("the earlier run's frame {e}")))?;
+        if (width, height) != (output.width, output.height) {
+            return Err(failed(
+                r,
+                format!(
+                    "frame {index} of the earlier run is {width}×{height}, this run is {}×{}",
+                    output.width, output.height
+                ),
+            ));
+        }
+        sink.replay(Frame {
+            index,
+            time,
+            width,
+            height,
+            rgba,
+        })?;
+    }
+    Ok(())
+}
+
+fn failed(r: &Resume, problem: String) -> RunError {
+    RunError::Resume {
+        path: r.path.clone(),
+        problem,
+    }
+}

@@ -1,0 +1,289 @@
+//! The render loop: simulate, draw, read back and hand frames to a sink, with timing,
+//! diagnostics, checkpoints and a stop request honoured between frames.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use super::report::RunReport;
+use super::resume::{self, Resume};
+use super::selection::Selection;
+use crate::checkpoint::{self, Checkpoint, CheckpointError};
+use crate::draw::DrawData;
+use crate::output::diagnostics::{ExportFormat, MetricsWriter, ParticleExport};
+use crate::output::{Frame, FrameSink, OutputError};
+use crate::render::{Camera, DeviceChoice, RenderError, Renderer};
+use crate::scene::{Scene, SceneError};
+use crate::sim::{self, SimError, Simulation};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error("cannot resume from {path}: {problem}; delete {path} (or its folder) to start over")]
+    Resume { path: PathBuf, problem: String },
+}
+
+/// `--checkpoint-every K`: the state every K frames into `dir`, the newest `keep` kept (0: all).
+#[derive(Debug, Clone)]
+pub struct CheckpointPlan {
+    pub dir: PathBuf,
+    pub every: u64,
+    pub keep: usize,
+}
+
+/// How one scene runs; `Default` renders every frame with no extra files.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub device: DeviceChoice,
+    /// Show a progress bar (only drawn when stderr is a terminal).
+    pub progress: bool,
+    /// Write one JSON object per frame here.
+    pub metrics: Option<PathBuf>,
+    /// Write the SPH particles of every frame into this folder.
+    pub export_particles: Option<PathBuf>,
+    pub export_format: ExportFormat,
+    /// Write every K-th frame only (0 and 1: every frame). The others are simulated but neither
+    /// drawn, read back, encoded nor written to the metrics or particle files.
+    pub every: u64,
+    /// Write only frames `first..=last` (the simulation still runs from t = 0 and stops after
+    /// `last`); `None` writes all.
+    pub range: Option<(u64, u64)>,
+    pub checkpoints: Option<CheckpointPlan>,
+    pub resume: Option<Resume>,
+    /// Set (by a signal handler) to stop after the frame in flight.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+impl RunOptions {
+    pub fn selection(&self, scene: &Scene) -> Selection {
+        Selection::new(self.range, self.every, scene.output.frames as u64)
+    }
+}
+
+/// The `--metrics` and `--export-particles` writers of a run.
+struct Diagnostics {
+    metrics: Option<MetricsWriter>,
+    export: Option<ParticleExport>,
+}
+
+impl Diagnostics {
+    /// Opened before any GL or simulation work, so a bad path fails at once. A resumed run keeps
+    /// the earlier run's metrics lines up to its checkpoint.
+    fn open(scene: &Scene, opts: &RunOptions, selection: Selection) -> Result<Self, RunError> {
+        if opts.export_particles.is_some() && scene.sph.is_none() {
+            return Err(RunError::Scene(SceneError::Invalid {
+                origin: format!("scene `{}`", scene.name),
+                key: "sph".into(),
+                problem: "is missing: --export-particles writes SPH particles (x,y,vx,vy,density,pressure); this scene has none".into(),
+            }));
+        }
+        let continued = opts
+            .resume
+            .as_ref()
+            .filter(|r| r.replay_from.is_some())
+            .map(|r| r.checkpoint.frame);
+        let metrics = opts
+            .metrics
+            .as_deref()
+            .map(|p| match continued {
+                Some(after) => MetricsWriter::resume(p, |i| i <= after && selection.contains(i)),
+                None => MetricsWriter::create(p),
+            })
+            .transpose()?;
+        let export = opts
+            .export_particles
+            .as_deref()
+            .map(|dir| ParticleExport::create(dir, opts.export_format))
+            .transpose()?;
+        Ok(Diagnostics { metrics, export })
+    }
+
+    fn write(&mut self, index: u64, simulation: &dyn Simulation) -> Result<(), OutputError> {
+        if let Some(m) = &mut self.metrics {
+            m.write(index, &simulation.measure())?;
+        }
+        if let (Some(e), Some(fields)) = (&self.export, simulation.particle_fields()) {
+            e.write(index, simulation.time(), &fields)?;
+        }
+        Ok(())
+    }
+}
+
+/// A progress bar on stderr when it is a terminal and `show`; hidden otherwise.
+fn progress_bar(show: bool, name: &str, len: u64, at: u64) -> indicatif::ProgressBar {
+    if !(show && std::io::stderr().is_terminal()) {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_position(at);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(name.to_string());
+    bar
+}
+
+/// The simulation, drawn and read back into frames for a sink.
+struct Frames<'a> {
+    scene: &'a Scene,
+    simulation: Box<dyn Simulation>,
+    renderer: Renderer,
+    camera: Camera,
+    draw: DrawData,
+    /// Frames written so far with their times: what a checkpoint records and a resume replays.
+    log: Vec<(u64, f64)>,
+    written: u64,
+    simulate: Duration,
+}
+
+impl Frames<'_> {
+    /// Advance from frame `index − 1` to frame `index`.
+    fn advance(&mut self, index: u64) -> Result<(), SimError> {
+        if index > 0 {
+            let t0 = Instant::now();
+            for _ in 0..self.scene.output.steps_per_frame {
+                self.simulation.step()?;
+            }
+            self.simulation.end_frame()?;
+            self.simulate += t0.elapsed();
+        }
+        Ok(())
+    }
+
+    /// Draw, read back and hand over frame `index` if the sink wants it.
+    fn write(&mut self, index: u64, sink: &mut dyn FrameSink) -> Result<(), RunError> {
+        if !sink.wants(index) {
+            return Ok(());
+        }
+        let out = &self.scene.output;
+        self.draw.clear();
+        self.simulation.draw(&mut self.draw);
+        self.renderer
+            .draw(&self.draw, &self.camera, out.background)?;
+        let mut rgba = sink.buffer();
+        self.renderer.read(&mut rgba)?;
+        let time = self.simulation.time();
+        sink.write(Frame {
+            index,
+            time,
+            width: out.width,
+            height: out.height,
+            rgba,
+        })?;
+        self.log.push((index, time));
+        self.written += 1;
+        Ok(())
+    }
+
+    /// The state at `index`, once every frame up to it is on disk: only finished frames may be
+    /// counted as done.
+    fn checkpoint(
+        &self,
+        index: u64,
+        plan: &CheckpointPlan,
+        fingerprint: &str,
+        sink: &mut dyn FrameSink,
+    ) -> Result<(), RunError> {
+        sink.flush()?;
+        let c = Checkpoint {
+            frame: index,
+            scene: fingerprint.to_string(),
+            written: self.log.clone(),
+            state: self.simulation.save_state(),
+        };
+        checkpoint::write(&plan.dir, &c, plan.keep)?;
+        Ok(())
+    }
+}
+
+/// Render `scene` into `sink`. Frame `i` shows the state at `t = i · steps_per_frame · dt`.
+pub fn render(
+    scene: &Scene,
+    opts: &RunOptions,
+    sink: &mut dyn FrameSink,
+) -> Result<RunReport, RunError> {
+    let start = Instant::now();
+    let selection = opts.selection(scene);
+    let last = selection.last();
+    let mut diagnostics = Diagnostics::open(scene, opts, selection)?;
+    let out = &scene.output;
+    let mut frames = Frames {
+        scene,
+        renderer: Renderer::new(opts.device, out.width, out.height, out.samples)?,
+        camera: Camera::new(&scene.camera, out.width, out.height),
+        simulation: sim::build(scene)?,
+        draw: DrawData::default(),
+        log: Vec::new(),
+        written: 0,
+        simulate: Duration::ZERO,
+    };
+    let mut begin = 0;
+    if let Some(r) = &opts.resume {
+        (begin, frames.log) = resume::restore(r, frames.simulation.as_mut())?;
+        resume::replay(r, selection, out, sink)?;
+    }
+    let fingerprint = opts
+        .checkpoints
+        .as_ref()
+        .map(|_| checkpoint::fingerprint(scene));
+    let mut checkpoints_written = 0;
+    let mut interrupted = None;
+    let bar = progress_bar(opts.progress, &scene.name, last + 1, begin);
+    for index in begin..=last {
+        frames.advance(index)?;
+        if selection.contains(index) {
+            diagnostics.write(index, frames.simulation.as_ref())?;
+            frames.write(index, sink)?;
+        }
+        bar.inc(1);
+        // Checked after the frame in flight, so a stop request loses no finished work.
+        let stop = index < last && opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+        // Also at the last frame: the next part of a split render starts from it
+        // (--from-checkpoint), and a --resume of a finished run has nothing left to do.
+        if let (Some(plan), Some(fingerprint)) = (&opts.checkpoints, &fingerprint)
+            && ((index > 0 && index % plan.every == 0) || stop || index == last)
+        {
+            frames.checkpoint(index, plan, fingerprint, sink)?;
+            checkpoints_written += 1;
+        }
+        if stop {
+            interrupted = Some(index);
+            sink.stopped_early();
+            break;
+        }
+    }
+    let sink_stats = sink.finish()?;
+    bar.finish_and_clear();
+    Ok(RunReport {
+        scene: scene.name.clone(),
+        frames: frames.written,
+        width: out.width,
+        height: out.height,
+        samples: frames.renderer.samples(),
+        wall: start.elapsed(),
+        simulate: frames.simulate,
+        render: frames.renderer.stats,
+        sink: sink_stats,
+        counters: frames.simulation.counters(),
+        info: frames.renderer.info().clone(),
+        simulated_seconds: frames.simulation.time(),
+        resumed_from: opts.resume.as_ref().map(|r| r.checkpoint.frame),
+        interrupted,
+        checkpoints_written,
+    })
+}
