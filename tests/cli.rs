@@ -1,22 +1,11 @@
 //! End-to-end tests of the `splash` binary: each command, each flag, and the error paths.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{one_line_error, render_small, splash};
+
 use predicates::prelude::*;
 use predicates::str::contains;
-
-fn splash() -> Command {
-    let mut c = Command::cargo_bin("splash").unwrap();
-    c.env_remove("SPLASH_DEVICE");
-    c
-}
-
-fn one_line_error(output: &std::process::Output) -> String {
-    let err = String::from_utf8_lossy(&output.stderr).into_owned();
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one error line: {err}");
-    assert!(err.starts_with("splash: error: "), "{err}");
-    err
-}
 
 #[test]
 fn scenes_lists_the_builtins() {
@@ -31,10 +20,7 @@ fn scenes_lists_the_builtins() {
 fn render_writes_numbered_pngs_of_the_requested_size() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("new/sub");
-    splash()
-        .args([
-            "render", "fountain", "--frames", "4", "--width", "64", "--height", "48",
-        ])
+    render_small("fountain", "4", "64", "48")
         .arg("--out")
         .arg(&out)
         .assert()
@@ -61,11 +47,8 @@ fn render_writes_numbered_pngs_of_the_requested_size() {
 #[test]
 fn stats_prints_the_stage_breakdown_and_quiet_prints_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    splash()
-        .args([
-            "render", "fountain", "--frames", "3", "--width", "32", "--height", "32", "--stats",
-            "-q",
-        ])
+    render_small("fountain", "3", "32", "32")
+        .args(["--stats", "-q"])
         .arg("--out")
         .arg(dir.path())
         .assert()
@@ -77,10 +60,8 @@ fn stats_prints_the_stage_breakdown_and_quiet_prints_nothing() {
                 .and(contains("encode"))
                 .and(contains("frames/s").count(1)),
         );
-    splash()
-        .args([
-            "render", "fountain", "--frames", "2", "--width", "16", "--height", "16", "-q",
-        ])
+    render_small("fountain", "2", "16", "16")
+        .args(["-q"])
         .arg("--out")
         .arg(dir.path().join("quiet"))
         .assert()
@@ -404,10 +385,8 @@ fn every_builtin_scene_renders() {
         "waves-strokes",
         "waves-rain",
     ] {
-        splash()
-            .args([
-                "render", name, "--frames", "3", "--width", "48", "--height", "32", "-q",
-            ])
+        render_small(name, "3", "48", "32")
+            .args(["-q"])
             .arg("--out")
             .arg(dir.path().join(name))
             .assert()
@@ -423,18 +402,8 @@ fn every_builtin_scene_renders() {
 fn metrics_and_particle_export_for_sph() {
     let dir = tempfile::tempdir().unwrap();
     let (metrics, export) = (dir.path().join("m/run.jsonl"), dir.path().join("csv"));
-    splash()
-        .args([
-            "render",
-            "sph-falling-square",
-            "--frames",
-            "3",
-            "--width",
-            "32",
-            "--height",
-            "32",
-            "-q",
-        ])
+    render_small("sph-falling-square", "3", "32", "32")
+        .args(["-q"])
         .arg("--out")
         .arg(dir.path().join("f"))
         .arg("--metrics")
@@ -483,20 +452,8 @@ fn metrics_and_particle_export_for_sph() {
 fn particle_export_as_vtk() {
     let dir = tempfile::tempdir().unwrap();
     let export = dir.path().join("vtk");
-    splash()
-        .args([
-            "render",
-            "sph-falling-square",
-            "--frames",
-            "2",
-            "--width",
-            "32",
-            "--height",
-            "32",
-            "-q",
-            "--export-format",
-            "vtk",
-        ])
+    render_small("sph-falling-square", "2", "32", "32")
+        .args(["-q", "--export-format", "vtk"])
         .arg("--out")
         .arg(dir.path().join("f"))
         .arg("--export-particles")
@@ -531,18 +488,8 @@ fn particle_export_as_vtk() {
 fn metrics_for_a_wave_scene_and_export_refused_without_sph() {
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("w.jsonl");
-    splash()
-        .args([
-            "render",
-            "waves-drop",
-            "--frames",
-            "2",
-            "--width",
-            "32",
-            "--height",
-            "32",
-            "-q",
-        ])
+    render_small("waves-drop", "2", "32", "32")
+        .args(["-q"])
         .arg("--out")
         .arg(dir.path().join("f"))
         .arg("--metrics")
@@ -647,16 +594,8 @@ fn bench_refuses_an_unwritable_folder_before_any_work() {
 fn set_overrides_scene_values_through_the_same_checks() {
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("m.jsonl");
-    splash()
+    render_small("sph-falling-square", "1", "32", "32")
         .args([
-            "render",
-            "sph-falling-square",
-            "--frames",
-            "1",
-            "--width",
-            "32",
-            "--height",
-            "32",
             "-q",
             "--set",
             "sph.spacing=0.02",
@@ -724,18 +663,8 @@ fn json_prints_the_run_summary_as_one_object() {
 fn start_and_end_write_the_same_frames_as_a_full_run() {
     let dir = tempfile::tempdir().unwrap();
     let render = |out: &str, extra: &[&str]| {
-        splash()
-            .args([
-                "render",
-                "waves-rain",
-                "--frames",
-                "6",
-                "--width",
-                "48",
-                "--height",
-                "32",
-                "-q",
-            ])
+        render_small("waves-rain", "6", "48", "32")
+            .args(["-q"])
             .args(extra)
             .arg("--out")
             .arg(dir.path().join(out))
@@ -830,20 +759,8 @@ fn apng_holds_every_written_frame_beside_the_png_sequence() {
 fn contact_sheet_tiles_evenly_spaced_frames_in_a_grid() {
     let dir = tempfile::tempdir().unwrap();
     let sheet = dir.path().join("sheet.png");
-    splash()
-        .args([
-            "render",
-            "fountain",
-            "--frames",
-            "20",
-            "--width",
-            "64",
-            "--height",
-            "32",
-            "-q",
-            "--sheet-frames",
-            "5",
-        ])
+    render_small("fountain", "20", "64", "32")
+        .args(["-q", "--sheet-frames", "5"])
         .arg("--out")
         .arg(dir.path().join("f"))
         .arg("--contact-sheet")

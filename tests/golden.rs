@@ -5,21 +5,17 @@
 //! longer match (on purpose only: say why in the commit and quote the old-vs-new numbers it
 //! prints).
 
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+mod common;
+
+use common::root;
+
+use std::path::Path;
 
 use image::RgbaImage;
 use splash::compare::{self, Tolerance};
 use splash::job::{self, RunOptions};
 use splash::output::{MemorySink, png::PngSequence};
 use splash::scene::Scene;
-
-/// One GL context at a time: the tests compete for two cores with llvmpipe's own threads.
-static GL: Mutex<()> = Mutex::new(());
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn small(name: &str, size: u32, frames: u32) -> Scene {
     let mut s = Scene::load(name).unwrap();
@@ -30,7 +26,7 @@ fn small(name: &str, size: u32, frames: u32) -> Scene {
 }
 
 fn render_kept(scene: &Scene, keep: &[u64]) -> Vec<(u64, RgbaImage)> {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let mut sink = MemorySink {
         keep: keep.to_vec(),
         frames: Vec::new(),
@@ -165,7 +161,7 @@ fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
             .num_threads(sim_threads)
             .build()
             .unwrap();
-        let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+        let _gl = common::gl_lock();
         let mut sink = PngSequence::new(dir.path(), encoders, 96 * 96 * 4).unwrap();
         let report = pool
             .install(|| job::render(scene, &RunOptions::default(), &mut sink))

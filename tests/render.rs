@@ -1,14 +1,12 @@
 //! Renderer tests against geometry we can predict: where a point lands, how large a sprite is,
 //! what the background is, that rows come out top first, and that shader errors name their file.
 
-use std::sync::Mutex;
+mod common;
 
 use splash::draw::{DrawData, PointSprite};
 use splash::render::shader::{Program, Source};
 use splash::render::{Camera, DeviceChoice, GlContext, RenderError, Renderer};
 use splash::scene;
-
-static GL: Mutex<()> = Mutex::new(());
 
 const W: u32 = 200;
 const H: u32 = 160;
@@ -36,7 +34,7 @@ fn white(pos: [f32; 3], size: f32) -> PointSprite {
 }
 
 fn draw(points: Vec<PointSprite>, samples: u32) -> Vec<u8> {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let mut r = Renderer::new(DeviceChoice::Auto, W, H, samples).unwrap();
     let (_, cam) = camera();
     r.draw(
@@ -76,7 +74,7 @@ fn centroid_and_width(px: &[u8]) -> ((f64, f64), u32) {
 
 #[test]
 fn background_is_the_exact_clear_colour() {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let mut r = Renderer::new(DeviceChoice::Auto, 17, 9, 4).unwrap();
     let (_, cam) = camera();
     r.draw(&DrawData::default(), &cam, [0.2, 0.4, 0.6]).unwrap();
@@ -151,7 +149,7 @@ fn translucent_sprites_blend_over_the_background() {
 
 #[test]
 fn shader_errors_name_the_file_and_carry_the_driver_log() {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let _ctx = GlContext::new(DeviceChoice::Auto).unwrap();
     let vs = Source {
         file: "shaders/ok.vert",
@@ -172,7 +170,7 @@ fn shader_errors_name_the_file_and_carry_the_driver_log() {
 
 #[test]
 fn context_is_gl_3_1_or_newer() {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let ctx = GlContext::new(DeviceChoice::Auto).unwrap();
     let v = &ctx.info.gl_version;
     let major: u32 = v.split('.').next().unwrap().parse().unwrap();

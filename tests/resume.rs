@@ -2,19 +2,16 @@
 //! a disk that fills during a run, and several scenes per call. Every resumed run is compared
 //! byte for byte with an uninterrupted one.
 
+mod common;
+
+use common::{files, render_small, splash};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command as Std, Stdio};
 use std::time::{Duration, Instant};
 
-use assert_cmd::Command;
 use assert_cmd::cargo::cargo_bin;
 use predicates::str::contains;
-
-fn splash() -> Command {
-    let mut c = Command::cargo_bin("splash").unwrap();
-    c.env_remove("SPLASH_DEVICE").env_remove("SPLASH_FFMPEG");
-    c
-}
 
 /// The same render as `splash()` but as a plain child process, to be killed.
 fn spawn(args: &[&str], out: &Path) -> std::process::Child {
@@ -27,19 +24,6 @@ fn spawn(args: &[&str], out: &Path) -> std::process::Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-/// The files of a folder (not subfolders), sorted by name.
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|d| {
-            d.map(|e| e.unwrap().path())
-                .filter(|p| p.is_file())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
 }
 
 /// Every file of `a` has a byte-identical twin in `b` and the other way round.
@@ -533,10 +517,7 @@ fn checkpoint_flags_refuse_bad_input_in_one_line() {
             .code(2);
     }
     // --keep-checkpoints 0 keeps every one.
-    splash()
-        .args([
-            "render", "fountain", "--frames", "12", "--width", "16", "--height", "16",
-        ])
+    render_small("fountain", "12", "16", "16")
         .args(["--checkpoint-every", "2", "--keep-checkpoints", "0", "-q"])
         .arg("--out")
         .arg(&out)

@@ -1,32 +1,12 @@
 //! `--video`: MP4 through ffmpeg. The encoding tests need ffmpeg and ffprobe (CI installs them);
 //! without them they say so and pass, while the missing-ffmpeg error is tested everywhere.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{ffmpeg_present, render_small, splash};
+
 use predicates::prelude::PredicateBooleanExt;
 use predicates::str::contains;
-
-fn splash() -> Command {
-    let mut c = Command::cargo_bin("splash").unwrap();
-    c.env_remove("SPLASH_DEVICE").env_remove("SPLASH_FFMPEG");
-    c
-}
-
-fn have(tool: &str) -> bool {
-    std::process::Command::new(tool)
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
-fn ffmpeg_present() -> bool {
-    let ok = have("ffmpeg") && have("ffprobe");
-    if !ok {
-        eprintln!(
-            "ffmpeg/ffprobe not installed: video encoding not tested here (CI installs them)"
-        );
-    }
-    ok
-}
 
 /// (frames, width, height, frame rate, pixel format, codec) as ffprobe reads them.
 fn probe(path: &std::path::Path) -> (u64, u32, u32, String, String, String) {
@@ -70,10 +50,8 @@ fn video_has_every_frame_at_the_scene_rate_beside_the_pngs() {
     }
     let dir = tempfile::tempdir().unwrap();
     let mp4 = dir.path().join("report/fountain.mp4");
-    splash()
-        .args([
-            "render", "fountain", "--frames", "12", "--width", "64", "--height", "48", "-q",
-        ])
+    render_small("fountain", "12", "64", "48")
+        .args(["-q"])
         .arg("--out")
         .arg(dir.path().join("f"))
         .arg("--video")
@@ -101,22 +79,8 @@ fn odd_sizes_are_padded_and_fps_overrides_the_scene() {
     }
     let dir = tempfile::tempdir().unwrap();
     let mp4 = dir.path().join("odd.mp4");
-    splash()
-        .args([
-            "render",
-            "waves-drop",
-            "--frames",
-            "7",
-            "--width",
-            "63",
-            "--height",
-            "37",
-            "--fps",
-            "24",
-            "--every",
-            "2",
-            "-q",
-        ])
+    render_small("waves-drop", "7", "63", "37")
+        .args(["--fps", "24", "--every", "2", "-q"])
         .arg("--out")
         .arg(dir.path().join("w"))
         .arg("--video")

@@ -1,17 +1,14 @@
 //! Each scene does only the work it names: the counters a run reports (the same ones `--stats`
 //! prints) show which parts of the program ran and how often.
 
-use std::sync::Mutex;
+mod common;
 
 use splash::job::{self, RunOptions, RunReport};
 use splash::output::MemorySink;
 use splash::scene::Scene;
 
-/// One GL context at a time (llvmpipe's threads compete for the same two cores).
-static GL: Mutex<()> = Mutex::new(());
-
 fn run(name: &str, frames: u32, every: u64) -> (RunReport, Vec<u64>) {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let mut scene = Scene::load(name).unwrap();
     scene.output.width = 48;
     scene.output.height = 32;
@@ -87,7 +84,7 @@ fn every_k_draws_reads_and_encodes_only_the_frames_it_writes() {
 
 #[test]
 fn frames_a_sink_does_not_want_are_neither_drawn_nor_read() {
-    let _gl = GL.lock().unwrap_or_else(|e| e.into_inner());
+    let _gl = common::gl_lock();
     let mut scene = Scene::load("waves-rain").unwrap();
     scene.output.width = 48;
     scene.output.height = 32;
