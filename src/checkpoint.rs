@@ -12,9 +12,10 @@
 //! and renamed, so a run killed at any moment leaves only complete checkpoints. A file that is
 //! short, of another version, or fails its checksum is skipped with a note, never trusted.
 
-use std::fs::{self, File};
-use std::io::Write;
+use std::fs;
 use std::path::{Path, PathBuf};
+
+use crate::output::atomic;
 
 const MAGIC: &[u8; 8] = b"SPLASHCK";
 /// Bumped whenever the body or any simulation's state layout changes.
@@ -161,29 +162,16 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     decode(path, &bytes)
 }
 
-/// Write `c` into `dir` atomically (temporary file, fsync, rename, fsync of the folder) and
+/// Write `c` into `dir` atomically (`output::atomic`: fsync, rename, fsync of the folder) and
 /// delete all but the newest `keep` checkpoints up to its frame (0 keeps all). Later ones are
 /// left alone: they are of the same scene (see `remove_foreign`), so still true of the frames
 /// on disk, and a longer run may resume from them.
 pub fn write(dir: &Path, c: &Checkpoint, keep: usize) -> Result<PathBuf, CheckpointError> {
     let path = dir.join(file_name(c.frame));
-    let tmp = dir.join(format!(".{}.tmp", file_name(c.frame)));
-    let err = |cause| CheckpointError::Write {
+    atomic::write_bytes(&path, &encode(c)).map_err(|e| CheckpointError::Write {
         path: path.clone(),
-        cause,
-    };
-    let result = fs::create_dir_all(dir)
-        .and_then(|_| File::create(&tmp))
-        .and_then(|mut f| {
-            f.write_all(&encode(c))?;
-            f.sync_all()
-        })
-        .and_then(|_| fs::rename(&tmp, &path))
-        .and_then(|_| File::open(dir)?.sync_all());
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp);
-        return Err(err(e));
-    }
+        cause: e.into_io(),
+    })?;
     if keep > 0 {
         let upto = list(dir).into_iter().filter(|(f, _)| *f <= c.frame);
         for (_, old) in upto.skip(keep) {
@@ -298,18 +286,7 @@ pub fn newest_usable(
 /// Remove the temporaries `.<prefix>….tmp` a killed run left in `dir` (never renamed into
 /// place, so never part of the output).
 pub fn remove_temporaries(dir: &Path, prefix: &str) {
-    let Ok(entries) = fs::read_dir(dir) else {
-        return;
-    };
-    let start = format!(".{prefix}");
-    for e in entries.filter_map(|e| e.ok()) {
-        if e.file_name()
-            .to_str()
-            .is_some_and(|n| n.starts_with(&start) && n.ends_with(".tmp"))
-        {
-            let _ = fs::remove_file(e.path());
-        }
-    }
+    atomic::remove_temporaries(dir, prefix);
 }
 
 #[cfg(test)]

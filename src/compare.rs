@@ -11,6 +11,8 @@ use std::path::Path;
 
 use image::{Rgba, RgbaImage};
 
+use crate::output::{OutputError, atomic};
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
     /// Largest per-channel difference (0..255) that still counts as equal.
@@ -129,6 +131,20 @@ pub fn diff_image(expected: &RgbaImage, actual: &RgbaImage, tolerance: Tolerance
     })
 }
 
+/// Save `img` (a diff image) atomically, in the format `path`'s extension names, as
+/// `RgbaImage::save` would.
+pub fn save(img: &RgbaImage, path: &Path) -> Result<u64, OutputError> {
+    let encode = |e: image::ImageError| OutputError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let format = image::ImageFormat::from_path(path).map_err(encode)?;
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), format)
+        .map_err(encode)?;
+    atomic::write_bytes(path, &bytes)
+}
+
 pub fn load(path: &Path) -> Result<RgbaImage, CompareError> {
     image::open(path)
         .map(|i| i.to_rgba8())
@@ -223,5 +239,18 @@ mod tests {
         assert!(d.get_pixel(5, 6).0[0] >= 128 && d.get_pixel(5, 6).0[1] == 0);
         let p = d.get_pixel(30, 30).0;
         assert_eq!(p[0], p[1]);
+    }
+
+    #[test]
+    fn a_saved_image_loads_back_as_image_save_writes_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let (ours, theirs) = (dir.path().join("a.png"), dir.path().join("b.png"));
+        save(&picture(), &ours).unwrap();
+        picture().save(&theirs).unwrap();
+        assert_eq!(
+            std::fs::read(&ours).unwrap(),
+            std::fs::read(&theirs).unwrap()
+        );
+        assert_eq!(load(&ours).unwrap(), picture());
     }
 }

@@ -14,6 +14,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::output::{OutputError, atomic};
+
 /// One timed, measured run.
 #[derive(Debug, Clone)]
 pub struct Sample {
@@ -180,7 +182,7 @@ pub struct Written {
     pub plot: PathBuf,
 }
 
-/// `DIR/<name>.csv` and `DIR/<name>.png`, each written under a temporary name and renamed.
+/// `DIR/<name>.csv` and `DIR/<name>.png`, each put in place by `output::atomic`.
 pub fn write(study: &Study, dir: &Path) -> std::io::Result<Written> {
     let mut csv = Vec::new();
     study.write_csv(&mut csv)?;
@@ -200,7 +202,6 @@ fn write_pair(
     csv: &[u8],
     png: Result<Vec<u8>, String>,
 ) -> std::io::Result<Written> {
-    std::fs::create_dir_all(dir)?;
     let written = Written {
         csv: dir.join(format!("{name}.csv")),
         plot: dir.join(format!("{name}.png")),
@@ -211,12 +212,8 @@ fn write_pair(
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path
-        .file_name()
-        .map_or("out".into(), |n| n.to_string_lossy());
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+    atomic::write_bytes(path, bytes).map_err(OutputError::into_io)?;
+    Ok(())
 }
 
 /// The best wall time of `f` (and its last result): runs under 0.1 s are repeated, up to 0.3 s

@@ -1,18 +1,22 @@
 //! `--apng FILE.png`: every written frame in one animated PNG (pure Rust, the `png` crate), for
-//! reports and browsers without ffmpeg. Written to a temporary file and renamed when complete,
-//! so an interrupted run never leaves a truncated animation under the final name.
+//! reports and browsers without ffmpeg. Written under a temporary name (an `atomic::Pending`)
+//! and put in place when complete, so an interrupted run never leaves a truncated animation
+//! under the final name.
 
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::atomic::Pending;
 use super::{Frame, FrameSink, OutputError, SinkStats};
 
 pub struct Apng {
     path: PathBuf,
-    tmp: PathBuf,
+    // Declared before `tmp`, so the file is closed before its temporary name is removed.
     writer: Option<png::Writer<BufWriter<File>>>,
+    /// `None` once the animation is in place or discarded.
+    tmp: Option<Pending>,
     frames: u32,
     written: u32,
     stats: SinkStats,
@@ -27,18 +31,12 @@ impl Apng {
         frames: u32,
         fps: f64,
     ) -> Result<Apng, OutputError> {
-        let err = |cause, p: &Path| OutputError::Write {
-            path: p.to_path_buf(),
-            cause,
-        };
-        let (dir, name) = super::file_place(path, "out.png")?;
-        let tmp = dir.join(format!(".{name}.tmp"));
-        let file = File::create(&tmp).map_err(|e| err(e, &tmp))?;
+        let tmp = Pending::create(path)?;
         let encode = |e: png::EncodingError| OutputError::Encode {
             path: path.to_path_buf(),
             message: e.to_string(),
         };
-        let mut enc = png::Encoder::new(BufWriter::new(file), width, height);
+        let mut enc = png::Encoder::new(tmp.writer()?, width, height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Fast);
@@ -49,8 +47,8 @@ impl Apng {
         let writer = enc.write_header().map_err(encode)?;
         Ok(Apng {
             path: path.to_path_buf(),
-            tmp,
             writer: Some(writer),
+            tmp: Some(tmp),
             frames,
             written: 0,
             stats: SinkStats {
@@ -95,15 +93,15 @@ impl FrameSink for Apng {
     /// An APNG announces its frame count up front, so a short one would be invalid: dropped
     /// (a `--resume` rebuilds it whole).
     fn stopped_early(&mut self) {
-        if self.writer.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+        self.writer = None;
+        self.tmp = None;
     }
 
     fn finish(&mut self) -> Result<SinkStats, OutputError> {
         if let Some(w) = self.writer.take() {
             if self.written != self.frames {
-                let _ = std::fs::remove_file(&self.tmp);
+                drop(w);
+                self.tmp = None;
                 return Err(OutputError::Encode {
                     path: self.path.clone(),
                     message: format!(
@@ -113,18 +111,11 @@ impl FrameSink for Apng {
                 });
             }
             w.finish().map_err(|e| self.encode_err(e))?;
-            self.stats.bytes = super::into_place(&self.tmp, &self.path)?;
+            if let Some(tmp) = self.tmp.take() {
+                self.stats.bytes = tmp.commit()?;
+            }
         }
         Ok(self.stats)
-    }
-}
-
-impl Drop for Apng {
-    fn drop(&mut self) {
-        // Not finished (an error stopped the run): no half animation under any name.
-        if self.writer.is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
     }
 }
 

@@ -7,12 +7,10 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{Map, Value};
 
-use super::OutputError;
 use super::png::prepare_folder;
+use super::{OutputError, atomic};
 use crate::sim::{ParticleFields, Simulation};
 
-/// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
-/// (shorter) file.
 /// The frame a metrics line is of; `None` for a half-written or foreign line.
 fn frame_of_line(line: &str) -> Option<u64> {
     serde_json::from_str::<Value>(line)
@@ -21,6 +19,8 @@ fn frame_of_line(line: &str) -> Option<u64> {
         .as_u64()
 }
 
+/// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
+/// (shorter) file.
 pub struct MetricsWriter {
     path: PathBuf,
     out: BufWriter<File>,
@@ -28,20 +28,7 @@ pub struct MetricsWriter {
 
 impl MetricsWriter {
     pub fn create(path: &Path) -> Result<MetricsWriter, OutputError> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|cause| OutputError::Write {
-                path: dir.to_path_buf(),
-                cause,
-            })?;
-        }
-        let file = File::create(path).map_err(|cause| OutputError::Write {
-            path: path.to_path_buf(),
-            cause,
-        })?;
-        Ok(MetricsWriter {
-            path: path.to_path_buf(),
-            out: BufWriter::new(file),
-        })
+        MetricsWriter::start(path, "")
     }
 
     /// The frame numbers of the complete lines of an earlier run's file (none if it is missing).
@@ -63,28 +50,20 @@ impl MetricsWriter {
             .filter(|line| frame_of_line(line).is_some_and(&keep))
             .map(|line| format!("{line}\n"))
             .collect();
-        let err = |cause| OutputError::Write {
-            path: path.to_path_buf(),
-            cause,
-        };
-        let name = path
-            .file_name()
-            .map_or("metrics".into(), |n| n.to_string_lossy());
-        let tmp = path.with_file_name(format!(".{name}.tmp"));
-        let replaced = File::create(&tmp)
-            .and_then(|mut f| {
-                f.write_all(kept.as_bytes())?;
-                f.sync_all()
-            })
-            .and_then(|_| std::fs::rename(&tmp, path));
-        if let Err(e) = replaced {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(err(e));
-        }
+        MetricsWriter::start(path, &kept)
+    }
+
+    /// Put a file of the `kept` lines in place, then append to it: each new line is flushed on
+    /// its own, so a kill leaves every line before it.
+    fn start(path: &Path, kept: &str) -> Result<MetricsWriter, OutputError> {
+        atomic::write_bytes(path, kept.as_bytes())?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(path)
-            .map_err(err)?;
+            .map_err(|cause| OutputError::Write {
+                path: path.to_path_buf(),
+                cause,
+            })?;
         Ok(MetricsWriter {
             path: path.to_path_buf(),
             out: BufWriter::new(file),
@@ -127,7 +106,7 @@ pub enum ExportFormat {
     Both,
 }
 
-/// `DIR/frame_00000.csv` and/or `.vtk` per frame, each written under a temporary name and renamed.
+/// `DIR/frame_00000.csv` and/or `.vtk` per frame, each put in place by `atomic`.
 pub struct ParticleExport {
     dir: PathBuf,
     format: ExportFormat,
@@ -165,19 +144,13 @@ impl ParticleExport {
         body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
     ) -> Result<(), OutputError> {
         let path = self.dir.join(name);
-        let tmp = self.dir.join(format!(".{name}.tmp"));
-        let err = |cause, p: &Path| OutputError::Write {
-            path: p.to_path_buf(),
-            cause,
-        };
-        let file = File::create(&tmp).map_err(|e| err(e, &tmp))?;
-        let mut w = BufWriter::new(file);
-        if let Err(e) = body(&mut w).and_then(|_| w.flush()) {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(err(e, &path));
-        }
-        drop(w);
-        std::fs::rename(&tmp, &path).map_err(|e| err(e, &path))
+        atomic::write(&path, |w| {
+            body(w).map_err(|cause| OutputError::Write {
+                path: path.clone(),
+                cause,
+            })
+        })?;
+        Ok(())
     }
 }
 

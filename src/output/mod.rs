@@ -2,39 +2,14 @@
 //! a contact sheet, several at once through a tee; in tests, memory).
 
 pub mod apng;
+pub mod atomic;
 pub mod diagnostics;
 pub mod png;
 pub mod sheet;
 pub mod video;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
-
-/// The folder of an output file (created if missing) and the file's name (`default` if the path
-/// has none): where its temporary sibling goes until it is renamed into place.
-pub(crate) fn file_place(path: &Path, default: &str) -> Result<(PathBuf, String), OutputError> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|cause| OutputError::Write {
-        path: dir.to_path_buf(),
-        cause,
-    })?;
-    let name = path
-        .file_name()
-        .map_or(default.into(), |n| n.to_string_lossy().into_owned());
-    Ok((dir.to_path_buf(), name))
-}
-
-/// Rename a finished temporary file to its final name; returns the file's size.
-pub(crate) fn into_place(tmp: &Path, path: &Path) -> Result<u64, OutputError> {
-    std::fs::rename(tmp, path).map_err(|cause| OutputError::Write {
-        path: path.to_path_buf(),
-        cause,
-    })?;
-    Ok(std::fs::metadata(path).map_or(0, |m| m.len()))
-}
 
 /// One rendered frame, RGBA8, top row first.
 #[derive(Debug, Clone)]
@@ -68,6 +43,17 @@ pub enum OutputError {
     Video { path: PathBuf, message: String },
     #[error("the PNG encoder pool stopped unexpectedly")]
     PoolGone,
+}
+
+impl OutputError {
+    /// The I/O failure underneath, for callers that name the file in their own words
+    /// (checkpoints, the bench).
+    pub fn into_io(self) -> std::io::Error {
+        match self {
+            OutputError::Folder { cause, .. } | OutputError::Write { cause, .. } => cause,
+            other => std::io::Error::other(other.to_string()),
+        }
+    }
 }
 
 /// What a sink did, for the run summary.

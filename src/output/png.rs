@@ -3,11 +3,10 @@
 //! The render thread hands frames over a bounded queue, so encoding overlaps with simulating and
 //! drawing the next frames while memory stays flat however long the run: when the workers fall
 //! behind, the render thread waits. Written frames' buffers come back over a second channel and
-//! are reused for readback. Each file is written under a temporary name and renamed, so a run
-//! killed at any moment leaves only complete PNGs (a rename within a folder is atomic).
+//! are reused for readback. Each file is put in place by `atomic`, so a run killed at any moment
+//! leaves only complete PNGs.
 
 use std::fs::{self, File};
-use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex};
@@ -17,7 +16,7 @@ use std::time::{Duration, Instant};
 use image::ImageEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 
-use super::{Frame, FrameSink, OutputError, SinkStats};
+use super::{Frame, FrameSink, OutputError, SinkStats, atomic};
 
 /// Most bytes of frames waiting in the encoder queue.
 const QUEUE_BYTES: usize = 512 << 20;
@@ -29,22 +28,7 @@ pub fn frame_name(index: u64) -> String {
 
 /// Check that `dir` exists or can be created, and that a file can be written and renamed in it.
 pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
-    let err = |cause| OutputError::Folder {
-        path: dir.to_path_buf(),
-        cause,
-    };
-    fs::create_dir_all(dir).map_err(err)?;
-    let probe = dir.join(format!(".splash-probe-{}", std::process::id()));
-    let probe2 = probe.with_extension("renamed");
-    File::create(&probe)
-        .and_then(|mut f| f.write_all(b"ok"))
-        .and_then(|_| fs::rename(&probe, &probe2))
-        .map_err(|e| {
-            let _ = fs::remove_file(&probe);
-            err(e)
-        })?;
-    fs::remove_file(&probe2).map_err(err)?;
-    Ok(())
+    atomic::probe_folder(dir)
 }
 
 /// Whether `dir` holds a complete frame file `index` (it ends with PNG's IEND chunk). Frames are
@@ -95,14 +79,8 @@ pub fn stale_frames(dir: &Path, frames: u64) -> usize {
 /// larger, and encoding is a fifth of a render's CPU time.
 pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
     let path = dir.join(frame_name(frame.index));
-    let tmp = dir.join(format!(".{}.tmp", frame_name(frame.index)));
-    let result = (|| {
-        let file = File::create(&tmp).map_err(|cause| OutputError::Write {
-            path: tmp.clone(),
-            cause,
-        })?;
-        let mut w = BufWriter::with_capacity(1 << 20, file);
-        PngEncoder::new_with_quality(&mut w, CompressionType::Fast, FilterType::Sub)
+    atomic::write(&path, |w| {
+        PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Sub)
             .write_image(
                 &frame.rgba,
                 frame.width,
@@ -118,23 +96,8 @@ pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
                     path: path.clone(),
                     message: e.to_string(),
                 },
-            })?;
-        let file = w.into_inner().map_err(|e| OutputError::Write {
-            path: path.clone(),
-            cause: e.into_error(),
-        })?;
-        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        drop(file);
-        fs::rename(&tmp, &path).map_err(|cause| OutputError::Write {
-            path: path.clone(),
-            cause,
-        })?;
-        Ok(bytes)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+            })
+    })
 }
 
 struct Done {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use image::{RgbaImage, imageops};
 use plotters::prelude::*;
 
-use super::{Frame, FrameSink, OutputError, SinkStats};
+use super::{Frame, FrameSink, OutputError, SinkStats, atomic};
 
 /// Widest a tile is drawn, px (frames are scaled down to it, never up).
 const TILE_MAX: u32 = 480;
@@ -123,17 +123,7 @@ impl FrameSink for ContactSheet {
             path: self.path.clone(),
             message,
         })?;
-        let name = self
-            .path
-            .file_name()
-            .map_or("sheet.png".into(), |n| n.to_string_lossy());
-        let tmp = self.path.with_file_name(format!(".{name}.tmp"));
-        let write = std::fs::write(&tmp, &png).and_then(|_| std::fs::rename(&tmp, &self.path));
-        write.map_err(|cause| OutputError::Write {
-            path: self.path.clone(),
-            cause,
-        })?;
-        self.stats.bytes = png.len() as u64;
+        self.stats.bytes = atomic::write_bytes(&self.path, &png)?;
         Ok(self.stats)
     }
 }
@@ -149,5 +139,30 @@ mod tests {
         assert_eq!(pick(&[0, 3, 6], 9), [0, 3, 6]);
         assert_eq!(pick(&[4, 5], 1), [4]);
         assert!(pick(&[], 4).is_empty());
+    }
+
+    #[test]
+    fn a_sheet_that_cannot_be_put_in_place_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sheet.png");
+        // A folder where the sheet should go makes the rename fail.
+        std::fs::create_dir(&path).unwrap();
+        let mut sheet = ContactSheet::new(&path, vec![0]).unwrap();
+        sheet
+            .write(Frame {
+                index: 0,
+                time: 0.0,
+                width: 8,
+                height: 6,
+                rgba: vec![200; 8 * 6 * 4],
+            })
+            .unwrap();
+        let e = sheet.finish().unwrap_err();
+        assert!(matches!(e, OutputError::Write { .. }), "{e}");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["sheet.png"]);
     }
 }

@@ -2,9 +2,10 @@
 //!
 //! ffmpeg is checked (present, with libx264) before any simulation work. It runs in its own
 //! process group, so a Ctrl-C in the terminal reaches splash only: splash stops after the frame
-//! in flight and closes the pipe, and ffmpeg finishes a playable file. The video is written under
-//! a temporary name and renamed when ffmpeg has finished, so the final name never holds a
-//! truncated file. A writer thread feeds the pipe, so encoding overlaps with rendering.
+//! in flight and closes the pipe, and ffmpeg finishes a playable file. ffmpeg writes the video
+//! under a temporary name (an `atomic::Pending`) that is put in place when it has finished, so
+//! the final name never holds a truncated file. A writer thread feeds the pipe, so encoding
+//! overlaps with rendering.
 
 use std::io::{Read, Write};
 use std::os::unix::process::CommandExt;
@@ -14,6 +15,7 @@ use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use super::atomic::Pending;
 use super::{Frame, FrameSink, OutputError, SinkStats};
 
 /// The environment variable naming the ffmpeg executable (default: `ffmpeg` on the PATH).
@@ -106,7 +108,8 @@ pub fn ffmpeg_args(width: u32, height: u32, fps: f64, out: &Path) -> Vec<String>
 
 pub struct Video {
     path: PathBuf,
-    tmp: PathBuf,
+    /// `None` once the video is in place or discarded.
+    tmp: Option<Pending>,
     child: Option<Child>,
     queue: Option<SyncSender<Frame>>,
     writer: Option<JoinHandle<Result<Duration, std::io::Error>>>,
@@ -125,34 +128,20 @@ impl Video {
         height: u32,
         fps: f64,
     ) -> Result<Video, OutputError> {
-        let io_err = |cause, p: &Path| OutputError::Write {
-            path: p.to_path_buf(),
-            cause,
-        };
-        let (dir, name) = super::file_place(path, "out.mp4")?;
-        // The process id in the name: an ffmpeg orphaned by a killed run may still be writing
-        // its own temporary, which is unlinked here (it writes on into nothing).
-        let prefix = format!(".{name}.");
-        if let Ok(entries) = std::fs::read_dir(&dir) {
-            for e in entries.filter_map(|e| e.ok()) {
-                let n = e.file_name();
-                let n = n.to_string_lossy();
-                if n.starts_with(&prefix) && n.ends_with(".partial") {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let tmp = dir.join(format!(".{name}.{}.partial", std::process::id()));
-        // Probe the folder now: ffmpeg would only fail when the first frame arrives.
-        std::fs::File::create(&tmp).map_err(|e| io_err(e, &tmp))?;
+        // Created now, so an unusable folder fails here, not when the first frame arrives; per
+        // process, since an ffmpeg orphaned by a killed run may still be writing its own.
+        let tmp = Pending::create_per_process(path)?;
         let mut child = Command::new(program)
-            .args(ffmpeg_args(width, height, fps, &tmp))
+            .args(ffmpeg_args(width, height, fps, tmp.path()))
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .process_group(0)
             .spawn()
-            .map_err(|e| io_err(e, Path::new(program)))?;
+            .map_err(|cause| OutputError::Write {
+                path: program.into(),
+                cause,
+            })?;
         let stdin = child.stdin.take().expect("piped stdin");
         let mut err_pipe = child.stderr.take().expect("piped stderr");
         let stderr = std::thread::Builder::new()
@@ -171,7 +160,7 @@ impl Video {
             .expect("spawning the ffmpeg writer");
         Ok(Video {
             path: path.to_path_buf(),
-            tmp,
+            tmp: Some(tmp),
             child: Some(child),
             queue: Some(queue),
             writer: Some(writer),
@@ -245,7 +234,7 @@ impl FrameSink for Video {
         if !matches!(sent, Some(Ok(()))) {
             // The writer stopped: ffmpeg died or the pipe broke; `close` says why.
             let closed = self.close();
-            let _ = std::fs::remove_file(&self.tmp);
+            self.tmp = None;
             closed?;
             return Err(OutputError::Video {
                 path: self.path.clone(),
@@ -259,21 +248,19 @@ impl FrameSink for Video {
 
     fn finish(&mut self) -> Result<SinkStats, OutputError> {
         let closed = self.close();
-        if let Err(e) = closed {
-            let _ = std::fs::remove_file(&self.tmp);
-            return Err(e);
+        let tmp = self.tmp.take();
+        closed?;
+        if self.stats.frames > 0
+            && let Some(tmp) = tmp
+        {
+            self.stats.bytes = tmp.commit()?;
         }
-        if self.stats.frames == 0 {
-            let _ = std::fs::remove_file(&self.tmp);
-            return Ok(self.stats);
-        }
-        self.stats.bytes = super::into_place(&self.tmp, &self.path)?;
         Ok(self.stats)
     }
 }
 
 impl Drop for Video {
-    /// A run that failed elsewhere: stop ffmpeg and leave no partial file.
+    /// A run that failed elsewhere: stop ffmpeg, then (as `tmp` drops) leave no partial file.
     fn drop(&mut self) {
         if self.child.is_some() {
             self.queue = None;
@@ -283,7 +270,6 @@ impl Drop for Video {
             if let Some(mut c) = self.child.take() {
                 let _ = c.wait();
             }
-            let _ = std::fs::remove_file(&self.tmp);
         }
     }
 }
