@@ -108,8 +108,7 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
     let c = compare::compare(&a, &b, tol)?;
     println!("{c}");
     if let Some(path) = args.diff {
-        compare::diff_image(&a, &b, tol)
-            .save(&path)
+        compare::save(&compare::diff_image(&a, &b, tol), &path)
             .with_context(|| format!("cannot write diff image {}", path.display()))?;
         println!("diff image: {}", path.display());
     }

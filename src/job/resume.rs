@@ -8,7 +8,7 @@ use super::run::RunError;
 use super::selection::Selection;
 use crate::checkpoint::{self, Checkpoint, CheckpointError};
 use crate::output::diagnostics::MetricsWriter;
-use crate::output::{Frame, FrameSink, png};
+use crate::output::{Frame, FrameSink, atomic, png};
 use crate::scene::Output;
 use crate::sim::Simulation;
 
@@ -85,8 +85,8 @@ pub fn find(
 pub fn clean(out: &Path, resuming: bool, fingerprint: &str, keep: Option<&Path>, frames: u64) {
     let dir = checkpoint::folder(out);
     if resuming {
-        checkpoint::remove_temporaries(&dir, "ckpt_");
-        checkpoint::remove_temporaries(out, "frame_");
+        atomic::remove_temporaries(&dir, "ckpt_");
+        atomic::remove_temporaries(out, "frame_");
     } else {
         for n in checkpoint::remove_foreign(&dir, fingerprint, keep) {
             eprintln!("splash: note: {n}");
