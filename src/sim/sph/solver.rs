@@ -297,16 +297,7 @@ impl Solver {
     }
 
     fn blow_up(&self, what: String) -> SimError {
-        let fix = match self.params.solver {
-            SolverKind::Wcsph => {
-                "lower sph.cfl or sph.fixed_dt, raise sph.sound_speed (stiffness k = c0²), \
-                 or use a larger sph.support (h) relative to sph.spacing (particle mass)"
-            }
-            SolverKind::Dfsph => {
-                "lower sph.cfl or sph.fixed_dt, lower sph.density_tolerance or raise \
-                 sph.max_iterations, or use a larger sph.support (h) relative to sph.spacing"
-            }
-        };
+        let fix = self.pressure.blow_up_fix();
         SimError::BlowUp {
             time: self.progress.time,
             what,
@@ -326,22 +317,9 @@ impl Solver {
             return Err(self.blow_up("a position or velocity became NaN or infinite".into()));
         }
         let v = self.max_speed();
-        let c0 = self.params.sound_speed;
-        match self.params.solver {
-            SolverKind::Wcsph if v > MAX_MACH * c0 => {
-                return Err(self.blow_up(format!(
-                    "max speed {v:.3} m/s is over {MAX_MACH}× the speed of sound {c0:.3} m/s"
-                )));
-            }
-            // DFSPH has no speed of sound; the same bound on the default c0 = 10 × top speed.
-            SolverKind::Dfsph if v > MAX_MACH * 10.0 * self.params.top_speed => {
-                return Err(self.blow_up(format!(
-                    "max speed {v:.3} m/s is over {}× the expected top speed {:.3} m/s",
-                    MAX_MACH * 10.0,
-                    self.params.top_speed
-                )));
-            }
-            _ => {}
+        let (bound, what) = self.pressure.speed_bound(&self.params, MAX_MACH);
+        if v > bound {
+            return Err(self.blow_up(format!("max speed {v:.3} m/s is over {what}")));
         }
         let worst = f
             .density

@@ -33,6 +33,10 @@ use super::super::par::{Exec, max_of, sum_of};
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
 
+/// What a user changes when a DFSPH run blows up.
+pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, lower sph.density_tolerance or raise \
+     sph.max_iterations, or use a larger sph.support (h) relative to sph.spacing";
+
 #[derive(Debug, Clone, Default)]
 pub struct Dfsph {
     factor: Vec<f64>,
@@ -457,4 +461,14 @@ pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
         dt = dt.min(0.25 * (p.h() / a_max).sqrt());
     }
     dt
+}
+
+/// DFSPH has no speed of sound: a run has blown up past `mach` times the default WCSPH one,
+/// c0 = 10 × the expected top speed.
+pub fn speed_bound(p: &Params, mach: f64) -> (f64, String) {
+    let bound = mach * 10.0;
+    (
+        bound * p.top_speed,
+        format!("{bound}× the expected top speed {:.3} m/s", p.top_speed),
+    )
 }

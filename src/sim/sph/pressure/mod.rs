@@ -59,6 +59,23 @@ impl PressureSolver {
         }
     }
 
+    /// What a user changes when a run of this solver blows up.
+    pub fn blow_up_fix(&self) -> &'static str {
+        match self {
+            PressureSolver::Wcsph(_) => wcsph::BLOW_UP_FIX,
+            PressureSolver::Dfsph(_) => dfsph::BLOW_UP_FIX,
+        }
+    }
+
+    /// The speed past which a run has blown up, `mach` times the solver's reference speed, and
+    /// that bound in words.
+    pub fn speed_bound(&self, p: &Params, mach: f64) -> (f64, String) {
+        match self {
+            PressureSolver::Wcsph(_) => wcsph::speed_bound(p, mach),
+            PressureSolver::Dfsph(_) => dfsph::speed_bound(p, mach),
+        }
+    }
+
     /// One step from the searched state at time `t`, no longer than `remaining` seconds (a
     /// step that would leave a sliver is split in two equal ones). `last_dt` is the previous
     /// step's length (0 at the start).

@@ -17,6 +17,10 @@ use super::super::par::max_of;
 use super::super::params::Params;
 use super::{StepReport, Work, advect, fit, kick, max_speed};
 
+/// What a user changes when a WCSPH run blows up.
+pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, raise sph.sound_speed (stiffness k = c0²), \
+     or use a larger sph.support (h) relative to sph.spacing (particle mass)";
+
 #[derive(Debug, Clone, Default)]
 pub struct Wcsph {
     /// p/ρ² of each particle.
@@ -167,4 +171,10 @@ pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
         dt = dt.min(0.25 * (h / a_max).sqrt());
     }
     dt
+}
+
+/// A WCSPH run has blown up past `mach` times its speed of sound.
+pub fn speed_bound(p: &Params, mach: f64) -> (f64, String) {
+    let c0 = p.sound_speed;
+    (mach * c0, format!("{mach}× the speed of sound {c0:.3} m/s"))
 }
