@@ -64,8 +64,8 @@ fn main() {
     let msaa = end_to_end(4, frames);
     println!("-- same with 4x MSAA --\n{}\n", msaa.stage_table());
 
-    println!("== end to end: splash render waves-rain, 1280×720, {frames} frames (best of 3) ==");
-    let rain = run_best(&named("waves-rain", 1, frames));
+    println!("== end to end: splash render surface-rain, 1280×720, {frames} frames (best of 3) ==");
+    let rain = run_best(&named("surface-rain", 1, frames));
     println!("{}\n", rain.stage_table());
 
     println!("== stages alone (fountain) ==");

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use splash::scene::Initial;
-use splash::sim::heightfield::HeightField;
+use splash::sim::surface::HeightField;
 
 fn time_it(min: Duration, mut f: impl FnMut()) -> f64 {
     f();

@@ -380,10 +380,10 @@ fn every_builtin_scene_renders() {
     let dir = tempfile::tempdir().unwrap();
     for name in [
         "fountain",
-        "waves-drop",
-        "waves-standing",
-        "waves-strokes",
-        "waves-rain",
+        "surface-drop",
+        "surface-standing",
+        "surface-strokes",
+        "surface-rain",
     ] {
         render_small(name, "3", "48", "32")
             .args(["-q"])
@@ -488,7 +488,7 @@ fn particle_export_as_vtk() {
 fn metrics_for_a_wave_scene_and_export_refused_without_sph() {
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("w.jsonl");
-    render_small("waves-drop", "2", "32", "32")
+    render_small("surface-drop", "2", "32", "32")
         .args(["-q"])
         .arg("--out")
         .arg(dir.path().join("f"))
@@ -663,7 +663,7 @@ fn json_prints_the_run_summary_as_one_object() {
 fn start_and_end_write_the_same_frames_as_a_full_run() {
     let dir = tempfile::tempdir().unwrap();
     let render = |out: &str, extra: &[&str]| {
-        render_small("waves-rain", "6", "48", "32")
+        render_small("surface-rain", "6", "48", "32")
             .args(["-q"])
             .args(extra)
             .arg("--out")
@@ -697,7 +697,7 @@ fn start_and_end_write_the_same_frames_as_a_full_run() {
         ),
     ] {
         let out = splash()
-            .args(["render", "waves-rain", "--frames", "6"])
+            .args(["render", "surface-rain", "--frames", "6"])
             .args(args)
             .arg("--out")
             .arg(dir.path().join("bad"))

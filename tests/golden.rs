@@ -193,26 +193,26 @@ fn same_seed_gives_byte_identical_pngs_for_any_thread_count() {
 
 #[test]
 fn waves_drop_matches_goldens() {
-    let scene = small("waves-drop", 256, 61);
-    check_goldens("waves-drop", &render_kept(&scene, &[0, 20, 60]));
+    let scene = small("surface-drop", 256, 61);
+    check_goldens("surface-drop", &render_kept(&scene, &[0, 20, 60]));
 }
 
 #[test]
 fn waves_standing_matches_goldens() {
-    let scene = small("waves-standing", 256, 51);
-    check_goldens("waves-standing", &render_kept(&scene, &[0, 25, 50]));
+    let scene = small("surface-standing", 256, 51);
+    check_goldens("surface-standing", &render_kept(&scene, &[0, 25, 50]));
 }
 
 #[test]
 fn waves_strokes_matches_goldens() {
-    let scene = small("waves-strokes", 256, 151);
-    check_goldens("waves-strokes", &render_kept(&scene, &[30, 90, 150]));
+    let scene = small("surface-strokes", 256, 151);
+    check_goldens("surface-strokes", &render_kept(&scene, &[30, 90, 150]));
 }
 
 #[test]
 fn waves_rain_matches_goldens() {
-    let scene = small("waves-rain", 256, 121);
-    check_goldens("waves-rain", &render_kept(&scene, &[50, 120]));
+    let scene = small("surface-rain", 256, 121);
+    check_goldens("surface-rain", &render_kept(&scene, &[50, 120]));
 }
 
 #[test]

@@ -60,10 +60,10 @@ macro_rules! long_run {
 
 long_run! {
     fountain => "fountain",
-    waves_drop => "waves-drop",
-    waves_standing => "waves-standing",
-    waves_strokes => "waves-strokes",
-    waves_rain => "waves-rain",
+    waves_drop => "surface-drop",
+    waves_standing => "surface-standing",
+    waves_strokes => "surface-strokes",
+    waves_rain => "surface-rain",
     sph_falling_square => "sph-falling-square",
     sph_dam_break => "sph-dam-break",
     sph_emitter => "sph-emitter",

@@ -97,7 +97,7 @@ fn resumed_runs_write_the_same_bytes_as_an_uninterrupted_one() {
     // Each simulation: the fountain's RNG, rain drops in flight, the emitter mid-stream.
     for (scene, frames, stop) in [
         ("fountain", "30", "13"),
-        ("waves-rain", "30", "17"),
+        ("surface-rain", "30", "17"),
         ("sph-emitter", "24", "11"),
     ] {
         let dir = tempfile::tempdir().unwrap();
@@ -415,7 +415,7 @@ fn several_scenes_render_into_their_own_folders() {
         .args([
             "render",
             "fountain",
-            "waves-drop",
+            "surface-drop",
             "--frames",
             "3",
             "--width",
@@ -434,7 +434,7 @@ fn several_scenes_render_into_their_own_folders() {
         .get_output()
         .stdout
         .clone();
-    for name in ["fountain", "waves-drop"] {
+    for name in ["fountain", "surface-drop"] {
         assert_eq!(files(&out.join(name)).len(), 3, "{name}");
         assert!(dir.path().join(format!("anim-{name}.png")).is_file());
     }
@@ -444,7 +444,7 @@ fn several_scenes_render_into_their_own_folders() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len(), 2);
-    assert_eq!(lines[1]["scene"], "waves-drop");
+    assert_eq!(lines[1]["scene"], "surface-drop");
     // A bad scene anywhere in the list stops the call before any renders.
     let out2 = dir.path().join("none");
     splash()
@@ -464,7 +464,7 @@ fn several_scenes_render_into_their_own_folders() {
         .stderr(contains("both render into"));
     // A name that is no folder of its own is refused, not rendered beside OUT.
     splash()
-        .args(["render", "fountain", "waves-drop", "--set", "name=.."])
+        .args(["render", "fountain", "surface-drop", "--set", "name=.."])
         .arg("--out")
         .arg(&out2)
         .assert()
@@ -536,7 +536,7 @@ fn a_resume_with_fewer_frames_or_another_every_keeps_what_it_should() {
     let out = dir.path().join("o");
     let base = [
         "render",
-        "waves-rain",
+        "surface-rain",
         "--width",
         "32",
         "--height",

@@ -105,9 +105,9 @@ proptest! {
         width in -0.01f64..0.2,
         rain in prop::option::of((-10.0f64..400.0, -1.0f64..20.0, -0.01f64..0.1)),
     ) {
-        let mut s = Scene::load("waves-drop").unwrap();
-        let scene::SimConfig::Waves { surface: w, rain: r } = &mut s.sim else {
-            panic!("waves-drop is a wave scene")
+        let mut s = Scene::load("surface-drop").unwrap();
+        let scene::SimConfig::Surface { surface: w, rain: r } = &mut s.sim else {
+            panic!("surface-drop is a wave scene")
         };
         (w.cols, w.rows, w.cell_size, w.wave_speed, w.dt) = (cols, rows, cell, speed, dt);
         w.auto_substeps = auto;
@@ -161,9 +161,9 @@ proptest! {
 /// energy. The height guard now stops it, naming the rain's keys.
 #[test]
 fn regression_heavy_rain_on_a_tiny_grid_stops_instead_of_drawing_metre_high_waves() {
-    let mut s = Scene::load("waves-drop").unwrap();
-    let scene::SimConfig::Waves { surface: w, rain } = &mut s.sim else {
-        panic!("waves-drop is a wave scene")
+    let mut s = Scene::load("surface-drop").unwrap();
+    let scene::SimConfig::Surface { surface: w, rain } = &mut s.sim else {
+        panic!("surface-drop is a wave scene")
     };
     (w.cols, w.rows, w.cell_size, w.wave_speed, w.dt) = (
         2,

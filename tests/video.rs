@@ -79,7 +79,7 @@ fn odd_sizes_are_padded_and_fps_overrides_the_scene() {
     }
     let dir = tempfile::tempdir().unwrap();
     let mp4 = dir.path().join("odd.mp4");
-    render_small("waves-drop", "7", "63", "37")
+    render_small("surface-drop", "7", "63", "37")
         .args(["--fps", "24", "--every", "2", "-q"])
         .arg("--out")
         .arg(dir.path().join("w"))

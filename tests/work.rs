@@ -43,7 +43,7 @@ fn the_fountain_builds_no_height_field_and_no_neighbour_grid() {
 
 #[test]
 fn a_wave_scene_without_rain_runs_no_particle_system() {
-    let (r, _) = run("waves-drop", 6, 1);
+    let (r, _) = run("surface-drop", 6, 1);
     let c = &r.counters;
     assert_eq!((c.particles, c.particle_steps, c.born), (0, 0, 0));
     assert_eq!(c.neighbour_searches, 0);
@@ -53,7 +53,7 @@ fn a_wave_scene_without_rain_runs_no_particle_system() {
     assert!(c.cells_updated >= c.surface_cells * c.steps);
     // The surface's draw calls only: the same number every frame, no sprite pass.
     assert_eq!(r.render.draw_calls % r.render.frames_drawn, 0);
-    let (rain, _) = run("waves-rain", 6, 1);
+    let (rain, _) = run("surface-rain", 6, 1);
     assert!(rain.counters.particle_steps > 0);
     assert!(rain.render.draw_calls > r.render.draw_calls);
 }
@@ -85,7 +85,7 @@ fn every_k_draws_reads_and_encodes_only_the_frames_it_writes() {
 #[test]
 fn frames_a_sink_does_not_want_are_neither_drawn_nor_read() {
     let _gl = common::gl_lock();
-    let mut scene = Scene::load("waves-rain").unwrap();
+    let mut scene = Scene::load("surface-rain").unwrap();
     scene.output.width = 48;
     scene.output.height = 32;
     scene.output.frames = 8;

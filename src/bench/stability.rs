@@ -7,8 +7,8 @@ use std::io::Write;
 use plotters::prelude::*;
 
 use crate::scene::{self, Initial, Scene, SimConfig};
-use crate::sim::heightfield::HeightField;
 use crate::sim::sph::solver::Solver;
+use crate::sim::surface::HeightField;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Cell {
@@ -255,7 +255,7 @@ pub fn surface_map(quick: bool) -> Map {
         ("Courant number c·dt/h", courants),
         ("damping, 1/s", dampings),
         |r, d| {
-            let mut s = Scene::load("waves-drop").expect("built-in scene");
+            let mut s = Scene::load("surface-drop").expect("built-in scene");
             let w = s.surface_mut().expect("a wave scene");
             (w.cols, w.rows, w.cell_size, w.wave_speed) = (32, 32, 0.01, 0.5);
             w.dt = r * w.cell_size / w.wave_speed;

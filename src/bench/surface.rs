@@ -7,13 +7,13 @@ use std::time::Instant;
 
 use super::{Sample, Study};
 use crate::scene::Initial;
-use crate::sim::heightfield::{HeightField, standing_mode};
+use crate::sim::surface::{HeightField, standing_mode};
 
 /// The basin, m, and the wave speed, m/s (the built-in wave scenes' speed).
 const LX: f64 = 1.0;
 const LZ: f64 = 0.75;
 const C: f64 = 0.5;
-/// The (3, 2) mode, as in `waves-standing`.
+/// The (3, 2) mode, as in `surface-standing`.
 const M: u32 = 3;
 const N: u32 = 2;
 /// Periods simulated.

@@ -250,14 +250,17 @@ mod tests {
 
     #[test]
     fn several_scenes_get_a_folder_and_file_names_each() {
-        let mut r = request(&["fountain", "waves-drop"]);
+        let mut r = request(&["fountain", "surface-drop"]);
         r.files.video = Some(PathBuf::from("report/v.mp4"));
         r.files.export_particles = Some(PathBuf::from("parts"));
-        let files = files_for(&r.files, "waves-drop");
-        assert_eq!(files.video, Some(PathBuf::from("report/v-waves-drop.mp4")));
+        let files = files_for(&r.files, "surface-drop");
+        assert_eq!(
+            files.video,
+            Some(PathBuf::from("report/v-surface-drop.mp4"))
+        );
         assert_eq!(
             files.export_particles,
-            Some(PathBuf::from("parts/waves-drop"))
+            Some(PathBuf::from("parts/surface-drop"))
         );
         assert_eq!(per_scene(Path::new("m"), "x"), PathBuf::from("m-x"));
         assert_eq!(folder_name("a b/c"), "a_b_c");

@@ -74,7 +74,7 @@ pub fn stale_frames(dir: &Path, frames: u64) -> usize {
 }
 
 /// Encode `frame` as PNG and write it atomically. fdeflate's fast level with the Sub filter:
-/// measured on a 720p waves-rain / fountain / waves-drop frame, Sub encodes in 2.99 / 0.88 /
+/// measured on a 720p surface-rain / fountain / surface-drop frame, Sub encodes in 2.99 / 0.88 /
 /// 0.39 ms against Paeth's 3.57 / 1.38 / 0.82 ms (adaptive: 4.2 / 1.9 ms) for files 5–11 %
 /// larger, and encoding is a fifth of a render's CPU time.
 pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {

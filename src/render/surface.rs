@@ -7,7 +7,7 @@
 //! the full grid as 130k triangles took 48 ms a frame, a 64² mesh 3 ms, a 32² mesh under 1 ms —
 //! and about 0.9 ms per float texture fetch per pixel, so the slopes are computed once per cell
 //! here (0.1 ms) rather than from four height fetches per pixel; half floats (11-bit mantissa,
-//! ample for a normal) sample faster than f32 there (waves-rain 98 → 103 frames/s, best of 3). A wave a few cells long shows
+//! ample for a normal) sample faster than f32 there (surface-rain 98 → 103 frames/s, best of 3). A wave a few cells long shows
 //! in the normals, not in the silhouette, so the coarse mesh loses nothing visible.
 
 use gl::types::{GLint, GLuint};

@@ -36,24 +36,24 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         include_str!("../../scenes/fountain.toml"),
     ),
     (
-        "waves-drop",
+        "surface-drop",
         "height-field water: a Gaussian bump spreading into rings (thesis ch. 5)",
-        include_str!("../../scenes/waves-drop.toml"),
+        include_str!("../../scenes/surface-drop.toml"),
     ),
     (
-        "waves-standing",
+        "surface-standing",
         "height-field water: a standing cos·cos mode",
-        include_str!("../../scenes/waves-standing.toml"),
+        include_str!("../../scenes/surface-standing.toml"),
     ),
     (
-        "waves-strokes",
+        "surface-strokes",
         "height-field water: calm water stirred by scripted mouse strokes",
-        include_str!("../../scenes/waves-strokes.toml"),
+        include_str!("../../scenes/surface-strokes.toml"),
     ),
     (
-        "waves-rain",
+        "surface-rain",
         "height-field water: rain drops (fountain particles) falling on calm water",
-        include_str!("../../scenes/waves-rain.toml"),
+        include_str!("../../scenes/surface-rain.toml"),
     ),
     (
         "sph-falling-square",
@@ -70,6 +70,16 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         "2D SPH: an empty box filled by an emitter (thesis ch. 6)",
         include_str!("../../scenes/sph-emitter.toml"),
     ),
+];
+
+/// The names the built-in surface scenes had before every name of the height-field simulation
+/// became "surface"; still accepted, so scripts that render `waves-rain` keep working (the scene
+/// is named, and its folder called, by its new name).
+pub const RENAMED: &[(&str, &str)] = &[
+    ("waves-drop", "surface-drop"),
+    ("waves-standing", "surface-standing"),
+    ("waves-strokes", "surface-strokes"),
+    ("waves-rain", "surface-rain"),
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -112,7 +122,7 @@ pub enum SimConfig {
     /// `[fountain]`: the two-layer particle fountain.
     Fountain(Fountain),
     /// `[surface]`: height-field water, with `[rain]` falling on it if the file has one.
-    Waves {
+    Surface {
         surface: Surface,
         rain: Option<Rain>,
     },
@@ -159,7 +169,7 @@ impl SceneFile {
         } = self;
         let sim = match (fountain, surface, sph) {
             (Some(f), None, None) => SimConfig::Fountain(f),
-            (None, Some(surface), None) => SimConfig::Waves {
+            (None, Some(surface), None) => SimConfig::Surface {
                 surface,
                 rain: rain.take(),
             },
@@ -199,7 +209,7 @@ impl From<Scene> for SceneFile {
         let (mut fountain, mut surface, mut rain, mut sph) = (None, None, None, None);
         match scene.sim {
             SimConfig::Fountain(f) => fountain = Some(f),
-            SimConfig::Waves {
+            SimConfig::Surface {
                 surface: s,
                 rain: r,
             } => (surface, rain) = (Some(s), r),
@@ -312,7 +322,11 @@ impl Scene {
 
     /// The text of a built-in scene or a file, how errors name it, and its default name.
     fn source(spec: &str) -> Result<(String, String, String), SceneError> {
-        if let Some((name, _, text)) = BUILTIN.iter().find(|(n, _, _)| *n == spec) {
+        let builtin = RENAMED
+            .iter()
+            .find(|(old, _)| *old == spec)
+            .map_or(spec, |(_, new)| new);
+        if let Some((name, _, text)) = BUILTIN.iter().find(|(n, _, _)| *n == builtin) {
             return Ok((
                 text.to_string(),
                 format!("built-in scene `{name}`"),
@@ -341,7 +355,7 @@ impl Scene {
         view::validate_camera(&mut v, &self.camera);
         match &self.sim {
             SimConfig::Fountain(f) => fountain::validate_fountain(&mut v, f),
-            SimConfig::Waves { surface, rain } => {
+            SimConfig::Surface { surface, rain } => {
                 surface::validate_surface(&mut v, surface);
                 if let Some(r) = rain {
                     surface::validate_rain(&mut v, r, surface);
@@ -356,7 +370,7 @@ impl Scene {
     pub fn set_seed(&mut self, seed: u64) {
         match &mut self.sim {
             SimConfig::Fountain(f) => f.seed = seed,
-            SimConfig::Waves { surface, rain } => {
+            SimConfig::Surface { surface, rain } => {
                 if let Some(r) = rain {
                     r.seed = seed;
                 }
@@ -372,7 +386,7 @@ impl Scene {
     pub fn warnings(&self) -> Vec<String> {
         match &self.sim {
             SimConfig::Sph(s) => sph::sph_warnings(s),
-            SimConfig::Fountain(_) | SimConfig::Waves { .. } => Vec::new(),
+            SimConfig::Fountain(_) | SimConfig::Surface { .. } => Vec::new(),
         }
     }
 
@@ -395,14 +409,14 @@ impl Scene {
 
     pub fn surface(&self) -> Option<&Surface> {
         match &self.sim {
-            SimConfig::Waves { surface, .. } => Some(surface),
+            SimConfig::Surface { surface, .. } => Some(surface),
             _ => None,
         }
     }
 
     pub fn surface_mut(&mut self) -> Option<&mut Surface> {
         match &mut self.sim {
-            SimConfig::Waves { surface, .. } => Some(surface),
+            SimConfig::Surface { surface, .. } => Some(surface),
             _ => None,
         }
     }
@@ -410,7 +424,7 @@ impl Scene {
     /// The rain of a wave scene that has one.
     pub fn rain(&self) -> Option<&Rain> {
         match &self.sim {
-            SimConfig::Waves { rain, .. } => rain.as_ref(),
+            SimConfig::Surface { rain, .. } => rain.as_ref(),
             _ => None,
         }
     }
@@ -482,7 +496,7 @@ mod tests {
             "needs a [surface] to fall on"
         );
         let s = parse("[surface]\n[rain]\n").unwrap();
-        assert!(matches!(s.sim, SimConfig::Waves { rain: Some(_), .. }));
+        assert!(matches!(s.sim, SimConfig::Surface { rain: Some(_), .. }));
     }
 
     #[test]
@@ -497,6 +511,15 @@ mod tests {
     }
 
     #[test]
+    fn the_old_surface_scene_names_load_the_renamed_scenes() {
+        for (old, new) in RENAMED {
+            let s = Scene::load(old).unwrap();
+            assert_eq!(&s.name, new);
+            assert_eq!(s, Scene::load(new).unwrap());
+        }
+    }
+
+    #[test]
     fn unknown_scene_name_says_how_to_list() {
         let e = Scene::load("no-such-scene").unwrap_err().to_string();
         assert!(e.contains("splash scenes"), "{e}");
@@ -506,10 +529,10 @@ mod tests {
     /// was before `SimConfig` (one optional field per table), so old checkpoints still resume.
     #[test]
     fn a_scene_serialises_in_the_flat_file_shape() {
-        let rain = Scene::load("waves-rain").unwrap();
+        let rain = Scene::load("surface-rain").unwrap();
         assert_eq!(
             serde_json::to_string(&rain).unwrap(),
-            r#"{"name":"waves-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
+            r#"{"name":"surface-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
         );
         let emitter = Scene::load("sph-emitter").unwrap();
         assert_eq!(

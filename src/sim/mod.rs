@@ -1,11 +1,10 @@
 //! The simulations. Plain Rust, no GL, no files: deterministic for a scene and its seed.
 
 pub mod fountain;
-pub mod heightfield;
 pub mod particles;
 pub mod rng;
 pub mod sph;
-pub mod waves;
+pub mod surface;
 
 use crate::draw::DrawData;
 use crate::measure::Metrics;
@@ -105,8 +104,8 @@ pub trait Simulation: Send {
 pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
     Ok(match &scene.sim {
         SimConfig::Fountain(f) => Box::new(fountain::Fountain::new(f)),
-        SimConfig::Waves { surface, rain } => {
-            Box::new(waves::Waves::new(scene, surface, rain.as_ref())?)
+        SimConfig::Surface { surface, rain } => {
+            Box::new(surface::Surface::new(scene, surface, rain.as_ref())?)
         }
         SimConfig::Sph(s) => Box::new(sph::SphSim::new(s)),
     })
@@ -128,7 +127,7 @@ mod tests {
 
     /// Saved midway and restored into a fresh simulation of the same scene, every built-in scene
     /// ends in exactly the state of the run that never stopped (its saved bytes and its draw
-    /// data). The emitter is stopped while it still emits; waves-rain has drops in flight.
+    /// data). The emitter is stopped while it still emits; surface-rain has drops in flight.
     #[test]
     fn a_restored_state_continues_bit_for_bit() {
         for (name, _, _) in crate::scene::BUILTIN {
@@ -162,8 +161,8 @@ mod tests {
     #[test]
     fn a_state_from_another_scene_or_garbage_is_refused() {
         let fountain = Scene::load("fountain").unwrap();
-        let drop = Scene::load("waves-drop").unwrap();
-        let rain = Scene::load("waves-rain").unwrap();
+        let drop = Scene::load("surface-drop").unwrap();
+        let rain = Scene::load("surface-rain").unwrap();
         let mut sim = build(&drop).unwrap();
         let e = sim
             .load_state(&build(&rain).unwrap().save_state())

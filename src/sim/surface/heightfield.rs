@@ -21,8 +21,8 @@
 
 use rayon::prelude::*;
 
-use super::rng::SimRng;
 use crate::scene::{self, Initial};
+use crate::sim::rng::SimRng;
 
 /// Rows per parallel task: large enough that scheduling costs little next to the work.
 const ROWS_PER_TASK: usize = 16;

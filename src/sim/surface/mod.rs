@@ -1,4 +1,5 @@
-//! The wave scenes: a height field stirred by scripted strokes and rain (thesis ch. 5).
+//! The water surface: a height field stirred by scripted strokes and rain (thesis ch. 5). The
+//! field itself (the wave equation on a grid) is [`HeightField`]; this module drives it.
 //!
 //! Each step: apply the strokes' brushes for the stretch the pointer covers in this step, update
 //! the surface, then move the rain and let drops that reached the water splash. Only what the
@@ -6,19 +7,21 @@
 
 use glam::DVec3;
 
-use super::heightfield::HeightField;
+mod heightfield;
+
 use super::particles::{Particle, ParticleSystem};
 use super::rng::SimRng;
 use super::{Counters, SimError, Simulation, StateError};
 use crate::camera::Camera;
 use crate::draw::{DrawData, PointSprite, SurfaceDraw};
 use crate::scene::{self, Scene, SceneError};
+pub use heightfield::{HeightField, standing_mode};
 
 /// Energy may grow by this factor between two checks without input before the run is stopped
 /// (undamped leapfrog energy is constant to round-off; an instability grows exponentially).
 const ENERGY_GROWTH_LIMIT: f64 = 1.5;
 
-pub struct Waves {
+pub struct Surface {
     field: HeightField,
     cfg: scene::Surface,
     dt: f64,
@@ -34,14 +37,14 @@ pub struct Waves {
     drops_hit: u64,
 }
 
-impl Waves {
+impl Surface {
     /// The water of `surface` with `rain` on it; `scene` gives the camera and frame size the
     /// strokes' screen points are aimed with.
     pub fn new(
         scene: &Scene,
         surface: &scene::Surface,
         rain: Option<&scene::Rain>,
-    ) -> Result<Waves, SceneError> {
+    ) -> Result<Surface, SceneError> {
         let cfg = surface.clone();
         let field = HeightField::new(&cfg);
         let camera = Camera::new(&scene.camera, scene.output.width, scene.output.height);
@@ -53,7 +56,7 @@ impl Waves {
             .collect::<Result<Vec<_>, _>>()?;
         let rain = rain.map(|r| Rain::new(r, &field));
         let energy_ref = field.energy();
-        Ok(Waves {
+        Ok(Surface {
             field,
             dt: cfg.dt,
             cfg,
@@ -96,7 +99,7 @@ impl Waves {
 /// What changes as a wave scene runs: the surface, the pointers' last cells, the rain and the
 /// guard's reference energy.
 #[derive(serde::Serialize, serde::Deserialize)]
-struct WavesState {
+struct SurfaceState {
     field: HeightField,
     steps: u64,
     stroke_last: Vec<Option<(i64, i64)>>,
@@ -108,9 +111,9 @@ struct WavesState {
     drops_hit: u64,
 }
 
-impl Simulation for Waves {
+impl Simulation for Surface {
     fn save_state(&self) -> Vec<u8> {
-        super::encode(&WavesState {
+        super::encode(&SurfaceState {
             field: self.field.clone(),
             steps: self.steps,
             stroke_last: self.strokes.iter().map(|s| s.last).collect(),
@@ -127,7 +130,7 @@ impl Simulation for Waves {
     }
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
-        let s: WavesState = super::decode(bytes)?;
+        let s: SurfaceState = super::decode(bytes)?;
         let f = &s.field;
         if (f.cols, f.rows) != (self.field.cols, self.field.rows)
             || !f.arrays_fit()
@@ -535,8 +538,8 @@ mod tests {
     }
 
     /// The waves of a wave scene.
-    fn waves(s: &Scene) -> Result<Waves, SceneError> {
-        Waves::new(s, s.surface().expect("a wave scene"), s.rain())
+    fn waves(s: &Scene) -> Result<Surface, SceneError> {
+        Surface::new(s, s.surface().expect("a wave scene"), s.rain())
     }
 
     const BASE: &str = "[output]\nwidth = 320\nheight = 180\n[camera]\neye = [0.0, 1.55, 2.25]\nlook_at = [0.0, -0.25, -0.15]\n[surface]\ncols = 96\nrows = 96\ncell_size = 0.02\n";
