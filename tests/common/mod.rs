@@ -2,8 +2,12 @@
 //! and uses what it needs, so unused ones are allowed.
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
+use std::process::{ExitStatus, Stdio};
 use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use assert_cmd::Command;
 
@@ -76,4 +80,92 @@ pub fn ffmpeg_present() -> bool {
         );
     }
     ok
+}
+
+/// A hostile run's result: `status` is `None` when it was killed at the time limit.
+#[derive(Debug)]
+pub struct Limited {
+    pub status: Option<ExitStatus>,
+    pub stdout: String,
+    pub stderr: String,
+    pub elapsed: Duration,
+}
+
+/// `splash args…` in `dir` with its address space capped at `mem_mib` MiB and killed after `secs`
+/// seconds, so a case that would allocate without bound or hang fails the test instead of the
+/// machine.
+pub fn run_limited<S: AsRef<OsStr>>(dir: &Path, args: &[S], mem_mib: u64, secs: u64) -> Limited {
+    let bytes = mem_mib << 20;
+    let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("splash"));
+    cmd.current_dir(dir)
+        .args(args)
+        .env_remove("SPLASH_DEVICE")
+        .env_remove("SPLASH_FFMPEG")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    // SAFETY: setrlimit is async-signal-safe and touches only the child before exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            let lim = libc::rlimit {
+                rlim_cur: bytes,
+                rlim_max: bytes,
+            };
+            if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let start = Instant::now();
+    let mut child = cmd.spawn().unwrap();
+    // Read both pipes as the child writes, so a chatty child never blocks on a full pipe.
+    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut text = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut text);
+            }
+            String::from_utf8_lossy(&text).into_owned()
+        })
+    };
+    let stdout = drain(child.stdout.take().map(|p| Box::new(p) as _));
+    let stderr = drain(child.stderr.take().map(|p| Box::new(p) as _));
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if start.elapsed() > Duration::from_secs(secs) {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Limited {
+        status,
+        stdout: stdout.join().unwrap(),
+        stderr: stderr.join().unwrap(),
+        elapsed: start.elapsed(),
+    }
+}
+
+/// A refused hostile input: exit 1 within the limits, one `splash: error:` line that names
+/// `names`, and none of the words a crash prints.
+pub fn assert_refused(r: &Limited, names: &str) {
+    let err = &r.stderr;
+    assert!(r.status.is_some(), "hung past the time limit: {err}");
+    assert_eq!(r.status.unwrap().code(), Some(1), "exit code: {err}");
+    for crash in [
+        "panicked",
+        "overflow",
+        "memory allocation",
+        "RUST_BACKTRACE",
+    ] {
+        assert!(!err.contains(crash), "{crash}: {err}");
+    }
+    let lines: Vec<&str> = err.trim_end().lines().collect();
+    assert_eq!(lines.len(), 1, "one error line: {err}");
+    assert!(lines[0].starts_with("splash: error: "), "{err}");
+    assert!(lines[0].contains(names), "the error names `{names}`: {err}");
 }
