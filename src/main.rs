@@ -7,28 +7,32 @@ mod cli;
 
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 
 use cli::{Cli, Command, CompareArgs};
 use splash::compare::{self, Tolerance};
-use splash::job::{self, Outcome};
+use splash::job::{self, OnSignal, Outcome, Stop};
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::scene;
 
-/// A flag SIGINT and SIGTERM set, so a render stops after the frame in flight and finishes its
-/// files; a second signal ends the process at once (frames and checkpoints are renamed into
-/// place whole, so even that leaves nothing truncated).
-fn stop_on_signal() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    let installed = ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
+/// What SIGINT and SIGTERM do (`job::stop`): in the frame loop the first stops the render after
+/// the frame in flight and lets it finish its files; before the loop, or a second time, the
+/// process exits at once, leaving no temporary behind (frames and checkpoints are renamed into
+/// place whole, so nothing is truncated either way).
+fn stop_on_signal() -> Arc<Stop> {
+    let stop = Arc::new(Stop::default());
+    let handler = Arc::clone(&stop);
+    let installed = ctrlc::set_handler(move || match handler.signal() {
+        OnSignal::ExitNow => {
+            splash::output::atomic::remove_live();
+            eprintln!("\nsplash: interrupted");
             std::process::exit(130);
         }
-        eprintln!("\nsplash: stopping after the frame in flight (again to quit at once)");
+        OnSignal::AfterFrame => {
+            eprintln!("\nsplash: stopping after the frame in flight (again to quit at once)")
+        }
     });
     if let Err(e) = installed {
         eprintln!("splash: warning: cannot catch Ctrl-C ({e}); an interrupt stops the run at once");

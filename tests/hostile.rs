@@ -5,6 +5,11 @@
 
 mod common;
 
+use std::io::Read;
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
 use common::{assert_refused, run_limited};
 
 /// Address space for a refused case: far below what the unbounded inputs would take.
@@ -22,4 +27,100 @@ fn a_bad_flag_value_is_refused_in_one_line_naming_its_key() {
         SECS,
     );
     assert_refused(&r, "output.width");
+}
+
+/// Start `splash args…` in `dir`, send SIGTERM after `after`, and return its exit code and
+/// stderr, or `None` if it was still running `grace` later (then it is killed).
+fn terminate(dir: &Path, args: &[&str], after: Duration, grace: Duration) -> Option<(i32, String)> {
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("splash"))
+        .current_dir(dir)
+        .args(args)
+        .env_remove("SPLASH_DEVICE")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(after);
+    // SAFETY: a plain kill(2) of our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let sent = Instant::now();
+    while sent.elapsed() < grace {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
+            return Some((status.code().unwrap_or(-1), err));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+#[test]
+fn a_signal_while_a_scene_file_blocks_ends_the_process_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("scene.toml");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo on a path we own.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let r = terminate(
+        dir.path(),
+        &["render", "scene.toml", "--out", "o"],
+        Duration::from_millis(500),
+        Duration::from_secs(3),
+    );
+    let (code, err) = r.expect("a scene read from a FIFO ignored SIGTERM");
+    assert_eq!(code, 130, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_signal_inside_a_frame_of_a_million_substeps_stops_it_between_substeps() {
+    let dir = tempfile::tempdir().unwrap();
+    // About 20,000 substeps a frame: tens of seconds each, valid but slow.
+    let r = terminate(
+        dir.path(),
+        &[
+            "render",
+            "sph-falling-square",
+            "--out",
+            "o",
+            "--frames",
+            "5",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--set",
+            "sph.fixed_dt=1e-6",
+            "--set",
+            "sph.max_substeps=10000000",
+            "--apng",
+            "a.png",
+        ],
+        Duration::from_secs(3),
+        Duration::from_secs(3),
+    );
+    let (code, err) = r.expect("a long frame ignored SIGTERM");
+    assert_eq!(code, 130, "{err}");
+    assert!(err.contains("interrupted after frame 0"), "{err}");
+    // Frame 0 was written whole. An APNG announces its frame count up front, so a short one is
+    // dropped, not left invalid (a --resume rebuilds it).
+    let frame = dir.path().join("o/frame_00000.png");
+    assert!(image::open(&frame).is_ok());
+    assert!(!dir.path().join("a.png").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .chain(std::fs::read_dir(dir.path().join("o")).unwrap())
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
 }

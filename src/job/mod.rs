@@ -12,14 +12,15 @@ pub mod resume;
 pub mod run;
 pub mod selection;
 pub mod sinks;
+pub mod stop;
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use report::RunReport;
 pub use request::{Files, Overrides, Request, Show};
 pub use run::{CheckpointPlan, RunError, RunOptions, render};
 pub use selection::Selection;
+pub use stop::{OnSignal, Stop};
 
 use crate::checkpoint::{self, CheckpointError};
 use crate::output::OutputError;
@@ -64,14 +65,14 @@ pub enum Outcome {
 /// Plan every scene of `request`, then render them one after the other, printing each report
 /// as `request.show` asks. `stop` (set by a signal handler) ends the run after the frame in
 /// flight.
-pub fn execute(request: &Request, stop: &Arc<AtomicBool>) -> Result<Outcome, JobError> {
+pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
     let plan::Plan {
         jobs,
         device,
         workers,
     } = plan::plan(request)?;
     for job in jobs {
-        if stop.load(Ordering::SeqCst) {
+        if stop.requested() {
             eprintln!(
                 "splash: interrupted before scene `{}`; the scenes before it are complete",
                 job.scene.name
@@ -106,7 +107,7 @@ fn render_job(
     device: crate::render::DeviceChoice,
     workers: usize,
     mut job: plan::Job,
-    stop: &Arc<AtomicBool>,
+    stop: &Arc<Stop>,
 ) -> Result<RunReport, JobError> {
     let scene = &job.scene;
     for w in scene.warnings() {

@@ -4,12 +4,12 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::report::RunReport;
 use super::resume::{self, Resume};
 use super::selection::Selection;
+use super::stop::Stop;
 use crate::checkpoint::{self, Checkpoint, CheckpointError};
 use crate::draw::DrawData;
 use crate::output::diagnostics::{ExportFormat, MetricsWriter, ParticleExport};
@@ -61,8 +61,8 @@ pub struct RunOptions {
     pub range: Option<(u64, u64)>,
     pub checkpoints: Option<CheckpointPlan>,
     pub resume: Option<Resume>,
-    /// Set (by a signal handler) to stop after the frame in flight.
-    pub stop: Option<Arc<AtomicBool>>,
+    /// A signal handler's stop request: the run stops after the frame in flight.
+    pub stop: Option<Arc<Stop>>,
 }
 
 impl RunOptions {
@@ -152,11 +152,16 @@ struct Frames<'a> {
 }
 
 impl Frames<'_> {
-    /// Advance from frame `index − 1` to frame `index`.
-    fn advance(&mut self, index: u64) -> Result<(), SimError> {
+    /// Advance from frame `index − 1` to frame `index`; a stop request ends it between steps
+    /// (and the simulation between substeps) with `SimError::Interrupted`.
+    fn advance(&mut self, index: u64, stop: Option<&Stop>) -> Result<(), SimError> {
         if index > 0 {
             let t0 = Instant::now();
             for _ in 0..self.scene.output.steps_per_frame {
+                if stop.is_some_and(|s| s.requested()) {
+                    let time = self.simulation.time();
+                    return Err(SimError::Interrupted { time });
+                }
                 self.simulation.step()?;
             }
             self.simulation.end_frame()?;
@@ -211,6 +216,27 @@ impl Frames<'_> {
     }
 }
 
+/// Marks the frame loop as running for as long as it lives, so a signal waits for the frame in
+/// flight; cleared on every way out, errors included.
+struct InLoop<'a>(Option<&'a Stop>);
+
+impl<'a> InLoop<'a> {
+    fn enter(stop: Option<&'a Stop>) -> InLoop<'a> {
+        if let Some(s) = stop {
+            s.set_in_loop(true);
+        }
+        InLoop(stop)
+    }
+}
+
+impl Drop for InLoop<'_> {
+    fn drop(&mut self) {
+        if let Some(s) = self.0 {
+            s.set_in_loop(false);
+        }
+    }
+}
+
 /// Render `scene` into `sink`. Frame `i` shows the state at `t = i · steps_per_frame · dt`.
 pub fn render(
     scene: &Scene,
@@ -232,6 +258,10 @@ pub fn render(
         written: 0,
         simulate: Duration::ZERO,
     };
+    let stop = opts.stop.as_deref();
+    if let Some(s) = stop {
+        frames.simulation.set_interrupt(s.interrupt());
+    }
     let mut begin = 0;
     if let Some(r) = &opts.resume {
         (begin, frames.log) = resume::restore(r, frames.simulation.as_mut())?;
@@ -244,24 +274,34 @@ pub fn render(
     let mut checkpoints_written = 0;
     let mut interrupted = None;
     let bar = progress_bar(opts.progress, &scene.name, last + 1, begin);
+    // From here a signal waits for the frame in flight; before, nothing was written yet.
+    let _in_loop = InLoop::enter(stop);
     for index in begin..=last {
-        frames.advance(index)?;
+        if let Err(e) = frames.advance(index, stop) {
+            let SimError::Interrupted { .. } = e else {
+                return Err(e.into());
+            };
+            // The state is part-way to `index`: no checkpoint of it; the last one stands.
+            interrupted = Some(index - 1);
+            sink.stopped_early();
+            break;
+        }
         if selection.contains(index) {
             diagnostics.write(index, frames.simulation.as_ref())?;
             frames.write(index, sink)?;
         }
         bar.inc(1);
         // Checked after the frame in flight, so a stop request loses no finished work.
-        let stop = index < last && opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+        let stopping = index < last && stop.is_some_and(|s| s.requested());
         // Also at the last frame: the next part of a split render starts from it
         // (--from-checkpoint), and a --resume of a finished run has nothing left to do.
         if let (Some(plan), Some(fingerprint)) = (&opts.checkpoints, &fingerprint)
-            && ((index > 0 && index % plan.every == 0) || stop || index == last)
+            && ((index > 0 && index % plan.every == 0) || stopping || index == last)
         {
             frames.checkpoint(index, plan, fingerprint, sink)?;
             checkpoints_written += 1;
         }
-        if stop {
+        if stopping {
             interrupted = Some(index);
             sink.stopped_early();
             break;

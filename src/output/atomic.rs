@@ -13,6 +13,22 @@ use std::path::{Path, PathBuf};
 
 use super::OutputError;
 
+/// The temporaries this process has open: a process that must exit at once (a signal during
+/// set-up, a second Ctrl-C) removes them with [`remove_live`], since no `Drop` runs then.
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove every temporary this process has open; for a process about to exit without unwinding.
+/// A writer still writing one fails, which no longer matters.
+pub fn remove_live() {
+    for tmp in live().drain(..) {
+        let _ = fs::remove_file(tmp);
+    }
+}
+
 /// Write buffer, as the PNG workers had before: a 720p frame goes out in a few writes.
 const BUFFER: usize = 1 << 20;
 
@@ -112,6 +128,7 @@ impl Pending {
         fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
         let tmp = dir.join(tmp_name);
         File::create(&tmp).map_err(|e| write_error(target, e))?;
+        live().push(tmp.clone());
         Ok(Pending {
             target: target.to_path_buf(),
             tmp,
@@ -158,6 +175,10 @@ impl Drop for Pending {
     fn drop(&mut self) {
         if !self.placed {
             let _ = fs::remove_file(&self.tmp);
+        }
+        let mut live = live();
+        if let Some(i) = live.iter().position(|t| *t == self.tmp) {
+            live.swap_remove(i);
         }
     }
 }
@@ -213,6 +234,18 @@ fn write_error(path: &Path, cause: io::Error) -> OutputError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_open_temporary_is_listed_for_an_exit_at_once_until_dropped() {
+        // `remove_live` itself is not called here: it would remove the temporaries of the tests
+        // running beside this one. tests/hostile.rs stops a process during set-up instead.
+        let dir = tempfile::tempdir().unwrap();
+        let pending = Pending::create(&dir.path().join("anim.png")).unwrap();
+        let tmp = pending.path().to_path_buf();
+        assert!(live().contains(&tmp));
+        drop(pending);
+        assert!(!live().contains(&tmp) && !tmp.exists());
+    }
 
     fn names(dir: &Path) -> Vec<String> {
         let mut names: Vec<String> = fs::read_dir(dir)

@@ -11,8 +11,28 @@ use crate::measure::Metrics;
 pub use crate::measure::ParticleFields;
 use crate::scene::{Scene, SceneError, SimConfig};
 
+/// A request to stop, checked between the substeps of a long step, so a frame that would take
+/// minutes (a tiny fixed step, a huge substep count) ends at once. Plain Rust: the simulation never
+/// sees a signal, only this flag, which never changes what it computes.
+#[derive(Debug, Clone, Default)]
+pub struct Interrupt(Option<std::sync::Arc<std::sync::atomic::AtomicBool>>);
+
+impl Interrupt {
+    pub fn new(flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Interrupt {
+        Interrupt(Some(flag))
+    }
+
+    pub fn requested(&self) -> bool {
+        self.0
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    #[error("stopped at t = {time:.4} s by a stop request")]
+    Interrupted { time: f64 },
     #[error("simulation blew up at t = {time:.4} s: {what}; {fix}")]
     BlowUp {
         time: f64,
@@ -70,6 +90,9 @@ pub trait Simulation: Send {
     /// Append this state's primitives to `out`.
     fn draw(&self, out: &mut DrawData);
     fn counters(&self) -> Counters;
+    /// Honour `interrupt` between the substeps of a step (simulations whose steps are short
+    /// need not).
+    fn set_interrupt(&mut self, _interrupt: Interrupt) {}
     /// Checks once per output frame (blow-up guards); an error stops the run before the frame
     /// is drawn.
     fn end_frame(&mut self) -> Result<(), SimError> {

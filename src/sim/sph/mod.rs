@@ -14,7 +14,7 @@ pub mod validation;
 
 use glam::DVec2;
 
-use super::{Counters, ParticleFields, SimError, Simulation, StateError};
+use super::{Counters, Interrupt, ParticleFields, SimError, Simulation, StateError};
 use crate::draw::{DrawData, PointSprite};
 use crate::scene::{self, ColourBy, SolverKind};
 use solver::Solver;
@@ -29,6 +29,7 @@ pub struct SphSim {
     colour_range: [f64; 2],
     point_size: f32,
     last_substeps: u32,
+    interrupt: Interrupt,
 }
 
 impl SphSim {
@@ -49,6 +50,7 @@ impl SphSim {
             carry: 0.0,
             colour_range,
             last_substeps: 0,
+            interrupt: Interrupt::default(),
         }
     }
 
@@ -97,6 +99,10 @@ struct SphState {
 }
 
 impl Simulation for SphSim {
+    fn set_interrupt(&mut self, interrupt: Interrupt) {
+        self.interrupt = interrupt;
+    }
+
     fn save_state(&self) -> Vec<u8> {
         super::encode(&SphStateRef {
             solver: self.solver.state(),
@@ -121,7 +127,9 @@ impl Simulation for SphSim {
         let t0 = self.solver.time();
         let t1 = (self.steps + 1) as f64 * self.cfg.dt;
         self.emit(t0, t1);
-        self.last_substeps = self.solver.advance_to(t1, self.cfg.max_substeps)?;
+        self.last_substeps =
+            self.solver
+                .advance_interruptible(t1, self.cfg.max_substeps, &self.interrupt)?;
         self.steps += 1;
         Ok(())
     }

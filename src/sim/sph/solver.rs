@@ -18,7 +18,7 @@ use super::par::Exec;
 use super::params::{Muller, Params, Spiky, Wendland};
 use super::pressure::{PressureSolver, StepReport, Work, max_speed};
 use crate::scene::{self, KernelSet, SolverKind};
-use crate::sim::{SimError, StateError};
+use crate::sim::{Interrupt, SimError, StateError};
 
 pub use super::boundary::GRID_REACH;
 
@@ -251,16 +251,41 @@ impl Solver {
         self.advance_observed(t_end, max_substeps, |_, _| {})
     }
 
+    /// `advance_to`, ending early with `SimError::Interrupted` once `interrupt` is requested.
+    pub fn advance_interruptible(
+        &mut self,
+        t_end: f64,
+        max_substeps: u32,
+        interrupt: &Interrupt,
+    ) -> Result<u32, SimError> {
+        self.advance_loop(t_end, max_substeps, |_, _| {}, interrupt)
+    }
+
     /// `advance_to`, calling `observe(self, dt)` after every substep (validation averages
     /// over substeps with it).
     pub fn advance_observed(
         &mut self,
         t_end: f64,
         max_substeps: u32,
+        observe: impl FnMut(&Solver, f64),
+    ) -> Result<u32, SimError> {
+        self.advance_loop(t_end, max_substeps, observe, &Interrupt::default())
+    }
+
+    fn advance_loop(
+        &mut self,
+        t_end: f64,
+        max_substeps: u32,
         mut observe: impl FnMut(&Solver, f64),
+        interrupt: &Interrupt,
     ) -> Result<u32, SimError> {
         let mut n = 0;
         while self.progress.time < t_end - 1e-12 {
+            if interrupt.requested() {
+                return Err(SimError::Interrupted {
+                    time: self.progress.time,
+                });
+            }
             if self.is_empty() {
                 self.progress.time = t_end;
                 break;
