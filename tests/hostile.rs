@@ -124,3 +124,45 @@ fn a_signal_inside_a_frame_of_a_million_substeps_stops_it_between_substeps() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+#[test]
+fn shapes_serde_would_read_short_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        ("[camera]\neye = [0, 1, 4, 7]\n[fountain]\n", "camera.eye"),
+        (
+            "[output]\nbackground = [0.1, 0, 0, \"junk\", { a = 1 }, nan]\n[fountain]\n",
+            "output.background",
+        ),
+        ("output = [16, 8, 3]\n[fountain]\n", "`output`"),
+        ("[camera]\nfar = inf\n[fountain]\n", "camera.far"),
+        (
+            "[camera]\neye = [0, 3e38, 4]\n[fountain]\n",
+            "camera.eye[1]",
+        ),
+        ("[camera]\nnear = 1e-45\n[fountain]\n", "camera.near"),
+    ] {
+        std::fs::write(dir.path().join("s.toml"), text).unwrap();
+        let r = run_limited(
+            dir.path(),
+            &["render", "s.toml", "--out", "o", "--frames", "1"],
+            MEM_MIB,
+            SECS,
+        );
+        assert_refused(&r, key);
+        assert!(!dir.path().join("o/frame_00000.png").exists(), "{text}");
+    }
+}
+
+#[test]
+fn a_set_path_thousands_of_levels_deep_is_refused_not_a_stack_overflow() {
+    let dir = tempfile::tempdir().unwrap();
+    let deep = format!("--set={}=1", vec!["a"; 30_000].join("."));
+    let r = run_limited(
+        dir.path(),
+        &["render", "fountain", "--out", "o", deep.as_str()],
+        MEM_MIB,
+        SECS,
+    );
+    assert_refused(&r, "levels deep");
+}

@@ -10,6 +10,7 @@
 
 mod fountain;
 mod overrides;
+mod shape;
 mod sph;
 mod surface;
 mod validate;
@@ -290,7 +291,12 @@ impl Scene {
             // toml's message spans lines (the line, a caret); indented under the origin.
             message: e.to_string().trim_end().replace('\n', "\n  "),
         })?;
-        file.into_scene(origin, default_name)
+        let scene = file.into_scene(origin, default_name)?;
+        // It parsed as a scene, so it parses as a table.
+        if let Ok(doc) = text.parse::<toml::Table>() {
+            shape::check(&doc, &scene, origin)?;
+        }
+        Ok(scene)
     }
 
     /// The scene `spec` names with `overrides` applied, not yet validated, and how errors name
@@ -314,9 +320,10 @@ impl Scene {
         }
         let origin = format!("{origin} with --set {}", overrides.join(" --set "));
         // Edited, the document has lost its line numbers: the message is one line.
-        let file = SceneFile::deserialize(toml::Value::Table(doc))
+        let file = SceneFile::deserialize(toml::Value::Table(doc.clone()))
             .map_err(|e| parse_err(&origin, e.to_string().trim_end().replace('\n', " ")))?;
         let scene = file.into_scene(&origin, &stem)?;
+        shape::check(&doc, &scene, &origin)?;
         Ok((scene, origin))
     }
 

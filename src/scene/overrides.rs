@@ -12,8 +12,18 @@ enum Step {
 }
 
 /// `sph.blocks[0][2]` → Key(sph), Key(blocks), Index(0), Index(2).
+/// Deepest key path `--set` accepts: scene keys are a few levels deep (`sph.blocks[0][2]`), and
+/// each level is a step of recursion when the path is applied.
+const MAX_DEPTH: usize = 16;
+
 fn parse_path(path: &str) -> Result<Vec<Step>, String> {
     let mut steps = Vec::new();
+    let depth = path.matches(['.', '[']).count() + 1;
+    if depth > MAX_DEPTH {
+        return Err(format!(
+            "the key path is {depth} levels deep; scene keys are at most {MAX_DEPTH} (sph.blocks[0][2] is 4)"
+        ));
+    }
     for part in path.split('.') {
         let (key, mut rest) = match part.find('[') {
             Some(i) => (&part[..i], &part[i..]),

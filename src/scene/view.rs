@@ -4,6 +4,14 @@ use serde::{Deserialize, Serialize};
 
 use super::validate::Validator;
 
+/// Farthest a camera point may be from the origin, metres: the scenes are metres across, and
+/// f32 view maths at ±3e38 renders blank frames.
+pub const MAX_CAMERA_COORD: f32 = 1e6;
+/// Nearest clipping plane accepted, metres, and the largest far/near ratio: a 24-bit depth buffer
+/// resolves nothing beyond it.
+pub const MIN_NEAR: f32 = 1e-4;
+pub const MAX_DEPTH_RATIO: f32 = 1e6;
+
 /// Largest frame edge we accept: far above any video format, well below what would make a
 /// single frame buffer absurd (16384² RGBA = 1 GiB).
 pub const MAX_EDGE: u32 = 16384;
@@ -84,7 +92,14 @@ pub(super) fn validate_output(v: &mut Validator, o: &Output) {
 pub(super) fn validate_camera(v: &mut Validator, c: &Camera) {
     for (name, p) in [("eye", c.eye), ("look_at", c.look_at), ("up", c.up)] {
         for (i, x) in p.iter().enumerate() {
-            v.finite(&format!("camera.{name}[{i}]"), *x as f64);
+            let key = format!("camera.{name}[{i}]");
+            v.finite(&key, *x as f64);
+            if x.abs() > MAX_CAMERA_COORD {
+                v.fail(
+                    &key,
+                    &format!("must be within ±{MAX_CAMERA_COORD:e} m (got {x:e})"),
+                );
+            }
         }
     }
     let eye = glam::Vec3::from(c.eye);
@@ -103,11 +118,25 @@ pub(super) fn validate_camera(v: &mut Validator, c: &Camera) {
             &format!("must be in (0.5, 179) degrees (got {})", c.fov_y_deg),
         );
     }
-    v.positive("camera.near", c.near as f64);
+    if !(c.near >= MIN_NEAR && c.near.is_finite()) {
+        v.fail(
+            "camera.near",
+            &format!("must be at least {MIN_NEAR} m (got {})", c.near),
+        );
+    }
     if c.far.is_nan() || c.far <= c.near {
         v.fail(
             "camera.far",
             &format!("must be greater than camera.near (got {})", c.far),
+        );
+    } else if !(c.far <= MAX_DEPTH_RATIO * c.near) {
+        v.fail(
+            "camera.far",
+            &format!(
+                "must be at most {MAX_DEPTH_RATIO:e} × camera.near = {} m, or depth is lost (got {})",
+                MAX_DEPTH_RATIO * c.near,
+                c.far
+            ),
         );
     }
 }
@@ -133,6 +162,12 @@ mod tests {
                 "[output]\nbackground = [0, 2, 0]\n[fountain]\n",
                 "output.background[1]",
             ),
+            ("[camera]\nfar = inf\n[fountain]\n", "camera.far"),
+            (
+                "[camera]\neye = [0, 3e38, 4]\n[fountain]\n",
+                "camera.eye[1]",
+            ),
+            ("[camera]\nnear = 1e-45\n[fountain]\n", "camera.near"),
         ]);
     }
 
