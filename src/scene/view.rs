@@ -129,7 +129,7 @@ pub(super) fn validate_camera(v: &mut Validator, c: &Camera) {
             "camera.far",
             &format!("must be greater than camera.near (got {})", c.far),
         );
-    } else if !(c.far <= MAX_DEPTH_RATIO * c.near) {
+    } else if c.far > MAX_DEPTH_RATIO * c.near {
         v.fail(
             "camera.far",
             &format!(
