@@ -166,3 +166,39 @@ fn a_set_path_thousands_of_levels_deep_is_refused_not_a_stack_overflow() {
     );
     assert_refused(&r, "levels deep");
 }
+
+#[test]
+fn messages_are_one_short_line_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| run_limited(dir.path(), args, MEM_MIB, SECS);
+    std::fs::write(
+        dir.path().join("typo.toml"),
+        "[fountain]\nseed = 3\nbatch_sise = 2\n",
+    )
+    .unwrap();
+    assert_refused(&run(&["render", "typo.toml", "--out", "o"]), "batch_sise");
+    std::fs::write(
+        dir.path().join("ansi.toml"),
+        "name = \"\\u001b[2J\"\n[fountain]\n",
+    )
+    .unwrap();
+    let r = run(&["render", "ansi.toml", "--out", "o"]);
+    assert_refused(&r, "`name`");
+    assert!(!r.stderr.contains('\u{1b}'), "{}", r.stderr);
+    let r = run(&[
+        "render",
+        "surface-rain",
+        "--out",
+        "o",
+        "--set",
+        "rain.rate=1e308",
+    ]);
+    assert_refused(&r, "rain.rate");
+    assert!(r.stderr.len() < 300, "{}", r.stderr);
+    // Refused before any frame, not after the render.
+    let r = run(&[
+        "render", "fountain", "--out", "o", "--fps", "1e-300", "--video", "v.mp4",
+    ]);
+    assert_refused(&r, "output.fps");
+    assert!(!dir.path().join("o").exists() && !dir.path().join("v.mp4").exists());
+}

@@ -83,6 +83,57 @@ pub const RENAMED: &[(&str, &str)] = &[
     ("waves-rain", "surface-rain"),
 ];
 
+/// Longest scene name: it becomes a folder name and is printed in every summary.
+const MAX_NAME: usize = 200;
+
+/// A name is printed to terminals and logs and names folders: control characters (an ANSI
+/// escape) would be sent raw, and a path separator would escape `--out`.
+fn validate_name(v: &mut Validator, name: &str) {
+    if name.chars().count() > MAX_NAME {
+        v.fail("name", &format!("must be at most {MAX_NAME} characters"));
+    } else if name.chars().any(|c| c.is_control()) {
+        v.fail(
+            "name",
+            &format!(
+                "must not hold control characters such as escapes (got {})",
+                name.escape_debug()
+            ),
+        );
+    }
+}
+
+/// toml's error as one line: where (line and column of its span in `text`) and what. Its own
+/// message draws the line and a caret over several lines, and an error is one line here.
+fn one_line(e: &toml::de::Error, text: &str) -> String {
+    let what = e
+        .message()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
+    let Some(at) = e.span().map(|s| s.start.min(text.len())) else {
+        return what;
+    };
+    let before = &text[..text.floor_char_boundary(at)];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    // The line itself names the key; long lines are cut, control characters escaped.
+    let source: String = text
+        .lines()
+        .nth(line - 1)
+        .unwrap_or("")
+        .trim()
+        .chars()
+        .take(80)
+        .flat_map(|c| match c.is_control() {
+            true => c.escape_debug().collect::<Vec<_>>(),
+            false => vec![c],
+        })
+        .collect();
+    format!("line {line}, column {column} (`{source}`): {what}")
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("{origin}: {message}")]
@@ -288,8 +339,7 @@ impl Scene {
     fn parse(text: &str, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
         let file: SceneFile = toml::from_str(text).map_err(|e| SceneError::Parse {
             origin: origin.to_string(),
-            // toml's message spans lines (the line, a caret); indented under the origin.
-            message: e.to_string().trim_end().replace('\n', "\n  "),
+            message: one_line(&e, text),
         })?;
         let scene = file.into_scene(origin, default_name)?;
         // It parsed as a scene, so it parses as a table.
@@ -313,7 +363,7 @@ impl Scene {
         };
         let mut doc: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| parse_err(&origin, e.to_string().trim_end().into()))?;
+            .map_err(|e: toml::de::Error| parse_err(&origin, one_line(&e, &text)))?;
         for o in overrides {
             overrides::apply(&mut doc, o)
                 .map_err(|problem| parse_err(&format!("--set {o}"), problem))?;
@@ -358,6 +408,7 @@ impl Scene {
     /// Check every value; the error names the key and what would be accepted.
     pub fn validate(&self, origin: &str) -> Result<(), SceneError> {
         let mut v = Validator::new(origin);
+        validate_name(&mut v, &self.name);
         view::validate_output(&mut v, &self.output);
         view::validate_camera(&mut v, &self.camera);
         match &self.sim {
@@ -472,6 +523,10 @@ mod tests {
         assert!(e.contains("test.toml"), "{e}");
         assert!(e.contains("sped"), "{e}");
         assert!(e.contains("line 3"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+        let e = parse("[fountain]\nseed = \n").unwrap_err().to_string();
+        assert!(e.contains("line 2, column 8"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
     }
 
     #[test]
@@ -515,6 +570,17 @@ mod tests {
             s.surface().unwrap().initial,
             Initial::Drops { seed: 77, .. }
         ));
+    }
+
+    #[test]
+    fn a_name_with_an_escape_or_of_a_page_is_refused() {
+        let e = parse("name = \"a\\u001b[31mred\"\n[fountain]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`name`") && e.contains("\\u{1b}"), "{e}");
+        assert!(!e.contains('\u{1b}'), "{e}");
+        let long = format!("name = \"{}\"\n[fountain]\n", "n".repeat(201));
+        assert!(parse(&long).unwrap_err().to_string().contains("`name`"));
     }
 
     #[test]

@@ -266,7 +266,8 @@ impl Default for Emitter {
             position: [0.1, 0.8],
             direction_deg: -30.0,
             speed: 1.5,
-            rate: 100.0,
+            // Under speed / (0.8 · spacing) = 93.75 at the default spacing, as the rule asks.
+            rate: 90.0,
             max_particles: 1000,
             start: 0.0,
         }

@@ -9,6 +9,27 @@ pub(super) struct Validator<'a> {
     error: Option<SceneError>,
 }
 
+/// Rust prints 1e308 as 309 digits and 1e-300 as 300 zeros; in a one-line message a number
+/// that long is written in scientific notation instead, whichever check formatted it.
+fn short_numbers(text: &str) -> String {
+    const LONGEST: usize = 20;
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        let end = rest[start..]
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .map_or(rest.len(), |e| start + e);
+        let run = &rest[start..end];
+        out += &rest[..start];
+        match run.parse::<f64>() {
+            Ok(x) if run.len() > LONGEST => out += &format!("{x:e}"),
+            _ => out += run,
+        }
+        rest = &rest[end..];
+    }
+    out + rest
+}
+
 impl<'a> Validator<'a> {
     pub(super) fn new(origin: &'a str) -> Self {
         Validator {
@@ -32,7 +53,7 @@ impl<'a> Validator<'a> {
             self.error = Some(SceneError::Invalid {
                 origin: self.origin.to_string(),
                 key: key.to_string(),
-                problem: problem.to_string(),
+                problem: short_numbers(problem),
             });
         }
     }
@@ -98,5 +119,18 @@ pub(super) mod testing {
                 other => panic!("{text}: expected invalid {key}, got {other:?}"),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn numbers_of_hundreds_of_digits_are_written_short() {
+        let huge = format!("got {}", 1e308);
+        assert_eq!(super::short_numbers(&huge), "got 1e308");
+        let tiny = format!("(got -{}) in 0.01..=1000", 1e-300);
+        assert_eq!(super::short_numbers(&tiny), "(got -1e-300) in 0.01..=1000");
+        let plain = "at most 93.75 (got 1.5e300), sph.blocks[0][2]";
+        assert_eq!(super::short_numbers(plain), plain);
     }
 }

@@ -12,6 +12,10 @@ pub const MAX_CAMERA_COORD: f32 = 1e6;
 pub const MIN_NEAR: f32 = 1e-4;
 pub const MAX_DEPTH_RATIO: f32 = 1e6;
 
+/// Playback rates accepted, frames per second.
+pub const MIN_FPS: f64 = 0.01;
+pub const MAX_FPS: f64 = 1000.0;
+
 /// Largest frame edge we accept: far above any video format, well below what would make a
 /// single frame buffer absurd (16384² RGBA = 1 GiB).
 pub const MAX_EDGE: u32 = 16384;
@@ -83,7 +87,14 @@ pub(super) fn validate_output(v: &mut Validator, o: &Output) {
     v.range_u32("output.width", o.width, 1, MAX_EDGE);
     v.range_u32("output.height", o.height, 1, MAX_EDGE);
     v.range_u32("output.frames", o.frames, 1, 10_000_000);
-    v.positive("output.fps", o.fps);
+    // ffmpeg and the APNG frame delay need a rate a player can show; refused here, not after
+    // the render.
+    if !(o.fps >= MIN_FPS && o.fps <= MAX_FPS) {
+        v.fail(
+            "output.fps",
+            &format!("must be in {MIN_FPS}..={MAX_FPS} frames/s (got {})", o.fps),
+        );
+    }
     v.range_u32("output.steps_per_frame", o.steps_per_frame, 1, 1_000_000);
     v.range_u32("output.samples", o.samples, 1, 64);
     v.colour("output.background", &o.background);
