@@ -109,7 +109,7 @@ pub struct RenderArgs {
     /// Write only every K-th frame (frame numbers keep their place: 0, K, 2K, ...); the frames
     /// between are simulated but not drawn, read back, encoded or written to --metrics and
     /// --export-particles.
-    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub every: u64,
     /// Print the run summary as one JSON object on stdout (scene, frames, times per stage,
     /// counters, output folder, GL renderer), for scripts and CI.
@@ -131,7 +131,7 @@ pub struct RenderArgs {
     /// [env: SPLASH_FFMPEG] names another executable). The PNG frames are written too.
     #[arg(long, value_name = "FILE.mp4")]
     pub video: Option<PathBuf>,
-    /// Frame rate of --video and --apng [default: the scene's output.fps].
+    /// Frame rate of --video and --apng, with one of them [default: the scene's output.fps].
     #[arg(long)]
     pub fps: Option<f64>,
     /// Also write one image of --sheet-frames evenly spaced frames in a grid, each labelled
@@ -144,11 +144,11 @@ pub struct RenderArgs {
     pub sheet_frames: u64,
     /// Write the complete simulation state every K frames into OUT/checkpoints/ (versioned,
     /// checksummed, written atomically), so --resume can continue a stopped run.
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub checkpoint_every: Option<u64>,
-    /// Checkpoints kept (the newest); 0 keeps all.
-    #[arg(long, value_name = "N", default_value_t = 2)]
-    pub keep_checkpoints: usize,
+    /// Checkpoints kept (the newest), with --checkpoint-every; 0 keeps all [default: 2].
+    #[arg(long, value_name = "N", requires = "checkpoint_every")]
+    pub keep_checkpoints: Option<usize>,
     /// Continue the render in --out from its newest valid checkpoint (the frames are
     /// byte-identical to an uninterrupted run's; video, APNG and contact sheet are rebuilt
     /// whole). Run the same command with --resume added; without a checkpoint it starts at 0.
@@ -254,7 +254,7 @@ impl RenderArgs {
             start: self.start,
             end: self.end,
             checkpoint_every: self.checkpoint_every,
-            keep_checkpoints: self.keep_checkpoints,
+            keep_checkpoints: self.keep_checkpoints.unwrap_or(2),
             resume: self.resume,
             from_checkpoint: self.from_checkpoint,
             show: Show {

@@ -65,6 +65,15 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         }
         jobs.push(job);
     }
+    // After the scenes: a bad --fps value is named as output.fps first.
+    if request.overrides.fps.is_some()
+        && request.files.video.is_none()
+        && request.files.apng.is_none()
+    {
+        return Err(JobError::invalid(
+            "--fps is the frame rate of --video and --apng: give one of them (the PNG frames have no rate)",
+        ));
+    }
     if request.files.video.is_some() {
         video::check_ffmpeg(&video::ffmpeg_program())?;
     }
@@ -106,6 +115,14 @@ fn plan_scene(spec: &str, request: &Request, several: bool) -> Result<Job, JobEr
     let frames = scene.output.frames as u64;
     let range = range(request, frames - 1, from.as_ref())?;
     let selection = Selection::new(range, request.every, frames);
+    if selection.frames().is_empty() {
+        return Err(JobError::invalid(format!(
+            "--every {} writes no frame in {}..={}: widen the range or lower --every",
+            request.every,
+            range.map_or(0, |r| r.0),
+            range.map_or(frames - 1, |r| r.1)
+        )));
+    }
     let resume = match request.resume {
         true => resume::find(
             &out,

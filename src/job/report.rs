@@ -82,9 +82,12 @@ impl RunReport {
     /// One line for the end of a run.
     pub fn summary(&self) -> String {
         format!(
-            "{}: {} frames {}×{} in {:.2} s ({:.1} frames/s), {:.2} s simulated, {} particles at the end",
+            "{}: {} {}×{} in {:.2} s ({:.1} frames/s), {:.2} s simulated, {} particles at the end",
             self.scene,
-            self.frames,
+            match self.frames {
+                1 => "1 frame".to_string(),
+                n => format!("{n} frames"),
+            },
             self.width,
             self.height,
             self.wall.as_secs_f64(),

@@ -129,9 +129,16 @@ fn progress_bar(show: bool, name: &str, len: u64, at: u64) -> indicatif::Progres
     bar.set_position(at);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
+            "{prefix} [{bar:40}] {pos}/{len} frames, {rate}, ETA {eta}",
         )
         .expect("static template")
+        // indicatif's own {per_sec} prints "72.9397/s".
+        .with_key(
+            "rate",
+            |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.1} frames/s", s.per_sec());
+            },
+        )
         .progress_chars("=> "),
     );
     bar.set_prefix(name.to_string());

@@ -14,11 +14,12 @@ impl Selection {
     /// (0 and 1: every frame).
     pub fn new(range: Option<(u64, u64)>, every: u64, frames: u64) -> Selection {
         let (first, last) = range.unwrap_or((0, u64::MAX));
-        Selection {
-            first,
-            last: last.min(frames.saturating_sub(1)),
-            every: every.max(1),
-        }
+        let every = every.max(1);
+        // The run stops at the last frame it writes: frames after it would be simulated for
+        // nothing.
+        let last = last.min(frames.saturating_sub(1));
+        let last = (last / every * every).max(first.min(last));
+        Selection { first, last, every }
     }
 
     /// Whether frame `i` is written.
@@ -58,5 +59,8 @@ mod tests {
         assert_eq!(s.last(), 4);
         // A range past the scene's end is cut to its last frame.
         assert_eq!(Selection::new(Some((2, 99)), 0, 5).frames(), vec![2, 3, 4]);
+        // With a stride the run stops at the last frame it writes.
+        let s = Selection::new(None, 3, 8);
+        assert_eq!((s.frames(), s.last()), (vec![0, 3, 6], 6));
     }
 }

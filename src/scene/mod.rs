@@ -226,6 +226,12 @@ impl SceneFile {
                 rain: rain.take(),
             },
             (None, None, Some(s)) => SimConfig::Sph(s),
+            (None, None, None) if rain.is_some() => {
+                return Err(invalid(
+                    "rain",
+                    "needs a [surface] to fall on: add a [surface] table (rain is part of the surface simulation)",
+                ));
+            }
             (None, None, None) => {
                 return Err(invalid(
                     "fountain",
@@ -535,7 +541,7 @@ mod tests {
         assert_refused(&[
             ("[output]\n", "fountain"),
             ("[rain]\n[fountain]\n", "rain"),
-            ("[rain]\n", "fountain"),
+            ("[rain]\n", "rain"),
             ("[surface]\n[fountain]\n", "surface"),
             (&format!("{sph}[fountain]\n"), "sph"),
             (&format!("{sph}[surface]\n[rain]\n"), "sph"),
