@@ -99,6 +99,13 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
     if !(0.0..=1.0).contains(&args.max_fraction) {
         bail!("--max-fraction must be in 0..1 (got {})", args.max_fraction);
     }
+    if let Some(diff) = &args.diff {
+        let inputs = [
+            ("the expected image", args.expected.as_path()),
+            ("the actual image", args.actual.as_path()),
+        ];
+        job::paths::refuse_over_inputs(("--diff", diff), &inputs)?;
+    }
     let tol = Tolerance {
         channel: args.threshold,
         max_fraction: args.max_fraction,

@@ -46,10 +46,14 @@ fn assert_same_frames(a: &Path, b: &Path) {
 }
 
 /// What a killed run may leave: complete PNGs (they decode), valid checkpoints (they load
-/// through `--resume`'s reader), and temporaries under hidden names only.
+/// through `--resume`'s reader), temporaries under hidden names only, and the folder's lock
+/// file (a dead holder's lock is free; the next run takes it and removes it when done).
 fn assert_only_complete_files(out: &Path) {
     for f in files(out) {
         let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        if name == splash::job::lock::FILE_NAME {
+            continue;
+        }
         if name.starts_with('.') {
             assert!(name.ends_with(".tmp"), "{name}");
             continue;

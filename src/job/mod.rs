@@ -1,10 +1,13 @@
 //! Jobs: what a `render` command asks for ([`request`], plain data, no command-line types),
-//! checked and planned before any work ([`plan`]), its sinks built in one place ([`sinks`]),
+//! checked and planned before any work ([`plan`], with [`paths`] refusing files that clobber
+//! one another and [`lock`] keeping one render per folder), its sinks built in one place ([`sinks`]),
 //! resumed from a checkpoint ([`resume`]), run frame by frame ([`run`]) and reported ([`report`]).
 //!
 //! The command line only fills a [`Request`] and maps the [`Outcome`] or [`JobError`] to an exit
 //! code; tests and benches call [`render`] (one scene into any sink) directly.
 
+pub mod lock;
+pub mod paths;
 pub mod plan;
 pub mod report;
 pub mod request;

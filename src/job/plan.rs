@@ -1,10 +1,14 @@
 //! A request checked and planned before any work: each scene loaded with the flags, its output
 //! folder and file names, the frames it writes and where it starts. Every scene of a call is
 //! planned before any renders, so a bad last scene fails before minutes of work on the first.
+//! When every check has passed, each scene's folder is created and locked against another
+//! splash, and only then read for `--resume`.
 
 use std::path::{Path, PathBuf};
 
 use super::JobError;
+use super::lock::{self, FolderLock};
+use super::paths;
 use super::request::{Files, Overrides, Request};
 use super::resume::{self, Resume};
 use super::selection::Selection;
@@ -28,6 +32,8 @@ pub struct Job {
     pub resume: Option<Resume>,
     /// `checkpoint::fingerprint` of the scene.
     pub fingerprint: String,
+    /// `out` locked for this process, held until the job is dropped after its render.
+    pub lock: Option<FolderLock>,
 }
 
 /// Every scene of a request, and what they share.
@@ -39,19 +45,11 @@ pub struct Plan {
     pub workers: usize,
 }
 
-/// Check `request` and plan each of its scenes; nothing is written yet.
+/// Check `request` and plan each of its scenes; nothing is written but, once every check has
+/// passed, each scene's folder and its lock file.
 pub fn plan(request: &Request) -> Result<Plan, JobError> {
+    check_flags(request)?;
     let several = request.scenes.len() > 1;
-    if several && request.from_checkpoint.is_some() {
-        return Err(JobError::invalid(
-            "--from-checkpoint holds one scene's state: give it with one scene",
-        ));
-    }
-    if let Some(v) = &request.files.video
-        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
-    {
-        return Err(VideoError::Extension { path: v.clone() }.into());
-    }
     let mut jobs: Vec<Job> = Vec::new();
     for spec in &request.scenes {
         let job = plan_scene(spec, request, several)?;
@@ -65,6 +63,7 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         }
         jobs.push(job);
     }
+    paths::check(request, &jobs)?;
     if request.files.video.is_some() {
         video::check_ffmpeg(&video::ffmpeg_program())?;
     }
@@ -75,11 +74,48 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
     if workers == 0 {
         return Err(JobError::invalid("--jobs must be at least 1"));
     }
+    for job in &mut jobs {
+        claim(job, request)?;
+    }
     Ok(Plan {
         jobs,
         device,
         workers,
     })
+}
+
+/// The checks of flags alone, before any scene is read.
+fn check_flags(request: &Request) -> Result<(), JobError> {
+    if request.scenes.len() > 1 && request.from_checkpoint.is_some() {
+        return Err(JobError::invalid(
+            "--from-checkpoint holds one scene's state: give it with one scene",
+        ));
+    }
+    if let Some(v) = &request.files.video
+        && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
+    {
+        return Err(VideoError::Extension { path: v.clone() }.into());
+    }
+    Ok(())
+}
+
+/// Take the job's folder: created and locked against another splash (a folder that refuses
+/// the lock file fails here, before any scene renders), and only then searched for the
+/// checkpoint `--resume` continues from, so no other render is writing the checkpoints and
+/// frames it trusts. The folder's full check, a file put in place, comes with its PNG sink.
+fn claim(job: &mut Job, request: &Request) -> Result<(), JobError> {
+    job.lock = Some(lock::acquire(&job.out)?);
+    if request.resume {
+        job.resume = resume::find(
+            &job.out,
+            &job.fingerprint,
+            job.selection,
+            job.files.metrics.as_deref(),
+            &job.scene.name,
+            request.show.quiet,
+        )?;
+    }
+    Ok(())
 }
 
 /// Load a scene with the flags, name its outputs, and find its frames and where it starts.
@@ -106,25 +142,16 @@ fn plan_scene(spec: &str, request: &Request, several: bool) -> Result<Job, JobEr
     let frames = scene.output.frames as u64;
     let range = range(request, frames - 1, from.as_ref())?;
     let selection = Selection::new(range, request.every, frames);
-    let resume = match request.resume {
-        true => resume::find(
-            &out,
-            &fingerprint,
-            selection,
-            files.metrics.as_deref(),
-            &scene.name,
-            request.show.quiet,
-        )?,
-        false => from,
-    };
     Ok(Job {
         scene,
         out,
         range,
         selection,
         files,
-        resume,
+        // `--resume` finds its checkpoint once the folder is locked: see `claim`.
+        resume: from,
         fingerprint,
+        lock: None,
     })
 }
 

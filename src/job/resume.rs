@@ -79,7 +79,8 @@ pub fn find(
     }))
 }
 
-/// Before a run writes into `out`: a resume removes the temporaries a killed run left; any other
+/// Before a run writes into `out` (locked): a resume removes the temporaries a killed run left
+/// (of frames, checkpoints, and the folder's probe); any other
 /// run deletes the checkpoints of other scenes (it overwrites the frames they vouch for), never
 /// `keep` (its `--from-checkpoint`). Frame files past the scene's end are only warned about.
 pub fn clean(out: &Path, resuming: bool, fingerprint: &str, keep: Option<&Path>, frames: u64) {
@@ -87,6 +88,7 @@ pub fn clean(out: &Path, resuming: bool, fingerprint: &str, keep: Option<&Path>,
     if resuming {
         atomic::remove_temporaries(&dir, "ckpt_");
         atomic::remove_temporaries(out, "frame_");
+        atomic::remove_probes(out);
     } else {
         for n in checkpoint::remove_foreign(&dir, fingerprint, keep) {
             eprintln!("splash: note: {n}");

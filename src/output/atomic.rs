@@ -38,6 +38,16 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<u64, OutputError> {
     })
 }
 
+/// How a probe's name starts, after its dot.
+const PROBE: &str = "splash-probe-";
+
+/// Remove what a [`probe_folder`] killed mid-way left in `dir`: the probe, or the temporary it
+/// was being written through. Only while `dir` is locked: another process's probe is live.
+pub fn remove_probes(dir: &Path) {
+    remove_temporaries(dir, PROBE);
+    remove_temporaries(dir, &format!(".{PROBE}"));
+}
+
 /// Check that `dir` exists or can be created, and that a file can be put in place in it the way
 /// every output file is, so an unusable `--out` fails before any simulation work.
 pub fn probe_folder(dir: &Path) -> Result<(), OutputError> {
@@ -48,7 +58,7 @@ pub fn probe_folder(dir: &Path) -> Result<(), OutputError> {
     fs::create_dir_all(dir).map_err(folder)?;
     // Hidden and ending in `.tmp`, like any temporary, should a kill land between its rename
     // and its removal.
-    let probe = dir.join(format!(".splash-probe-{}.tmp", std::process::id()));
+    let probe = dir.join(format!(".{PROBE}{}.tmp", std::process::id()));
     if let Err(e) = write_bytes(&probe, b"ok") {
         // Renamed but the folder not synced: the probe is in place and must still go.
         let _ = fs::remove_file(&probe);
@@ -323,6 +333,20 @@ mod tests {
         assert!(!is_temporary("frame_00001.png", "frame_"));
         assert!(!is_temporary(".frame_00001.png", "frame_"));
         assert!(!is_temporary(".ckpt_00000025.splash.tmp", "frame_"));
+    }
+
+    #[test]
+    fn a_killed_probe_is_removed_in_either_state() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in [
+            ".splash-probe-7.tmp",
+            "..splash-probe-8.tmp.tmp",
+            "keep.png",
+        ] {
+            fs::write(dir.path().join(name), b"ok").unwrap();
+        }
+        remove_probes(dir.path());
+        assert_eq!(names(dir.path()), ["keep.png"]);
     }
 
     #[test]
