@@ -13,7 +13,7 @@ use super::stop::Stop;
 use crate::checkpoint::{self, Checkpoint, CheckpointError};
 use crate::draw::DrawData;
 use crate::output::diagnostics::{ExportFormat, MetricsWriter, ParticleExport};
-use crate::output::{Frame, FrameSink, OutputError};
+use crate::output::{Frame, FrameSink, OutputError, SinkStats};
 use crate::render::{Camera, DeviceChoice, RenderError, Renderer};
 use crate::scene::{Scene, SceneError};
 use crate::sim::{self, SimError, Simulation};
@@ -158,7 +158,52 @@ struct Frames<'a> {
     simulate: Duration,
 }
 
-impl Frames<'_> {
+impl<'a> Frames<'a> {
+    /// The renderer (its GL context), the camera and the simulation of `scene`; the simulation
+    /// honours `opts.stop` between substeps.
+    fn open(scene: &'a Scene, opts: &RunOptions) -> Result<Frames<'a>, RunError> {
+        let out = &scene.output;
+        // The GL context first: without one, no set-up work is spent.
+        let renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
+        let mut simulation = sim::build(scene)?;
+        if let Some(s) = &opts.stop {
+            simulation.set_interrupt(s.interrupt());
+        }
+        Ok(Frames {
+            scene,
+            renderer,
+            camera: Camera::new(&scene.camera, out.width, out.height),
+            simulation,
+            draw: DrawData::default(),
+            log: Vec::new(),
+            written: 0,
+            simulate: Duration::ZERO,
+        })
+    }
+
+    /// What these frames did, with the sinks' figures; the run's own fields (wall time, resume,
+    /// interrupt, checkpoints) are the caller's to fill.
+    fn report(&self, sink: SinkStats) -> RunReport {
+        let out = &self.scene.output;
+        RunReport {
+            scene: self.scene.name.clone(),
+            frames: self.written,
+            width: out.width,
+            height: out.height,
+            samples: self.renderer.samples(),
+            wall: Duration::ZERO,
+            simulate: self.simulate,
+            render: self.renderer.stats,
+            sink,
+            counters: self.simulation.counters(),
+            info: self.renderer.info().clone(),
+            simulated_seconds: self.simulation.time(),
+            resumed_from: None,
+            interrupted: None,
+            checkpoints_written: 0,
+        }
+    }
+
     /// Advance from frame `index − 1` to frame `index`; a stop request ends it between steps
     /// (and the simulation between substeps) with `SimError::Interrupted`.
     fn advance(&mut self, index: u64, stop: Option<&Stop>) -> Result<(), SimError> {
@@ -255,20 +300,8 @@ pub fn render(
     let last = selection.last();
     let mut diagnostics = Diagnostics::open(scene, opts, selection)?;
     let out = &scene.output;
-    let mut frames = Frames {
-        scene,
-        renderer: Renderer::new(opts.device, out.width, out.height, out.samples)?,
-        camera: Camera::new(&scene.camera, out.width, out.height),
-        simulation: sim::build(scene)?,
-        draw: DrawData::default(),
-        log: Vec::new(),
-        written: 0,
-        simulate: Duration::ZERO,
-    };
+    let mut frames = Frames::open(scene, opts)?;
     let stop = opts.stop.as_deref();
-    if let Some(s) = stop {
-        frames.simulation.set_interrupt(s.interrupt());
-    }
     let mut begin = 0;
     if let Some(r) = &opts.resume {
         (begin, frames.log) = resume::restore(r, frames.simulation.as_mut())?;
@@ -314,23 +347,13 @@ pub fn render(
             break;
         }
     }
-    let sink_stats = sink.finish()?;
+    let sink = sink.finish()?;
     bar.finish_and_clear();
     Ok(RunReport {
-        scene: scene.name.clone(),
-        frames: frames.written,
-        width: out.width,
-        height: out.height,
-        samples: frames.renderer.samples(),
         wall: start.elapsed(),
-        simulate: frames.simulate,
-        render: frames.renderer.stats,
-        sink: sink_stats,
-        counters: frames.simulation.counters(),
-        info: frames.renderer.info().clone(),
-        simulated_seconds: frames.simulation.time(),
         resumed_from: opts.resume.as_ref().map(|r| r.checkpoint.frame),
         interrupted,
         checkpoints_written,
+        ..frames.report(sink)
     })
 }
