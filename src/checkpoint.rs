@@ -2,7 +2,7 @@
 //!
 //! A file `OUT/checkpoints/ckpt_00000120.splash` holds, for frame 120: the scene it was made
 //! from (as JSON, so a resume with other settings is refused naming the key), the frames written
-//! so far with their simulated times, and the simulation's own state bytes. Layout:
+//! so far with their simulated times, and the simulation's own state bytes. SphLayout:
 //!
 //! ```text
 //! "SPLASHCK"  version: u32 LE  body length: u64 LE  body (postcard)  CRC-32 of the body: u32 LE
@@ -23,6 +23,12 @@ const MAGIC: &[u8; 8] = b"SPLASHCK";
 /// figures); a version-1 file is refused by name rather than misread.
 pub const VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8;
+
+/// Most bytes a checkpoint's body may have: more than the largest a valid scene saves (an
+/// 8192² surface is three f32 arrays, 805 MB, and its rain at most 2,000,000 drops of 69
+/// bytes; its scene's JSON is bounded by the scene file's limits, its log of 10⁷ frames by 18
+/// bytes a frame). A header that declares more is refused before the body is read.
+pub const MAX_BODY: u64 = 2 << 30;
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -125,27 +131,47 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     bytes
 }
 
+/// The body length the header declares, once the magic, the version and the length pass.
+fn header(bytes: &[u8]) -> Result<u64, String> {
+    if bytes.len() < HEADER || &bytes[..8] != MAGIC {
+        return Err("not a splash checkpoint (no header)".into());
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != VERSION {
+        return Err(format!(
+            "format version {version}; this splash reads version {VERSION}"
+        ));
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    if len > MAX_BODY {
+        return Err(format!(
+            "the header declares a body of {len} bytes, more than the {} GiB a checkpoint of any valid scene holds: the file is damaged; delete it",
+            MAX_BODY >> 30
+        ));
+    }
+    Ok(len)
+}
+
+/// The whole file's length for a body of `len` (at most `MAX_BODY`, so it cannot overflow).
+fn file_length(len: u64) -> u64 {
+    HEADER as u64 + len + 4
+}
+
+fn truncated(actual: u64, len: u64) -> String {
+    format!(
+        "{actual} bytes long, the header says {}: truncated or padded",
+        file_length(len)
+    )
+}
+
 pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
     let invalid = |problem: String| CheckpointError::Invalid {
         path: path.to_path_buf(),
         problem,
     };
-    if bytes.len() < HEADER + 4 || &bytes[..8] != MAGIC {
-        return Err(invalid("not a splash checkpoint (no header)".into()));
-    }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != VERSION {
-        return Err(invalid(format!(
-            "format version {version}; this splash reads version {VERSION}"
-        )));
-    }
-    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
-    if len != (bytes.len() - HEADER - 4) as u64 {
-        return Err(invalid(format!(
-            "{} bytes long, the header says {}: truncated or padded",
-            bytes.len(),
-            HEADER as u64 + len + 4
-        )));
+    let len = header(bytes).map_err(invalid)?;
+    if bytes.len() as u64 != file_length(len) {
+        return Err(invalid(truncated(bytes.len() as u64, len)));
     }
     let (body, crc) = bytes[HEADER..].split_at(len as usize);
     if crc32fast::hash(body).to_le_bytes() != crc {
@@ -154,11 +180,34 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> 
     postcard::from_bytes(body).map_err(|e| invalid(format!("the body does not decode: {e}")))
 }
 
+/// Read and decode a checkpoint: the header first, so a file that is not one, or declares more
+/// than `MAX_BODY`, or is not as long as it declares, is refused before its body is read.
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
-    let bytes = fs::read(path).map_err(|cause| CheckpointError::Read {
+    use std::io::Read;
+    let failed = |cause| CheckpointError::Read {
         path: path.to_path_buf(),
         cause,
-    })?;
+    };
+    let invalid = |problem: String| CheckpointError::Invalid {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let mut file = fs::File::open(path).map_err(failed)?;
+    let mut bytes = Vec::with_capacity(HEADER);
+    (&mut file)
+        .take(HEADER as u64)
+        .read_to_end(&mut bytes)
+        .map_err(failed)?;
+    let len = header(&bytes).map_err(invalid)?;
+    let meta = file.metadata().map_err(failed)?;
+    if meta.is_file() {
+        if meta.len() != file_length(len) {
+            return Err(invalid(truncated(meta.len(), len)));
+        }
+        bytes.reserve_exact(len as usize + 4);
+    }
+    // One byte more than declared, so that a padded stream is still told from a whole file.
+    file.take(len + 5).read_to_end(&mut bytes).map_err(failed)?;
     decode(path, &bytes)
 }
 
@@ -316,6 +365,69 @@ mod tests {
         other[8] = 99;
         let e = decode(p, &other).unwrap_err().to_string();
         assert!(e.contains("version 99"), "{e}");
+    }
+
+    #[test]
+    fn a_declared_length_past_the_limit_is_refused_from_the_header() {
+        let p = Path::new("x");
+        for len in [u64::MAX, MAX_BODY + 1, 3 << 30] {
+            let mut bytes = encode(&sample(1));
+            bytes[12..20].copy_from_slice(&len.to_le_bytes());
+            let e = decode(p, &bytes).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("declares a body of {len} bytes")),
+                "{e}"
+            );
+            assert!(e.contains("2 GiB"), "{e}");
+        }
+        // Within the limit, a wrong length says both lengths right.
+        let mut bytes = encode(&sample(1));
+        let real = bytes.len();
+        bytes[12..20].copy_from_slice(&(MAX_BODY - 1).to_le_bytes());
+        let e = decode(p, &bytes).unwrap_err().to_string();
+        let said = HEADER as u64 + MAX_BODY - 1 + 4;
+        assert!(
+            e.contains(&format!("{real} bytes long, the header says {said}")),
+            "{e}"
+        );
+    }
+
+    /// A file far larger than any checkpoint (sparse, so it takes no disk) is refused from its
+    /// header and its size, without reading it.
+    #[test]
+    fn a_huge_file_is_refused_before_it_is_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(file_name(1));
+        let huge = 3u64 << 30;
+        let mut bytes = encode(&sample(1));
+        bytes.truncate(HEADER);
+        bytes[12..20].copy_from_slice(&(huge - HEADER as u64 - 4).to_le_bytes());
+        fs::write(&path, &bytes).unwrap();
+        fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .unwrap()
+            .set_len(huge)
+            .unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(e.contains("more than the 2 GiB"), "{e}");
+        // Declared within the limit, but the file is longer: its size is told at once.
+        bytes[12..20].copy_from_slice(&1000u64.to_le_bytes());
+        fs::write(&path, &bytes).unwrap();
+        fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .unwrap()
+            .set_len(huge)
+            .unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("{huge} bytes long, the header says 1024")),
+            "{e}"
+        );
+        // And a whole checkpoint still reads.
+        write(dir.path(), &sample(2), 0).unwrap();
+        assert_eq!(read(&dir.path().join(file_name(2))).unwrap(), sample(2));
     }
 
     #[test]
