@@ -13,6 +13,10 @@ use crate::output::video::{self, VideoError};
 use crate::render::DeviceChoice;
 use crate::scene::Scene;
 
+/// Most PNG encoder threads `--jobs` may ask for: each is a thread with its own buffers, and
+/// more than the cores only wait their turn (30,000 ran out of threads and aborted).
+pub const MAX_JOBS: usize = 256;
+
 /// One scene of a `render` call, checked and ready.
 #[derive(Debug)]
 pub struct Job {
@@ -69,12 +73,16 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         video::check_ffmpeg(&video::ffmpeg_program())?;
     }
     let device = DeviceChoice::resolve(request.device)?;
-    let workers = request
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-    if workers == 0 {
-        return Err(JobError::invalid("--jobs must be at least 1"));
-    }
+    let workers = match request.jobs {
+        Some(0) => return Err(JobError::invalid("--jobs must be at least 1")),
+        Some(n) if n > MAX_JOBS => {
+            return Err(JobError::invalid(format!(
+                "--jobs {n} is more than {MAX_JOBS} PNG encoder threads; use at most {MAX_JOBS} (the default is one per core)"
+            )));
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(2, |n| n.get().min(MAX_JOBS)),
+    };
     Ok(Plan {
         jobs,
         device,
@@ -281,6 +289,21 @@ mod tests {
         r.end = Some(5);
         let e = range(&r, 99, None).unwrap_err().to_string();
         assert!(e.contains("--start 10 is after --end 5"), "{e}");
+    }
+
+    #[test]
+    fn jobs_are_bounded_before_any_thread_starts() {
+        let mut r = request(&["fountain"]);
+        r.jobs = Some(30_000);
+        let e = plan(&r).unwrap_err().to_string();
+        assert!(
+            e.contains("--jobs 30000") && e.contains("at most 256"),
+            "{e}"
+        );
+        r.jobs = Some(MAX_JOBS);
+        assert_eq!(plan(&r).unwrap().workers, MAX_JOBS);
+        r.jobs = None;
+        assert!((1..=MAX_JOBS).contains(&plan(&r).unwrap().workers));
     }
 
     #[test]
