@@ -2,7 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::validate::Validator;
+use super::flight::{Launch, MAX_LIVE_PARTICLES, MAX_REACH};
+use super::validate::{Validator, count, number};
+
+/// Most layers `fountain.layers` may list (each batch is split between them in a time that
+/// grows with their square).
+pub const MAX_LAYERS: usize = 1000;
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -58,6 +63,37 @@ impl Default for Fountain {
     }
 }
 
+impl Fountain {
+    /// How the fountain throws its particles: from the origin, at the speeds and angles of its
+    /// layers that get a share.
+    pub fn launch(&self) -> Launch {
+        let layers = self.layers.iter().filter(|l| l.share > 0);
+        let (mut vy, mut vh) = ([f64::INFINITY, f64::NEG_INFINITY], 0.0f64);
+        for l in layers {
+            let sin = |deg: f64| deg.clamp(0.0, 90.0).to_radians().sin();
+            let (slow, fast) = (l.speed - l.speed_variance, l.speed + l.speed_variance);
+            vy[0] = vy[0].min(slow * sin(l.elevation_deg - l.elevation_variance_deg));
+            vy[1] = vy[1].max(fast * sin(l.elevation_deg + l.elevation_variance_deg));
+            vh = vh.max(fast);
+        }
+        Launch {
+            y0: 0.0,
+            spread: 0.0,
+            vy,
+            vh,
+            gravity: self.gravity,
+            floor: self.floor,
+            dt: self.dt,
+        }
+    }
+
+    /// Most particles alive at once: `None` if they never fall below the floor.
+    pub fn most_alive(&self) -> Option<f64> {
+        let per_batch = self.batch_size as f64;
+        self.launch().most_alive(per_batch, self.batch_every as f64)
+    }
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Layer {
@@ -99,8 +135,32 @@ pub(super) fn validate_fountain(v: &mut Validator, f: &Fountain) {
     v.finite("fountain.floor", f.floor);
     v.positive("fountain.point_size", f.point_size as f64);
     v.colour("fountain.colour", &f.colour);
+    validate_layers(v, f);
+    // The flight divides by the step and needs every layer's speed and angle.
+    if !v.failed() {
+        validate_population(v, f);
+    }
+}
+
+/// The layers, and the floor the particles thrown by them fall to.
+fn validate_layers(v: &mut Validator, f: &Fountain) {
     if f.layers.is_empty() {
         v.fail("fountain.layers", "must list at least one layer");
+    }
+    if f.layers.len() > MAX_LAYERS {
+        v.fail(
+            "fountain.layers",
+            &format!("lists {} layers, more than {MAX_LAYERS}", f.layers.len()),
+        );
+    }
+    if f.floor.abs() > MAX_REACH {
+        v.fail(
+            "fountain.floor",
+            &format!(
+                "is {} m, more than {MAX_REACH} m from the nozzle: particles would be drawn where f32 cannot place them; use a floor within ±{MAX_REACH} m",
+                number(f.floor)
+            ),
+        );
     }
     if f.layers.iter().map(|l| l.share as u64).sum::<u64>() == 0 {
         v.fail("fountain.layers", "need a total share above 0");
@@ -131,6 +191,47 @@ pub(super) fn validate_fountain(v: &mut Validator, f: &Fountain) {
     }
 }
 
+/// Particles live until they fall below the floor: how long that takes bounds how many are
+/// alive at once and how far they get, both checked before a run.
+fn validate_population(v: &mut Validator, f: &Fountain) {
+    let Some(flight) = f.launch().flight() else {
+        v.fail(
+            "fountain.gravity",
+            &format!(
+                "is {} m/s²: particles thrown up never fall back below fountain.floor = {} m, so they would pile up without end; use a gravity > 0",
+                number(f.gravity),
+                f.floor
+            ),
+        );
+        return;
+    };
+    if flight.reach > MAX_REACH {
+        v.fail(
+            "fountain.layers",
+            &format!(
+                "throw particles {} m from the nozzle in their {:.4} s of flight, more than {MAX_REACH} m; lower the layers' speed, or raise fountain.gravity or fountain.floor",
+                count(flight.reach),
+                flight.lifetime
+            ),
+        );
+        return;
+    }
+    let alive = f.most_alive().unwrap_or(f64::INFINITY);
+    if alive > MAX_LIVE_PARTICLES {
+        v.fail(
+            "fountain.batch_size",
+            &format!(
+                "is {} every {} steps of {} s: with {:.4} s of flight until fountain.floor that is up to {} particles alive at once, more than {MAX_LIVE_PARTICLES}; lower fountain.batch_size, raise fountain.batch_every, or raise fountain.floor",
+                f.batch_size,
+                f.batch_every,
+                f.dt,
+                flight.lifetime,
+                count(alive)
+            ),
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -146,6 +247,25 @@ mod tests {
                 "fountain.layers[0].speed_variance",
             ),
         ]);
+    }
+
+    #[test]
+    fn particles_that_pile_up_or_fly_off_are_refused() {
+        assert_refused(&[
+            ("[fountain]\nfloor = -1e300\n", "fountain.floor"),
+            ("[fountain]\ngravity = -9.81\n", "fountain.gravity"),
+            ("[fountain]\ngravity = 0\n", "fountain.gravity"),
+            (
+                "[fountain]\nbatch_size = 1000000\nbatch_every = 1\n",
+                "fountain.batch_size",
+            ),
+            ("[fountain]\ngravity = 1e-6\n", "fountain.layers"),
+        ]);
+        let many = "[[fountain.layers]]\n".repeat(MAX_LAYERS + 1);
+        assert_refused(&[(&format!("[fountain]\n{many}"), "fountain.layers")]);
+        // The thesis's fountain: about 1,900 alive, bounded by 31 batches of 80.
+        let f = Fountain::default();
+        assert_eq!(f.most_alive(), Some(80.0 * 31.0));
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! there. Every key, its unit and its default is documented in `scenes/README.md`; the
 //! `Default` impls are the single source of those defaults.
 
+mod flight;
 mod fountain;
 mod overrides;
 mod sph;
@@ -19,11 +20,17 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use fountain::{Fountain, Layer};
+pub use flight::{Flight, Launch, MAX_LIVE_PARTICLES, MAX_REACH};
+pub use fountain::{Fountain, Layer, MAX_LAYERS};
 pub use sph::{
-    ColourBy, Emitter, KernelSet, MAX_PARTICLES, SolverKind, Sph, StateEquation, WallRule,
+    ColourBy, Emitter, GRID_REACH, KernelSet, MAX_BLOCKS, MAX_GRID_CELLS, MAX_PARTICLES,
+    MAX_WALL_PARTICLES, SolverKind, Sph, SphLayout, StateEquation, WallRule, block_lattice,
+    grid_dims,
 };
-pub use surface::{COURANT_LIMIT, COURANT_TARGET, Initial, Rain, Stroke, Surface};
+pub use surface::{
+    COURANT_LIMIT, COURANT_TARGET, Initial, MAX_SETUP_CELLS, MAX_STROKE_POINTS, MAX_STROKES, Rain,
+    Stroke, Surface, bump_reach, bump_span,
+};
 pub use view::{Camera, MAX_EDGE, Output};
 
 use validate::Validator;
@@ -72,6 +79,10 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
     ),
 ];
 
+/// Most bytes a scene file may have. The TOML parser takes some 60 bytes of memory per byte of
+/// a file of strokes: 16 MiB (a million stroke points) parse in about a gigabyte.
+pub const MAX_SCENE_BYTES: u64 = 16 << 20;
+
 /// The names the built-in surface scenes had before every name of the height-field simulation
 /// became "surface"; still accepted, so scripts that render `waves-rain` keep working (the scene
 /// is named, and its folder called, by its new name).
@@ -94,6 +105,11 @@ pub enum SceneError {
     },
     #[error("cannot read scene file {path}: {cause}")]
     Io { path: String, cause: std::io::Error },
+    #[error(
+        "scene file {path} is larger than {} MiB, the most a scene file may be; a scene is a few kilobytes of TOML (is this the right file?)",
+        MAX_SCENE_BYTES >> 20
+    )]
+    TooLarge { path: String },
     #[error(
         "unknown scene `{0}`: not a built-in scene (run `splash scenes` to list them) and no such .toml file"
     )]
@@ -227,6 +243,20 @@ impl From<Scene> for SceneFile {
     }
 }
 
+/// A scene file's text, read no further than `MAX_SCENE_BYTES` (so `/dev/zero` or a huge file
+/// is refused at once); `Err(None)`: it is longer.
+fn read_limited(path: &Path) -> Result<String, Option<std::io::Error>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_SCENE_BYTES {
+        return Err(None);
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| Some(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
+}
+
 impl Scene {
     /// Parse and validate a scene document. `origin` names it in errors (a path or `built-in x`).
     pub fn from_toml(text: &str, origin: &str, default_name: &str) -> Result<Scene, SceneError> {
@@ -337,9 +367,14 @@ impl Scene {
         if !path.exists() {
             return Err(SceneError::Unknown(spec.to_string()));
         }
-        let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
-            path: spec.to_string(),
-            cause,
+        let text = read_limited(path).map_err(|cause| match cause {
+            None => SceneError::TooLarge {
+                path: spec.to_string(),
+            },
+            Some(cause) => SceneError::Io {
+                path: spec.to_string(),
+                cause,
+            },
         })?;
         let stem = path
             .file_stem()
@@ -517,6 +552,24 @@ mod tests {
             assert_eq!(&s.name, new);
             assert_eq!(s, Scene::load(new).unwrap());
         }
+    }
+
+    #[test]
+    fn a_scene_file_is_read_no_further_than_its_limit() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.toml");
+        // Sparse: 16 MiB and one byte of zeros, on no disk.
+        let file = std::fs::File::create(&path).unwrap();
+        file.set_len(MAX_SCENE_BYTES + 1).unwrap();
+        for spec in [path.to_str().unwrap(), "/dev/zero"] {
+            let e = Scene::load(spec).unwrap_err();
+            assert!(matches!(e, SceneError::TooLarge { .. }), "{e}");
+            assert!(e.to_string().contains("16 MiB"), "{e}");
+        }
+        // At the limit it is read (and refused as TOML: it is zeros).
+        file.set_len(MAX_SCENE_BYTES).unwrap();
+        let e = Scene::load(path.to_str().unwrap()).unwrap_err();
+        assert!(matches!(e, SceneError::Parse { .. }), "{e}");
     }
 
     #[test]

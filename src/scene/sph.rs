@@ -4,10 +4,107 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::validate::Validator;
+use super::validate::{Validator, count, number};
 
 /// Most particles a scene may hold.
 pub const MAX_PARTICLES: u64 = 5_000_000;
+
+/// Most cells of the neighbour grid. The solver keeps two such grids (the fluid's and the
+/// walls'), 4 bytes a cell each, and walks every cell of the fluid's once a substep: 2²⁴ cells
+/// are 128 MiB and a few milliseconds a substep, already far more cells than particles.
+pub const MAX_GRID_CELLS: u64 = 1 << 24;
+
+/// Most wall particles `walls = "particles"` may put around the box (each is searched and
+/// summed like a fluid particle near the walls).
+pub const MAX_WALL_PARTICLES: u64 = MAX_PARTICLES;
+
+/// Most blocks `sph.blocks` may list.
+pub const MAX_BLOCKS: usize = 10_000;
+
+/// Neighbour-grid cells of h/2 with a 5×5 stencil (measured: fewer candidates than h and 3×3).
+pub const GRID_REACH: usize = 2;
+
+/// The sizes an SPH solver allocates, computed by the formulas it allocates them with, so that
+/// validation bounds exactly what the solver would build, before anything is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphLayout {
+    /// The box [x_min, y_min, x_max, y_max], m.
+    pub domain: [f64; 4],
+    pub spacing: f64,
+    /// The kernel support radius h, m.
+    pub h: f64,
+    /// Layers of wall particles behind each wall: as thick as the support (0 unless
+    /// `walls = "particles"`).
+    pub layers: usize,
+    /// The neighbour grids' extent [x_min, y_min, x_max, y_max]: the box, the wall layers and
+    /// a support beyond, so every particle's stencil lies on the grid.
+    pub extent: [f64; 4],
+}
+
+impl SphLayout {
+    pub fn new(domain: [f64; 4], spacing: f64, h: f64, walls: WallRule) -> SphLayout {
+        let layers = if walls == WallRule::Particles {
+            (h / spacing).ceil() as usize
+        } else {
+            0
+        };
+        let margin = (layers as f64 + 1.0) * spacing + h;
+        let d = domain;
+        SphLayout {
+            domain,
+            spacing,
+            h,
+            layers,
+            extent: [d[0] - margin, d[1] - margin, d[2] + margin, d[3] + margin],
+        }
+    }
+
+    /// Cells along x and y of the neighbour grids (cells of h / `GRID_REACH`).
+    pub fn grid_cells(&self) -> [f64; 2] {
+        let e = self.extent;
+        grid_dims(self.h, GRID_REACH, [e[0], e[1]], [e[2], e[3]])
+    }
+
+    /// Points along x and y of the wall lattice: the fluid's lattice continued `layers`
+    /// spacings past every wall, the box included (its points inside the box are skipped).
+    pub fn wall_lattice(&self) -> [f64; 2] {
+        let (d, l) = (self.domain, self.layers as f64 * self.spacing);
+        [
+            ((d[2] - d[0] + 2.0 * l) / self.spacing).round(),
+            ((d[3] - d[1] + 2.0 * l) / self.spacing).round(),
+        ]
+    }
+
+    /// The wall particles: the lattice's points outside the box, `layers` deep on each side
+    /// (to a row, as the lattice's ends round).
+    pub fn wall_particles(&self) -> f64 {
+        if self.layers == 0 {
+            return 0.0;
+        }
+        let [nx, ny] = self.wall_lattice();
+        let rim = 2.0 * self.layers as f64;
+        nx * ny - (nx - rim).max(0.0) * (ny - rim).max(0.0)
+    }
+}
+
+/// Cells along x and y of a grid over `[min, max]` with cells of `radius / reach` (at least
+/// one each way). Reals, so that validation compares a size too large to allocate, or to count
+/// in a `usize`, before the grid casts it.
+pub fn grid_dims(radius: f64, reach: usize, min: [f64; 2], max: [f64; 2]) -> [f64; 2] {
+    let cell = radius / reach as f64;
+    [
+        ((max[0] - min[0]) / cell).ceil().max(1.0),
+        ((max[1] - min[1]) / cell).ceil().max(1.0),
+    ]
+}
+
+/// Particles along x and y of a block's cell-centred lattice at `spacing`.
+pub fn block_lattice(b: &[f64; 4], spacing: f64) -> [f64; 2] {
+    [
+        ((b[2] - b[0]) / spacing).round().max(0.0),
+        ((b[3] - b[1]) / spacing).round().max(0.0),
+    ]
+}
 
 /// How the SPH fluid meets the box walls.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
@@ -173,6 +270,25 @@ impl Default for Sph {
 }
 
 impl Sph {
+    /// What the solver of this table allocates: grids and wall particles.
+    pub fn layout(&self) -> SphLayout {
+        SphLayout::new(
+            self.domain,
+            self.spacing,
+            self.support * self.spacing,
+            self.walls,
+        )
+    }
+
+    /// Particles the blocks hold at the start.
+    pub fn block_particles(&self) -> u64 {
+        let per = |b: &[f64; 4]| {
+            let [nx, ny] = block_lattice(b, self.spacing);
+            (nx * ny) as u64
+        };
+        self.blocks.iter().map(per).sum()
+    }
+
     /// Height of the highest fluid above the floor (blocks' tops, or the emitter), m.
     pub fn fluid_height(&self) -> f64 {
         let floor = self.domain[1];
@@ -282,6 +398,15 @@ pub(super) fn validate_sph(v: &mut Validator, s: &Sph) {
             "is empty and there is no [sph.emitter]: the scene has no fluid",
         );
     }
+    if s.blocks.len() > MAX_BLOCKS {
+        v.fail(
+            "sph.blocks",
+            &format!(
+                "lists {} blocks, more than {MAX_BLOCKS}; join neighbouring blocks into larger ones",
+                s.blocks.len()
+            ),
+        );
+    }
     // Counting particles divides by the spacing, and the limits below derive from values
     // checked above: only on a table whose values passed.
     if v.failed() {
@@ -300,7 +425,40 @@ pub(super) fn validate_sph(v: &mut Validator, s: &Sph) {
             "hold no particle at this spacing: make them larger or the spacing smaller",
         );
     }
+    validate_layout(v, s);
     validate_stiffness(v, s);
+}
+
+/// The neighbour grids and the wall particles the domain needs at this spacing: each is
+/// allocated and walked every substep, so they count against limits as the particles do.
+fn validate_layout(v: &mut Validator, s: &Sph) {
+    let layout = s.layout();
+    let [nx, ny] = layout.grid_cells();
+    let d = s.domain;
+    let size = format!("{} m × {} m", number(d[2] - d[0]), number(d[3] - d[1]));
+    if nx * ny > MAX_GRID_CELLS as f64 {
+        v.fail(
+            "sph.domain",
+            &format!(
+                "is {size}: at sph.spacing = {} its neighbour grid (cells of h/{GRID_REACH} = {} m) would have {} cells, more than {MAX_GRID_CELLS}; use a smaller domain or a larger sph.spacing",
+                s.spacing,
+                layout.h / GRID_REACH as f64,
+                count(nx * ny)
+            ),
+        );
+    }
+    let walls = layout.wall_particles();
+    if walls > MAX_WALL_PARTICLES as f64 {
+        v.fail(
+            "sph.walls",
+            &format!(
+                "= \"particles\" puts {} wall particles ({} layers at sph.spacing = {}) around a domain of {size}, more than {MAX_WALL_PARTICLES}; use a smaller sph.domain, a larger sph.spacing, or walls = \"slip\"",
+                count(walls),
+                layout.layers,
+                s.spacing
+            ),
+        );
+    }
 }
 
 /// The box, the particles' spacing and kernel, and the fluid's material.
@@ -417,8 +575,7 @@ fn validate_blocks(v: &mut Validator, s: &Sph) -> u64 {
         if b[0] < d[0] || b[1] < d[1] || b[2] > d[2] || b[3] > d[3] {
             v.fail(&format!("sph.blocks[{i}]"), "must lie inside sph.domain");
         }
-        let nx = ((b[2] - b[0]) / s.spacing).round().max(0.0);
-        let ny = ((b[3] - b[1]) / s.spacing).round().max(0.0);
+        let [nx, ny] = block_lattice(b, s.spacing);
         count += (nx * ny) as u64;
     }
     count
@@ -491,8 +648,63 @@ fn validate_stiffness(v: &mut Validator, s: &Sph) {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::scene::SceneError;
-    use crate::scene::validate::testing::parse;
+    use crate::scene::validate::testing::{assert_refused, parse};
+
+    #[test]
+    fn grids_and_walls_too_large_for_the_domain_are_refused() {
+        let scene = |domain: &str, extra: &str| {
+            format!("[sph]\ndomain = {domain}\nblocks = [[0, 0, 0.1, 0.1]]\n{extra}")
+        };
+        assert_refused(&[
+            (
+                &scene("[0, 0, 1e300, 1e300]", "walls = \"reflect\"\n"),
+                "sph.domain",
+            ),
+            (
+                &scene("[0, 0, 1e20, 1]", "walls = \"slip\"\n"),
+                "sph.domain",
+            ),
+            (&scene("[0, 0, 1e6, 1e6]", ""), "sph.domain"),
+            (
+                &scene("[0, 0, 1000, 1000]", "spacing = 0.001\n"),
+                "sph.domain",
+            ),
+            // A long thin tank: a grid within its limit, but walls of 10⁷ particles.
+            (&scene("[0, 0, 25000, 0.2]", ""), "sph.walls"),
+        ]);
+        let blocks = "[0, 0, 0.1, 0.1], ".repeat(MAX_BLOCKS + 1);
+        assert_refused(&[(&format!("[sph]\nblocks = [{blocks}]\n"), "sph.blocks")]);
+        // The messages name the limit and the way out.
+        let e = parse(&scene("[0, 0, 1e6, 1e6]", ""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1.11e15 cells, more than 16777216"), "{e}");
+        assert!(e.contains("larger sph.spacing"), "{e}");
+        let e = parse(&scene("[0, 0, 1e300, 1e300]", ""))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1e300 m × 1e300 m"), "{e}");
+    }
+
+    #[test]
+    fn the_layout_counts_what_the_walls_hold() {
+        let s = parse(
+            "[sph]\ndomain = [0, 0, 2.4, 0.8]\nblocks = [[0, 0, 0.4, 0.4]]\nspacing = 0.01\n",
+        )
+        .unwrap();
+        let l = s.sph().unwrap().layout();
+        assert_eq!(l.layers, 3);
+        // 246 × 86 lattice points, less the 240 × 80 inside the box.
+        assert_eq!(l.wall_lattice(), [246.0, 86.0]);
+        assert_eq!(l.wall_particles(), 246.0 * 86.0 - 240.0 * 80.0);
+        // A margin of the layers, one spacing and a support (0.07 m) on every side, in cells
+        // of h/2.
+        assert_eq!(l.grid_cells(), [170.0, 63.0]);
+        let slip = SphLayout::new(l.domain, l.spacing, l.h, WallRule::Slip);
+        assert_eq!((slip.layers, slip.wall_particles()), (0, 0.0));
+    }
 
     #[test]
     fn sph_tables_are_checked() {

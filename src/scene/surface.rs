@@ -3,7 +3,32 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::validate::Validator;
+use super::flight::{Launch, MAX_LIVE_PARTICLES, MAX_REACH};
+use super::validate::{Validator, count, number};
+
+/// Most strokes `surface.strokes` may list.
+pub const MAX_STROKES: usize = 10_000;
+
+/// Most points all strokes together may list.
+pub const MAX_STROKE_POINTS: usize = 1_000_000;
+
+/// Most cells the initial bumps may visit in all (a drop visits the cells within its reach):
+/// about two seconds of set-up.
+pub const MAX_SETUP_CELLS: f64 = (1u64 << 28) as f64;
+
+/// How far from its centre a Gaussian bump `amplitude·exp(−r²/(2·width²))` still changes an f32
+/// height, m. Beyond it the term is under 2⁻¹⁶⁰ (far below f32's smallest step, 2⁻¹⁴⁹) and
+/// rounds to zero, so the set-up skips those cells and the heights stay the same, bit for bit.
+pub fn bump_reach(amplitude: f64, width: f64) -> f64 {
+    let orders = amplitude.abs().ln() + 160.0 * std::f64::consts::LN_2;
+    width * (2.0 * orders.max(0.0)).sqrt()
+}
+
+/// Cells along one side of the grid (`n` of them) that a bump of `reach` visits: its reach on
+/// both sides, and two cells of margin each way (`HeightField::near`).
+pub fn bump_span(reach: f64, cell: f64, n: u32) -> f64 {
+    (2.0 * reach / cell + 4.0).min(n as f64)
+}
 
 /// Largest stable Courant number `c·dt/h` of the 2D leapfrog wave update.
 pub const COURANT_LIMIT: f64 = std::f64::consts::FRAC_1_SQRT_2;
@@ -84,6 +109,35 @@ impl Surface {
         } else {
             1
         }
+    }
+
+    /// Cells the initial surface's bumps visit in all (`HeightField::set_initial`).
+    pub fn setup_cells(&self) -> f64 {
+        let (count, amplitude, width) = match self.initial {
+            Initial::Bump {
+                amplitude, width, ..
+            } => (1, amplitude, width),
+            Initial::Drops {
+                count,
+                amplitude,
+                width,
+                ..
+            } => (count, amplitude, width),
+            _ => return 0.0,
+        };
+        let reach = bump_reach(amplitude, width);
+        let span = |n| bump_span(reach, self.cell_size, n);
+        count as f64 * span(self.cols) * span(self.rows)
+    }
+
+    /// The grid's corners [x_min, z_min, x_max, z_max], m: centred on the origin.
+    pub fn corners(&self) -> [f64; 4] {
+        let origin = [
+            -0.5 * self.cols as f64 * self.cell_size,
+            -0.5 * self.rows as f64 * self.cell_size,
+        ];
+        let [ex, ez] = self.extent();
+        [origin[0], origin[1], origin[0] + ex, origin[1] + ez]
     }
 
     /// Size of the grid in x and z, metres.
@@ -201,6 +255,41 @@ pub struct Rain {
     pub colour: [f32; 4],
 }
 
+impl Rain {
+    /// Where drops are born over `surface`: `area`, or the whole grid.
+    pub fn area_over(&self, surface: &Surface) -> [f64; 4] {
+        self.area.unwrap_or(surface.corners())
+    }
+
+    /// Drops that miss the grid fall on until well below any wave, then die.
+    pub fn floor(&self) -> f64 {
+        -1.0 - self.height.abs()
+    }
+
+    /// How drops are thrown over `surface`.
+    pub fn launch(&self, surface: &Surface) -> Launch {
+        let a = self.area_over(surface);
+        let [vx, vy, vz] = self.velocity;
+        let var = self.speed_variance;
+        Launch {
+            y0: self.height,
+            spread: a.iter().fold(0.0, |m, x| m.max(x.abs())),
+            vy: [vy - var, vy + var],
+            vh: vx.abs().max(vz.abs()) + var,
+            gravity: self.gravity,
+            floor: self.floor(),
+            dt: surface.dt,
+        }
+    }
+
+    /// Most drops in the air at once (the ones that hit the water die sooner): `None` if they
+    /// never fall below the floor.
+    pub fn most_alive(&self, surface: &Surface) -> Option<f64> {
+        let per_step = (self.rate * surface.dt).floor() + 1.0;
+        self.launch(surface).most_alive(per_step, 1.0)
+    }
+}
+
 impl Default for Rain {
     fn default() -> Self {
         Self {
@@ -244,8 +333,12 @@ pub(super) fn validate_surface(v: &mut Validator, s: &Surface) {
     // The Courant number divides by the cell size and needs a positive speed and step.
     if !v.failed() {
         validate_courant(v, s);
+        validate_extent(v, s);
     }
     validate_initial(v, &s.initial, s);
+    if !v.failed() {
+        validate_setup(v, s);
+    }
     validate_strokes(v, &s.strokes);
     v.colour("surface.colour", &s.colour);
     v.colour("surface.sky_colour", &s.sky_colour);
@@ -285,7 +378,68 @@ fn validate_courant(v: &mut Validator, s: &Surface) {
     }
 }
 
+/// The grid is drawn in f32 around the origin: its edges stay where f32 can place them.
+fn validate_extent(v: &mut Validator, s: &Surface) {
+    let [ex, ez] = s.extent();
+    if 0.5 * ex.max(ez) > MAX_REACH {
+        v.fail(
+            "surface.cell_size",
+            &format!(
+                "is {} m: the {}×{} grid would be {} m × {} m, its edges more than {MAX_REACH} m from the origin; use smaller cells",
+                number(s.cell_size),
+                s.cols,
+                s.rows,
+                number(ex),
+                number(ez)
+            ),
+        );
+    }
+}
+
+/// The initial bumps are summed into every cell within their reach: bound that work before it
+/// starts.
+fn validate_setup(v: &mut Validator, s: &Surface) {
+    let cells = s.setup_cells();
+    if let Initial::Drops {
+        count: n,
+        amplitude,
+        width,
+        ..
+    } = s.initial
+        && cells > MAX_SETUP_CELLS
+    {
+        v.fail(
+            "surface.initial.count",
+            &format!(
+                "is {n} drops of width {} m: summed into the cells within {:.3} m of each, their set-up would visit {} cells of the {}×{} grid, more than {MAX_SETUP_CELLS}; use fewer or narrower drops, or a smaller grid",
+                number(width),
+                bump_reach(amplitude, width),
+                count(cells),
+                s.cols,
+                s.rows
+            ),
+        );
+    }
+}
+
 fn validate_strokes(v: &mut Validator, strokes: &[Stroke]) {
+    if strokes.len() > MAX_STROKES {
+        v.fail(
+            "surface.strokes",
+            &format!("lists {} strokes, more than {MAX_STROKES}", strokes.len()),
+        );
+        return;
+    }
+    let points: usize = strokes.iter().map(|s| s.points.len()).sum();
+    if points > MAX_STROKE_POINTS {
+        v.fail(
+            "surface.strokes",
+            &format!(
+                "list {points} points in all, more than {MAX_STROKE_POINTS}; fewer points along each drag trace the same path"
+            ),
+        );
+        return;
+    }
     for (i, st) in strokes.iter().enumerate() {
         let k = |x: &str| format!("surface.strokes[{i}].{x}");
         if st.points.is_empty() {
@@ -374,11 +528,139 @@ pub(super) fn validate_rain(v: &mut Validator, r: &Rain, s: &Surface) {
     v.non_negative("rain.impact", r.impact);
     v.positive("rain.radius", r.radius);
     v.colour("rain.colour", &r.colour);
+    if !v.failed() {
+        validate_rain_flight(v, r, s);
+    }
+}
+
+/// Drops live until they hit the water or fall below the floor: bound how far they get and how
+/// many are in the air at once, as the fountain's particles are.
+fn validate_rain_flight(v: &mut Validator, r: &Rain, s: &Surface) {
+    if r.height.abs() > MAX_REACH {
+        v.fail(
+            "rain.height",
+            &format!(
+                "is {} m; it must be within ±{MAX_REACH} m",
+                number(r.height)
+            ),
+        );
+    }
+    if r.area_over(s).iter().any(|x| x.abs() > MAX_REACH) {
+        v.fail(
+            "rain.area",
+            &format!("must lie within ±{MAX_REACH} m of the origin"),
+        );
+    }
+    if r.rate == 0.0 || v.failed() {
+        return;
+    }
+    let Some(flight) = r.launch(s).flight() else {
+        v.fail(
+            "rain.gravity",
+            &format!(
+                "is {} m/s² with rain.velocity {:?}: drops would never fall to the water, and pile up without end; use a gravity > 0",
+                number(r.gravity),
+                r.velocity
+            ),
+        );
+        return;
+    };
+    if flight.reach > MAX_REACH {
+        v.fail(
+            "rain.velocity",
+            &format!(
+                "is {:?} m/s: under rain.gravity = {} m/s² drops would fly {} m from the origin in their {:.4} s of flight, more than {MAX_REACH} m; throw them slower or downwards",
+                r.velocity,
+                r.gravity,
+                count(flight.reach),
+                flight.lifetime
+            ),
+        );
+        return;
+    }
+    let alive = r.most_alive(s).unwrap_or(f64::INFINITY);
+    if alive > MAX_LIVE_PARTICLES {
+        v.fail(
+            "rain.rate",
+            &format!(
+                "is {} drops/s: with up to {:.4} s of flight that is up to {} drops in the air at once, more than {MAX_LIVE_PARTICLES}; lower rain.rate or rain.height",
+                r.rate,
+                flight.lifetime,
+                count(alive)
+            ),
+        );
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::scene::validate::testing::{assert_refused, parse};
+
+    #[test]
+    fn sizes_derived_from_surface_values_are_bounded() {
+        let drops = |count: u32, width: f64| {
+            format!(
+                "[surface]\ncols = 8192\nrows = 8192\n[surface.initial]\nshape = \"drops\"\ncount = {count}\namplitude = 0.01\nwidth = {width}\n"
+            )
+        };
+        let stroke = "[[surface.strokes]]\npoints = [[0.5, 0.5]]\n";
+        assert_refused(&[
+            (&drops(10_000, 1.0), "surface.initial.count"),
+            ("[surface]\ncell_size = 1e300\n", "surface.cell_size"),
+            (
+                &format!("[surface]\n{}", stroke.repeat(MAX_STROKES + 1)),
+                "surface.strokes",
+            ),
+        ]);
+        // A million points, given in code rather than as 12 MB of TOML.
+        let mut s = parse(&format!("[surface]\n{stroke}")).unwrap();
+        s.surface_mut().unwrap().strokes[0].points = vec![[0.5, 0.5]; MAX_STROKE_POINTS + 1];
+        match s.validate("test") {
+            Err(crate::scene::SceneError::Invalid { key, problem, .. }) => {
+                assert_eq!(key, "surface.strokes", "{problem}");
+                assert!(problem.contains("1000001 points"), "{problem}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // Narrow drops visit the cells near them only: 10,000 on the largest grid are fine.
+        let s = parse(&drops(10_000, 0.02)).unwrap();
+        assert!(s.surface().unwrap().setup_cells() < 1e8);
+    }
+
+    #[test]
+    fn rain_that_never_lands_or_flies_off_is_refused() {
+        assert_refused(&[
+            ("[surface]\n[rain]\ngravity = -9.81\n", "rain.gravity"),
+            (
+                "[surface]\n[rain]\ngravity = 0\nvelocity = [0, 1, 0]\n",
+                "rain.gravity",
+            ),
+            (
+                "[surface]\n[rain]\nvelocity = [0, 1e6, 0]\n",
+                "rain.velocity",
+            ),
+            ("[surface]\n[rain]\nheight = 1e300\n", "rain.height"),
+            ("[surface]\n[rain]\narea = [-1e300, 0, 1, 1]\n", "rain.area"),
+            (
+                "[surface]\n[rain]\nrate = 10000000\nvelocity = [0, 20, 0]\n",
+                "rain.rate",
+            ),
+        ]);
+        // No rain at all may have any gravity; falling at a constant speed lands.
+        parse("[surface]\n[rain]\nrate = 0\ngravity = -1\n").unwrap();
+        parse("[surface]\n[rain]\ngravity = 0\nvelocity = [0, -2, 0]\n").unwrap();
+    }
+
+    #[test]
+    fn a_bump_reaches_as_far_as_it_changes_an_f32() {
+        let (a, w) = (0.05, 0.04);
+        let r = bump_reach(a, w);
+        let at = |x: f64| (a * (-x * x / (2.0 * w * w)).exp()) as f32;
+        assert_eq!(at(r), 0.0);
+        assert!(at(0.8 * r) > 0.0, "not far beyond: {r}");
+        assert_eq!(bump_reach(0.0, w), 0.0);
+    }
 
     #[test]
     fn unstable_courant_number_is_refused_with_the_largest_stable_dt() {

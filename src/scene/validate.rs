@@ -82,6 +82,25 @@ impl<'a> Validator<'a> {
     }
 }
 
+/// A count for a message: whole below 10¹⁵, then in powers of ten.
+pub(super) fn count(x: f64) -> String {
+    match x {
+        x if !x.is_finite() => "over 1e308".into(),
+        x if x < 1e15 => format!("{x:.0}"),
+        x => format!("{x:.2e}"),
+    }
+}
+
+/// A value for a message: as written for everyday sizes, in powers of ten for the others (so
+/// 1e300 is not three hundred digits).
+pub(super) fn number(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 #[cfg(test)]
 pub(super) mod testing {
     use crate::scene::{Scene, SceneError};
