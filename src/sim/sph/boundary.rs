@@ -13,10 +13,9 @@ use glam::DVec2;
 
 use super::grid::Grid;
 use super::params::Params;
-use crate::scene::WallRule;
+use crate::scene::{SphLayout, WallRule};
 
-/// Neighbour-grid cells of h/2 with a 5×5 stencil (measured: fewer candidates than h and 3×3).
-pub const GRID_REACH: usize = 2;
+pub use crate::scene::GRID_REACH;
 
 #[derive(Debug, Clone)]
 pub struct Boundary {
@@ -33,33 +32,12 @@ pub struct Boundary {
 
 impl Boundary {
     pub fn new(p: &Params, rule: WallRule) -> Boundary {
-        let (dx, h, d) = (p.spacing, p.h(), p.domain);
-        let layers = if rule == WallRule::Particles {
-            (h / dx).ceil() as usize
-        } else {
-            0
-        };
-        let margin = (layers as f64 + 1.0) * dx + h;
-        let min = DVec2::new(d[0] - margin, d[1] - margin);
-        let max = DVec2::new(d[2] + margin, d[3] + margin);
-        let mut pos = Vec::new();
-        if layers > 0 {
-            let l = layers as f64 * dx;
-            let nx = ((d[2] - d[0] + 2.0 * l) / dx).round() as usize;
-            let ny = ((d[3] - d[1] + 2.0 * l) / dx).round() as usize;
-            for j in 0..ny {
-                for i in 0..nx {
-                    let q = DVec2::new(
-                        d[0] - l + (i as f64 + 0.5) * dx,
-                        d[1] - l + (j as f64 + 0.5) * dx,
-                    );
-                    if q.x < d[0] || q.x > d[2] || q.y < d[1] || q.y > d[3] {
-                        pos.push(q);
-                    }
-                }
-            }
-        }
-        let mut grid = Grid::subdivided(h, GRID_REACH, min, max);
+        // The scene's validation bounds this layout's grid and wall particles.
+        let layout = SphLayout::new(p.domain, p.spacing, p.h(), rule);
+        let e = layout.extent;
+        let (min, max) = (DVec2::new(e[0], e[1]), DVec2::new(e[2], e[3]));
+        let pos = wall_points(&layout);
+        let mut grid = Grid::subdivided(p.h(), GRID_REACH, min, max);
         grid.build(&pos, false);
         let pos: Vec<DVec2> = grid.order().map(|i| pos[i]).collect();
         let volume = vec![p.volume; pos.len()];
@@ -80,6 +58,32 @@ impl Boundary {
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }
+}
+
+/// The wall lattice's points outside the box, row by row. Each row of the lattice leaves the
+/// box at most once on each side, so a row that crosses the box is walked in from both ends:
+/// the work is the walls', not the box's area.
+fn wall_points(layout: &SphLayout) -> Vec<DVec2> {
+    if layout.layers == 0 {
+        return Vec::new();
+    }
+    let (d, dx) = (layout.domain, layout.spacing);
+    let l = layout.layers as f64 * dx;
+    let [nx, ny] = layout.wall_lattice().map(|n| n as usize);
+    let at = |i: usize, j: usize| {
+        DVec2::new(
+            d[0] - l + (i as f64 + 0.5) * dx,
+            d[1] - l + (j as f64 + 0.5) * dx,
+        )
+    };
+    let outside = |q: DVec2| q.x < d[0] || q.x > d[2] || q.y < d[1] || q.y > d[3];
+    let mut pos = Vec::new();
+    for j in 0..ny {
+        let left = (0..nx).take_while(|&i| outside(at(i, j))).count();
+        let right = (left..nx).rev().take_while(|&i| outside(at(i, j))).count();
+        pos.extend((0..left).chain(nx - right..nx).map(|i| at(i, j)));
+    }
+    pos
 }
 
 /// Whether wall particles can lie within h of p (they sit outside the box, so only particles
@@ -139,6 +143,51 @@ mod tests {
     use super::*;
     use crate::scene::Scene;
     use crate::sim::sph::params::density_w;
+
+    /// Validation bounds `SphLayout`'s counts; the solver must build exactly those.
+    #[test]
+    fn the_walls_and_grid_are_what_the_layout_counts() {
+        for name in ["sph-dam-break", "sph-falling-square", "sph-emitter"] {
+            let mut c = Scene::load(name).unwrap().sph().cloned().unwrap();
+            for (support, spacing) in [(3.0, c.spacing), (1.0, 0.013), (6.0, 0.021)] {
+                (c.support, c.spacing) = (support, spacing);
+                let p = Params::new(&c);
+                let b = Boundary::new(&p, WallRule::Particles);
+                let layout = c.layout();
+                assert_eq!(b.len() as f64, layout.wall_particles(), "{name} {support}");
+                assert_eq!([b.grid.nx as f64, b.grid.ny as f64], layout.grid_cells());
+            }
+        }
+    }
+
+    /// The walls walked in from both ends of each row are the points the whole lattice has
+    /// outside the box, in the same order.
+    #[test]
+    fn the_wall_walk_finds_every_lattice_point_outside_the_box() {
+        let c = Scene::load("sph-dam-break")
+            .unwrap()
+            .sph()
+            .cloned()
+            .unwrap();
+        let p = Params::new(&c);
+        let layout = SphLayout::new(p.domain, p.spacing, p.h(), WallRule::Particles);
+        let (d, dx) = (layout.domain, layout.spacing);
+        let l = layout.layers as f64 * dx;
+        let [nx, ny] = layout.wall_lattice().map(|n| n as usize);
+        let mut all = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let q = DVec2::new(
+                    d[0] - l + (i as f64 + 0.5) * dx,
+                    d[1] - l + (j as f64 + 0.5) * dx,
+                );
+                if q.x < d[0] || q.x > d[2] || q.y < d[1] || q.y > d[3] {
+                    all.push(q);
+                }
+            }
+        }
+        assert_eq!(wall_points(&layout), all);
+    }
 
     #[test]
     fn a_particle_against_a_wall_sums_the_rest_density() {

@@ -11,6 +11,8 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
+use crate::scene;
+
 /// Cells per parallel task when filling the cell ranges.
 const CELL_BLOCK: usize = 4096;
 
@@ -39,8 +41,9 @@ impl Grid {
     /// cover 6.25 r² instead of 9 r², about a third fewer distance tests.
     pub fn subdivided(radius: f64, reach: usize, min: DVec2, max: DVec2) -> Grid {
         let cell = radius / reach as f64;
-        let nx = (((max.x - min.x) / cell).ceil() as usize).max(1);
-        let ny = (((max.y - min.y) / cell).ceil() as usize).max(1);
+        // The scene's validation bounds these very dimensions (`scene::MAX_GRID_CELLS`).
+        let [nx, ny] = scene::grid_dims(radius, reach, min.to_array(), max.to_array());
+        let (nx, ny) = (nx as usize, ny as usize);
         Grid {
             cell,
             reach,

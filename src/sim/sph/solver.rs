@@ -95,8 +95,7 @@ impl Solver {
         let dx = cfg.spacing;
         let mut fluid = Fluid::default();
         for b in &cfg.blocks {
-            let nx = ((b[2] - b[0]) / dx).round() as usize;
-            let ny = ((b[3] - b[1]) / dx).round() as usize;
+            let [nx, ny] = scene::block_lattice(b, dx).map(|n| n as usize);
             for j in 0..ny {
                 for i in 0..nx {
                     let p = DVec2::new(b[0] + (i as f64 + 0.5) * dx, b[1] + (j as f64 + 0.5) * dx);

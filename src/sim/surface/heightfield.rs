@@ -184,22 +184,13 @@ impl HeightField {
         let (cols, rows) = (self.cols, self.rows);
         let mut u = vec![0.0f32; cols * rows];
         let mut v = vec![0.0f32; cols * rows];
-        let gaussian = |u: &mut [f32], centre: [f64; 2], amplitude: f64, width: f64| {
-            for row in 0..rows {
-                for col in 0..cols {
-                    let [x, z] = self.cell_centre(row, col);
-                    let r2 = (x - centre[0]).powi(2) + (z - centre[1]).powi(2);
-                    u[row * cols + col] += (amplitude * (-r2 / (2.0 * width * width)).exp()) as f32;
-                }
-            }
-        };
         match *init {
             Initial::Flat {} => {}
             Initial::Bump {
                 amplitude,
                 centre,
                 width,
-            } => gaussian(&mut u, centre, amplitude, width),
+            } => self.add_bump(&mut u, centre, amplitude, width),
             Initial::Drops {
                 count,
                 amplitude,
@@ -211,7 +202,7 @@ impl HeightField {
                 for _ in 0..count {
                     let x = self.origin[0] + ex * rng.unit();
                     let z = self.origin[1] + ez * rng.unit();
-                    gaussian(&mut u, [x, z], amplitude, width);
+                    self.add_bump(&mut u, [x, z], amplitude, width);
                 }
             }
             Initial::Standing { amplitude, m, n } => {
@@ -247,6 +238,31 @@ impl HeightField {
             }
         }
         self.set_state(&u, Some(&v));
+    }
+
+    /// Add `amplitude·exp(−r²/(2·width²))` around `centre` to the heights `u`, in the cells
+    /// within its reach only: the others it would add exactly zero to (`scene::bump_reach`), and
+    /// skipping them makes 10,000 drops on an 8192² grid seconds of work rather than an hour.
+    fn add_bump(&self, u: &mut [f32], centre: [f64; 2], amplitude: f64, width: f64) {
+        let reach = scene::bump_reach(amplitude, width);
+        let near_rows = self.near(centre[1], reach, self.origin[1], self.rows);
+        let near_cols = self.near(centre[0], reach, self.origin[0], self.cols);
+        for row in near_rows {
+            for col in near_cols.clone() {
+                let [x, z] = self.cell_centre(row, col);
+                let r2 = (x - centre[0]).powi(2) + (z - centre[1]).powi(2);
+                u[row * self.cols + col] +=
+                    (amplitude * (-r2 / (2.0 * width * width)).exp()) as f32;
+            }
+        }
+    }
+
+    /// The cells along one axis (`n` of them from `origin`) whose centres lie within `reach`
+    /// of `x`, and one more each way so that rounding cannot leave one out.
+    fn near(&self, x: f64, reach: f64, origin: f64, n: usize) -> std::ops::Range<usize> {
+        let lo = ((x - reach - origin) / self.h - 1.0).floor().max(0.0) as usize;
+        let hi = ((x + reach - origin) / self.h + 1.0).ceil().min(n as f64) as usize;
+        lo..hi.max(lo)
     }
 
     /// One step of the scene: `substeps` leapfrog updates.
@@ -509,6 +525,57 @@ mod tests {
             .map(|(&u, &p)| (u as f64 - a * p as f64).powi(2))
             .sum();
         (a, (rest / pp).sqrt())
+    }
+
+    /// Summed only near each bump, the initial heights are those of summing every bump into
+    /// every cell, bit for bit: drops of every size, off the grid, negative, at the extremes.
+    #[test]
+    fn bumps_summed_near_their_centres_are_the_whole_sum() {
+        let (cols, rows) = (70, 50);
+        for (count, amplitude, width, seed) in [
+            (40, 0.02, 0.03, 3),
+            (7, -0.5, 0.004, 9),
+            (5, 1e300, 0.05, 1),
+            (5, 1e-300, 0.2, 2),
+            (3, 0.1, 5.0, 4),
+        ] {
+            let mut f = field(cols, rows, 0.5, 1.0);
+            f.set_initial(&Initial::Drops {
+                count,
+                amplitude,
+                width,
+                seed,
+            });
+            let mut rng = SimRng::new(seed);
+            let [ex, ez] = [cols as f64 * H, rows as f64 * H];
+            let mut u = vec![0.0f32; cols * rows];
+            for _ in 0..count {
+                let x = f.origin[0] + ex * rng.unit();
+                let z = f.origin[1] + ez * rng.unit();
+                for row in 0..rows {
+                    for col in 0..cols {
+                        let [cx, cz] = f.cell_centre(row, col);
+                        let r2 = (cx - x).powi(2) + (cz - z).powi(2);
+                        u[row * cols + col] +=
+                            (amplitude * (-r2 / (2.0 * width * width)).exp()) as f32;
+                    }
+                }
+            }
+            let same = f
+                .heights()
+                .iter()
+                .zip(&u)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{count} drops of {amplitude} × {width}");
+        }
+        // A bump centred off the grid adds nothing, as in the whole sum.
+        let mut f = field(cols, rows, 0.5, 1.0);
+        f.set_initial(&Initial::Bump {
+            amplitude: 0.1,
+            centre: [1e6, -1e6],
+            width: 0.01,
+        });
+        assert!(f.heights().iter().all(|&u| u.to_bits() == 0));
     }
 
     #[test]
