@@ -68,6 +68,27 @@ struct FountainState {
     born_per_layer: Vec<u64>,
 }
 
+impl Fountain {
+    /// A restored state checked against this scene as a scene file is: its layers, a batch
+    /// split that hands out `batch_size` a batch, and particles as many and as near as the
+    /// fountain's flight allows (`scene::Fountain::launch`).
+    fn check_state(&self, s: &FountainState) -> Result<(), StateError> {
+        if s.born_per_layer.len() != self.cfg.layers.len() || s.split.shares != self.split.shares {
+            return Err(StateError(format!(
+                "the saved fountain has {} layers with other shares; this scene has {}",
+                s.born_per_layer.len(),
+                self.cfg.layers.len()
+            )));
+        }
+        s.split.check_like(&self.split).map_err(StateError)?;
+        let most = self.cfg.most_alive().unwrap_or(0.0);
+        let reach = self.cfg.launch().flight().map_or(0.0, |f| f.reach);
+        s.system
+            .check_like(&self.system, most, reach)
+            .map_err(StateError)
+    }
+}
+
 impl Simulation for Fountain {
     fn save_state(&self) -> Vec<u8> {
         super::encode(&FountainState {
@@ -81,16 +102,7 @@ impl Simulation for Fountain {
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
         let s: FountainState = super::decode(bytes)?;
-        if s.born_per_layer.len() != self.cfg.layers.len()
-            || s.split.shares != self.split.shares
-            || s.split.acc.len() != s.split.shares.len()
-        {
-            return Err(StateError(format!(
-                "the saved fountain has {} layers with other shares; this scene has {}",
-                s.born_per_layer.len(),
-                self.cfg.layers.len()
-            )));
-        }
+        self.check_state(&s)?;
         self.system = s.system;
         self.rng = s.rng;
         self.steps = s.steps;
@@ -154,6 +166,39 @@ impl BatchSplit {
             total: shares.iter().sum::<u64>() as i64,
             acc: vec![0; shares.len()],
         }
+    }
+
+    /// Whether a restored split is one `like` (this scene's, as built) can become: the same
+    /// batch and shares, and accumulators where `next_batch` keeps them: each in
+    /// [−total, total), zero for a layer without a share, all summing to zero (each batch adds
+    /// n·total and hands out n particles of `total` each). Anything else could hand out any
+    /// number of particles, or overflow.
+    fn check_like(&self, like: &BatchSplit) -> Result<(), String> {
+        if (self.n, &self.shares, self.total) != (like.n, &like.shares, like.total)
+            || self.acc.len() != self.shares.len()
+        {
+            return Err(format!(
+                "the saved batch split hands out {} particles a batch over {} layers (total share {}); this scene's fountain.batch_size is {} over {} (total {})",
+                self.n,
+                self.acc.len(),
+                self.total,
+                like.n,
+                like.shares.len(),
+                like.total
+            ));
+        }
+        let t = self.total;
+        let fits = self
+            .acc
+            .iter()
+            .zip(&self.shares)
+            .all(|(&a, &s)| (-t..t).contains(&a) && (s > 0 || a == 0));
+        if !fits || self.acc.iter().sum::<i64>() != 0 {
+            return Err(format!(
+                "the saved batch split's accumulators are not ones a run reaches (each in [−{t}, {t}), summing to 0)"
+            ));
+        }
+        Ok(())
     }
 
     pub fn next_batch(&mut self) -> Vec<u64> {
@@ -296,6 +341,84 @@ mod tests {
         );
         assert!(spread <= 80.0, "spread {spread}");
         assert!(counts[20] < mean * 0.5, "still growing early on");
+    }
+
+    /// What validation bounds is what runs: the particles alive never outnumber
+    /// `scene::Fountain::most_alive` nor leave its reach, here or deep below the nozzle.
+    #[test]
+    fn the_population_and_its_reach_stay_within_the_scene_bounds() {
+        for (floor, gravity) in [(0.0, 9.81), (-3.0, 2.5), (0.5, 9.81)] {
+            let cfg = scene::Fountain {
+                floor,
+                gravity,
+                ..thesis()
+            };
+            let most = cfg.most_alive().unwrap();
+            let reach = cfg.launch().flight().unwrap().reach;
+            let mut f = Fountain::new(&cfg);
+            for _ in 0..1500 {
+                f.step().unwrap();
+                assert!(f.counters().particles as f64 <= most, "{floor} {gravity}");
+            }
+            let far = f.particles().particles().iter();
+            let far = far.map(|p| p.pos.abs().max_element()).fold(0.0, f64::max);
+            assert!(far <= reach, "{far} beyond {reach}");
+        }
+    }
+
+    /// A state edited after it was saved is refused naming what is wrong, never run.
+    #[test]
+    fn a_restored_state_is_checked_against_the_scene() {
+        let cfg = thesis();
+        let mut f = Fountain::new(&cfg);
+        (0..150).for_each(|_| f.step().unwrap());
+        let saved = f.save_state();
+        let load = |edit: fn(&mut FountainState)| {
+            let mut s: FountainState = postcard::from_bytes(&saved).unwrap();
+            edit(&mut s);
+            let mut fresh = Fountain::new(&cfg);
+            fresh
+                .load_state(&super::super::encode(&s))
+                .map_err(|e| e.to_string())
+        };
+        load(|_| {}).unwrap();
+        type Edit = fn(&mut FountainState);
+        let cases: [(Edit, &str); 7] = [
+            (|s| s.split.n = 1 << 40, "fountain.batch_size is 80"),
+            (|s| s.split.n = u64::MAX, "hands out 18446744073709551615"),
+            (|s| s.split.acc[0] = i64::MAX, "accumulators"),
+            (
+                |s| (s.split.acc[0], s.split.acc[1]) = (600, -600),
+                "accumulators",
+            ),
+            (
+                |s| {
+                    s.system.spawn(Particle::new(
+                        DVec3::new(0.0, 1e300, 0.0),
+                        DVec3::ZERO,
+                        0.01,
+                    ))
+                },
+                "reach",
+            ),
+            (
+                |s| {
+                    (0..200_000).for_each(|_| {
+                        s.system
+                            .spawn(Particle::new(DVec3::ZERO, DVec3::ZERO, 0.01))
+                    })
+                },
+                "never has more than 2480",
+            ),
+            (
+                |s| s.system = ParticleSystem::new(DVec3::new(0.0, 9.81, 0.0), 0.0),
+                "gravity",
+            ),
+        ];
+        for (i, (edit, says)) in cases.into_iter().enumerate() {
+            let e = load(edit).unwrap_err();
+            assert!(e.contains(says), "case {i}: {e}");
+        }
     }
 
     #[test]

@@ -87,6 +87,43 @@ impl ParticleSystem {
         self.particles.is_empty()
     }
 
+    /// Whether a restored system could be the one `like` (built from the same scene) became:
+    /// the same gravity, floor and integrator, at most `most` particles, each finite, within
+    /// `reach` m of the origin on every axis, and of a finite age. The problem, said, if not.
+    pub fn check_like(&self, like: &ParticleSystem, most: f64, reach: f64) -> Result<(), String> {
+        let rules =
+            |s: &ParticleSystem| (s.gravity.to_array().map(f64::to_bits), s.floor.to_bits());
+        if rules(self) != rules(like) || self.integrator != like.integrator {
+            return Err(format!(
+                "the saved particles fall under gravity {} to a floor at {} m; this scene's, {} to {} m",
+                self.gravity, self.floor, like.gravity, like.floor
+            ));
+        }
+        if self.len() as f64 > most {
+            return Err(format!(
+                "the saved state has {} particles alive; this scene never has more than {most}",
+                self.len()
+            ));
+        }
+        // The bound is loose, but a particle exactly at its apex may round past it.
+        let reach = reach * (1.0 + 1e-9) + 1e-9;
+        let sane = |p: &Particle| {
+            let far = p.pos.abs().max_element();
+            far <= reach
+                && p.vel.is_finite()
+                && p.age.is_finite()
+                && p.age >= 0.0
+                && p.lifetime.is_none_or(f64::is_finite)
+        };
+        match self.particles.iter().position(|p| !sane(p)) {
+            Some(i) => Err(format!(
+                "the saved particle {i} is at {} m (this scene's reach {reach} m) with velocity {} m/s and age {} s",
+                self.particles[i].pos, self.particles[i].vel, self.particles[i].age
+            )),
+            None => Ok(()),
+        }
+    }
+
     pub fn spawn(&mut self, p: Particle) {
         self.particles.push(p);
         self.born += 1;

@@ -58,6 +58,37 @@ impl Fluid {
         Ok(())
     }
 
+    /// Every value finite, every particle inside the box `d` (where the wall rules keep it), and
+    /// every density positive (the solvers divide by it): a restored state is checked with this.
+    pub fn check_values(&self, d: [f64; 4]) -> Result<(), StateError> {
+        let bad = |what: &str, i: usize| {
+            Err(StateError(format!(
+                "the saved SPH particle {i} has {what}; a run keeps every particle finite and inside sph.domain {d:?}"
+            )))
+        };
+        for (i, (x, v)) in self.pos.iter().zip(&self.vel).enumerate() {
+            if !(x.x >= d[0] && x.x <= d[2] && x.y >= d[1] && x.y <= d[3]) {
+                return bad(&format!("the position {x}, outside the box"), i);
+            }
+            if !v.is_finite() {
+                return bad(&format!("the velocity {v}"), i);
+            }
+        }
+        if let Some(i) = self
+            .density
+            .iter()
+            .position(|r| !(r.is_finite() && *r > 0.0))
+        {
+            return bad(&format!("the density {}", self.density[i]), i);
+        }
+        for a in [&self.pressure, &self.kappa, &self.kappa_v] {
+            if let Some(i) = a.iter().position(|x| !x.is_finite()) {
+                return bad(&format!("a pressure term {}", a[i]), i);
+            }
+        }
+        Ok(())
+    }
+
     /// Reorder every array into the grid's cell order (`scratch` is reused memory).
     pub fn reorder(&mut self, grid: &Grid, scratch: &mut Scratch) {
         permute(&mut self.pos, grid, &mut scratch.vec);

@@ -116,6 +116,12 @@ impl Grid {
         }
     }
 
+    /// The most particles any one cell holds (after `build`).
+    pub fn most_in_a_cell(&self) -> usize {
+        let starts = self.cell_start.windows(2);
+        starts.map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0)
+    }
+
     /// The original index of the k-th particle in cell order.
     #[inline]
     pub fn original(&self, k: usize) -> usize {

@@ -7,6 +7,8 @@
 //! runs over fixed blocks (in parallel for large fluids, see `par`); each particle's sums run
 //! over its neighbours in cell order, so results are bit-identical for any thread count.
 
+use std::ops::RangeInclusive;
+
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -15,7 +17,7 @@ use super::fluid::{self, Fluid};
 use super::grid::Grid;
 use super::neighbours::{GradSums, Neighbours};
 use super::par::Exec;
-use super::params::{Muller, Params, Spiky, Wendland};
+use super::params::{Muller, Params, Spiky, Wendland, density_w};
 use super::pressure::{PressureSolver, StepReport, Work, max_speed};
 use crate::scene::{self, KernelSet, SolverKind};
 use crate::sim::{SimError, StateError};
@@ -81,11 +83,37 @@ pub struct StateRef<'a> {
     progress: &'a Progress,
 }
 
-/// The same, owned, for restoring.
-#[derive(Deserialize)]
+/// The same, owned, for restoring (and, in tests, for saving edited).
+#[derive(Deserialize, Serialize)]
 pub struct State {
-    fluid: Fluid,
-    progress: Progress,
+    pub fluid: Fluid,
+    pub progress: Progress,
+}
+
+impl State {
+    pub fn time(&self) -> f64 {
+        self.progress.time
+    }
+}
+
+impl Progress {
+    /// The figures a step reads or extends are finite and not negative.
+    fn check(&self) -> Result<(), StateError> {
+        let w = &self.window;
+        for (name, x) in [
+            ("time", self.time),
+            ("last step", self.last_dt),
+            ("density error", w.density_error),
+            ("divergence error", w.divergence_error),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(StateError(format!(
+                    "the saved SPH {name} is {x}; a run keeps it finite and ≥ 0"
+                )));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Solver {
@@ -130,10 +158,59 @@ impl Solver {
         }
     }
 
-    pub fn restore(&mut self, s: State) -> Result<(), StateError> {
+    /// Restore a saved state of the same scene, checked as a scene is: `particles` is how many
+    /// the scene can hold, every value must be finite and inside the box, no neighbour cell
+    /// more crowded than the density guard allows (the search would be quadratic in it), and
+    /// the guard itself must pass, as it did when the state was saved.
+    pub fn restore(
+        &mut self,
+        s: State,
+        particles: RangeInclusive<usize>,
+    ) -> Result<(), StateError> {
         s.fluid.check_lengths()?;
+        let n = s.fluid.len();
+        if !particles.contains(&n) {
+            return Err(StateError(format!(
+                "the saved state has {n} SPH particles; this scene holds {} to {} (its sph.blocks at sph.spacing, and what its emitter adds)",
+                particles.start(),
+                particles.end()
+            )));
+        }
+        s.fluid.check_values(self.params.domain)?;
+        s.progress.check()?;
+        self.check_crowding(&s.fluid.pos)?;
+        self.guard(&s.fluid)
+            .map_err(|e| StateError(format!("the saved state fails the run's guard: {e}")))?;
         self.fluid = s.fluid;
         self.progress = s.progress;
+        Ok(())
+    }
+
+    /// The most particles one neighbour cell can hold in a state the guard passed, twice over
+    /// (particles move for a step after their densities are taken). Particles sharing a cell of
+    /// h/`GRID_REACH` are within its diagonal of each other, so each of k of them has a density
+    /// of at least k·m·W(diagonal), which the guard bounds by `MAX_DENSITY_RATIO`·ρ0.
+    pub fn crowding_limit(&self) -> usize {
+        let p = &self.params;
+        let diagonal = std::f64::consts::SQRT_2 * p.h() / GRID_REACH as f64;
+        let w = density_w(&p.kernels, p.kernel, diagonal * diagonal);
+        let most = 2.0 * MAX_DENSITY_RATIO * p.rest_density / (p.mass * w);
+        most.ceil().max(1.0) as usize
+    }
+
+    /// Refuse particles piled into one cell: the neighbour search of k particles in a cell is
+    /// k², so 200,000 particles at one point would take hours and all memory.
+    fn check_crowding(&mut self, pos: &[DVec2]) -> Result<(), StateError> {
+        let limit = self.crowding_limit();
+        let grid = &mut self.work.grid;
+        grid.build(pos, false);
+        let most = grid.most_in_a_cell();
+        if most > limit {
+            return Err(StateError(format!(
+                "the saved state has {most} SPH particles in one neighbour cell ({} m wide); the density guard allows at most {limit}",
+                grid.cell
+            )));
+        }
         Ok(())
     }
 
@@ -306,7 +383,11 @@ impl Solver {
 
     /// Stop on NaN/inf, a speed far above the speed of sound, or a density far from rest.
     pub fn check(&self) -> Result<(), SimError> {
-        let f = &self.fluid;
+        self.guard(&self.fluid)
+    }
+
+    /// `check` of the particles `f`.
+    fn guard(&self, f: &Fluid) -> Result<(), SimError> {
         let finite = f
             .pos
             .iter()
@@ -315,7 +396,7 @@ impl Solver {
         if !finite {
             return Err(self.blow_up("a position or velocity became NaN or infinite".into()));
         }
-        let v = self.max_speed();
+        let v = max_speed(&f.vel, Exec::for_len(f.len()));
         let (bound, what) = self.pressure.speed_bound(&self.params, MAX_MACH);
         if v > bound {
             return Err(self.blow_up(format!("max speed {v:.3} m/s is over {what}")));

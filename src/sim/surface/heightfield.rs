@@ -61,6 +61,50 @@ impl HeightField {
         self.u.len() == n && self.u_prev.len() == n && self.v.len() == n
     }
 
+    /// Whether a restored field could be this scene's (`like`, built from it): the same grid,
+    /// step and damping (a state that changed them would change the work of every step), one
+    /// value per cell, every value finite and the heights within the reach the run's guard
+    /// allows. The problem, said, if not.
+    pub fn check_like(&self, like: &HeightField) -> Result<(), String> {
+        let numbers = |f: &HeightField| {
+            [f.h, f.origin[0], f.origin[1], f.c, f.dt, f.damping].map(f64::to_bits)
+        };
+        let grid = |f: &HeightField| (f.cols, f.rows, f.substeps);
+        if grid(self) != grid(like) || numbers(self) != numbers(like) || !self.arrays_fit() {
+            return Err(format!(
+                "the saved surface ({}×{} cells of {} m, {} substeps of {} s) is not this scene's ({}×{} of {} m, {} of {} s)",
+                self.cols,
+                self.rows,
+                self.h,
+                self.substeps,
+                self.dt,
+                like.cols,
+                like.rows,
+                like.h,
+                like.substeps,
+                like.dt
+            ));
+        }
+        let reach = self.reach() as f32;
+        if let Some(i) = self.u.iter().position(|u| u.is_nan() || u.abs() > reach) {
+            return Err(format!(
+                "the saved surface has the height {} m at cell {i}; a run stops before a wave passes {reach} m",
+                self.u[i]
+            ));
+        }
+        let finite = |x: &[f32]| x.iter().all(|x| x.is_finite());
+        if !(finite(&self.u_prev) && finite(&self.v)) {
+            return Err("the saved surface has a velocity or height that is not finite".into());
+        }
+        Ok(())
+    }
+
+    /// The tallest wave the model stands for, m: half the basin's smaller side (the guard's
+    /// bound).
+    pub fn reach(&self) -> f64 {
+        0.5 * self.h * self.cols.min(self.rows) as f64
+    }
+
     /// A grid from a validated scene table, with its initial surface.
     pub fn new(cfg: &scene::Surface) -> HeightField {
         let substeps = cfg.substeps();

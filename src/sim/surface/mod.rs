@@ -54,7 +54,7 @@ impl Surface {
             .enumerate()
             .map(|(i, s)| StrokePath::new(i, s, &camera, scene, &field))
             .collect::<Result<Vec<_>, _>>()?;
-        let rain = rain.map(|r| Rain::new(r, &field));
+        let rain = rain.map(|r| Rain::new(r, &cfg, &field));
         let energy_ref = field.energy();
         Ok(Surface {
             field,
@@ -111,6 +111,45 @@ struct SurfaceState {
     drops_hit: u64,
 }
 
+impl Surface {
+    /// A restored state checked against this scene as a scene file is: the same grid and
+    /// strokes, values the run could have reached (`HeightField::check_like`), pointers on
+    /// their strokes' paths, drops as many and as near as the rain's flight allows.
+    fn check_state(&self, s: &SurfaceState) -> Result<(), StateError> {
+        if s.stroke_last.len() != self.strokes.len() || s.rain.is_some() != self.rain.is_some() {
+            return Err(StateError(format!(
+                "the saved surface ({} strokes, rain: {}) is not this scene's ({}, {})",
+                s.stroke_last.len(),
+                s.rain.is_some(),
+                self.strokes.len(),
+                self.rain.is_some()
+            )));
+        }
+        s.field.check_like(&self.field).map_err(StateError)?;
+        for (i, (stroke, last)) in self.strokes.iter().zip(&s.stroke_last).enumerate() {
+            stroke.check_last(i, *last)?;
+        }
+        if let (Some(rain), Some((system, _, carry))) = (&self.rain, &s.rain) {
+            system
+                .check_like(&rain.system, rain.most_alive, rain.reach)
+                .map_err(|e| StateError(format!("rain: {e}")))?;
+            if !(0.0..1.0).contains(carry) {
+                return Err(StateError(format!(
+                    "the saved rain carries {carry} drops; a run carries less than one"
+                )));
+            }
+        }
+        for (name, e) in [("energy", s.energy), ("reference energy", s.energy_ref)] {
+            if !e.is_finite() {
+                return Err(StateError(format!(
+                    "the saved surface {name} is {e}; a run keeps it finite"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Simulation for Surface {
     fn save_state(&self) -> Vec<u8> {
         super::encode(&SurfaceState {
@@ -131,24 +170,7 @@ impl Simulation for Surface {
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
         let s: SurfaceState = super::decode(bytes)?;
-        let f = &s.field;
-        if (f.cols, f.rows) != (self.field.cols, self.field.rows)
-            || !f.arrays_fit()
-            || s.stroke_last.len() != self.strokes.len()
-            || s.rain.is_some() != self.rain.is_some()
-        {
-            return Err(StateError(format!(
-                "the saved surface ({}×{} cells, {} strokes, rain: {}) is not this scene's ({}×{}, {}, {})",
-                f.cols,
-                f.rows,
-                s.stroke_last.len(),
-                s.rain.is_some(),
-                self.field.cols,
-                self.field.rows,
-                self.strokes.len(),
-                self.rain.is_some()
-            )));
-        }
+        self.check_state(&s)?;
         self.field = s.field;
         self.steps = s.steps;
         for (stroke, last) in self.strokes.iter_mut().zip(s.stroke_last) {
@@ -226,7 +248,7 @@ impl Simulation for Surface {
         // Input may add energy without bound (a strong enough rain keeps pumping); the height
         // field is a small-amplitude model, so waves as tall as the basin are garbage frames.
         let f = &self.field;
-        let reach = 0.5 * f.h * f.cols.min(f.rows) as f64;
+        let reach = f.reach();
         let tallest = f.heights().iter().fold(0.0f32, |m, &u| m.max(u.abs())) as f64;
         if tallest > reach {
             return Err(SimError::BlowUp {
@@ -310,9 +332,18 @@ struct StrokePath {
     size: [f64; 2],
     origin: [f64; 2],
     h: f64,
+    /// The cells the pointer can be over, [row_min, col_min, row_max, col_max]: the polyline's
+    /// points meet the plane in a polygon whose edges are the pointer's paths (a projection maps
+    /// segments to segments), so its corners' cells bound them, with two cells of margin for
+    /// rounding.
+    cells: [i64; 4],
     /// The cell the pointer was over at the end of the previous step.
     last: Option<(i64, i64)>,
 }
+
+/// How many pool widths off the pool a stroke point may meet the water plane: a point near the
+/// horizon meets it kilometres away, and every step would join cells all the way out there.
+const STROKE_REACH: f64 = 2.0;
 
 impl StrokePath {
     fn new(
@@ -334,6 +365,7 @@ impl StrokePath {
                 });
             }
         }
+        let cells = stroke_cells(index, s, camera, scene, field)?;
         let pixels: Vec<[f64; 2]> = s
             .points
             .iter()
@@ -355,8 +387,22 @@ impl StrokePath {
             size,
             origin: field.origin,
             h: field.h,
+            cells,
             last: None,
         })
+    }
+
+    /// Whether a restored pointer cell is one this stroke's pointer can be over.
+    fn check_last(&self, index: usize, last: Option<(i64, i64)>) -> Result<(), StateError> {
+        let [r0, c0, r1, c1] = self.cells;
+        match last {
+            Some((r, c)) if !((r0..=r1).contains(&r) && (c0..=c1).contains(&c)) => {
+                Err(StateError(format!(
+                    "the saved pointer of surface.strokes[{index}] is over cell ({r}, {c}), off its path (rows {r0}..={r1}, columns {c0}..={c1})"
+                )))
+            }
+            _ => Ok(()),
+        }
     }
 
     /// The pointer's screen position (normalised) at time t.
@@ -419,6 +465,45 @@ impl StrokePath {
     }
 }
 
+/// The cells a stroke's pointer can be over (`StrokePath::cells`); refused if a point meets the
+/// water plane more than `STROKE_REACH` pool widths off the pool.
+fn stroke_cells(
+    index: usize,
+    s: &scene::Stroke,
+    camera: &Camera,
+    scene: &Scene,
+    field: &HeightField,
+) -> Result<[i64; 4], SceneError> {
+    let (rows, cols) = (field.rows as f64, field.cols as f64);
+    let mut cells = [i64::MAX, i64::MAX, i64::MIN, i64::MIN];
+    for (j, p) in s.points.iter().enumerate() {
+        let q = camera
+            .screen_to_plane(*p, 0.0)
+            .expect("checked: every stroke point meets the plane");
+        let col = ((q.x as f64 - field.origin[0]) / field.h).floor();
+        let row = ((q.z as f64 - field.origin[1]) / field.h).floor();
+        let off = |x: f64, n: f64| x < -STROKE_REACH * n || x >= (1.0 + STROKE_REACH) * n;
+        if off(row, rows) || off(col, cols) {
+            return Err(SceneError::Invalid {
+                origin: format!("scene `{}`", scene.name),
+                key: format!("surface.strokes[{index}].points[{j}]"),
+                problem: format!(
+                    "{p:?} meets the water plane at ({:.1}, {:.1}) m, more than {STROKE_REACH} pool widths off the pool; pick a point nearer the water (lower on the screen) or move the camera",
+                    q.x, q.z
+                ),
+            });
+        }
+        let (row, col) = (row as i64, col as i64);
+        cells = [
+            cells[0].min(row - 2),
+            cells[1].min(col - 2),
+            cells[2].max(row + 2),
+            cells[3].max(col + 2),
+        ];
+    }
+    Ok(cells)
+}
+
 /// Cells on the 8-connected line from `a` to `b` (Bresenham), both ends included.
 pub fn line_cells(a: (i64, i64), b: (i64, i64)) -> Vec<(i64, i64)> {
     let (mut r, mut c) = a;
@@ -453,6 +538,10 @@ struct Rain {
     system: ParticleSystem,
     rng: SimRng,
     rate: f64,
+    /// Most drops in the air at once and the farthest they get (`scene::Rain::launch`): what a
+    /// restored state is checked against.
+    most_alive: f64,
+    reach: f64,
     /// Drops owed from fractional rates of earlier steps.
     carry: f64,
     area: [f64; 4],
@@ -467,22 +556,17 @@ struct Rain {
 }
 
 impl Rain {
-    fn new(r: &scene::Rain, field: &HeightField) -> Rain {
-        let ext = [field.cols as f64 * field.h, field.rows as f64 * field.h];
-        let area = r.area.unwrap_or([
-            field.origin[0],
-            field.origin[1],
-            field.origin[0] + ext[0],
-            field.origin[1] + ext[1],
-        ]);
+    fn new(r: &scene::Rain, surface: &scene::Surface, field: &HeightField) -> Rain {
         let volume = std::f64::consts::PI / 6.0 * (r.size as f64).powi(3);
         Rain {
-            // Drops that miss the grid fall on until well below any wave, then die.
-            system: ParticleSystem::new(DVec3::new(0.0, -r.gravity, 0.0), -1.0 - r.height.abs()),
+            // The floor and area the validation bounded the drops' flight with.
+            system: ParticleSystem::new(DVec3::new(0.0, -r.gravity, 0.0), r.floor()),
             rng: SimRng::new(r.seed),
             rate: r.rate,
+            most_alive: r.most_alive(surface).unwrap_or(0.0),
+            reach: r.launch(surface).flight().map_or(0.0, |f| f.reach),
             carry: 0.0,
-            area,
+            area: r.area_over(surface),
             height: r.height,
             velocity: DVec3::from(r.velocity),
             variance: r.speed_variance,
@@ -649,6 +733,75 @@ mod tests {
         let c = w.counters();
         assert_eq!(c.born, c.died + c.particles);
         assert!(c.drops_hit > 100 && c.drops_hit <= c.died, "{c:?}");
+    }
+
+    #[test]
+    fn a_stroke_point_far_off_the_pool_is_refused_with_its_key() {
+        // Just below the horizon: the ray meets the water kilometres away.
+        let text = format!("{BASE}[[surface.strokes]]\npoints = [[0.5, 0.5], [0.5, -0.3]]\n");
+        let s = scene(&text);
+        let cam = Camera::new(&s.camera, 320, 180);
+        let far = cam.screen_to_plane([0.5, -0.3], 0.0).unwrap();
+        assert!(far.length() > 10.0, "{far}");
+        match waves(&s) {
+            Err(SceneError::Invalid { key, problem, .. }) => {
+                assert_eq!(key, "surface.strokes[0].points[1]");
+                assert!(problem.contains("pool widths"), "{problem}");
+            }
+            other => panic!("{:?}", other.err()),
+        }
+    }
+
+    /// A state edited after it was saved is refused naming what is wrong, never run.
+    #[test]
+    fn a_restored_state_is_checked_against_the_scene() {
+        let text = format!(
+            "{BASE}[[surface.strokes]]\npoints = [[0.3, 0.5], [0.6, 0.7]]\nstart = 0.0\nduration = 0.5\n[rain]\nrate = 200.0\nheight = 0.3\n"
+        );
+        let s = scene(&text);
+        let mut w = waves(&s).unwrap();
+        (0..30).for_each(|_| w.step().unwrap());
+        let saved = w.save_state();
+        let load = |edit: fn(&mut SurfaceState)| {
+            let mut state: SurfaceState = postcard::from_bytes(&saved).unwrap();
+            edit(&mut state);
+            let mut fresh = waves(&s).unwrap();
+            fresh
+                .load_state(&super::super::encode(&state))
+                .map_err(|e| e.to_string())
+        };
+        load(|_| {}).unwrap();
+        type Edit = fn(&mut SurfaceState);
+        let cases: [(Edit, &str); 6] = [
+            (
+                |s| s.stroke_last[0] = Some((1 << 40, 3)),
+                "surface.strokes[0]",
+            ),
+            (
+                |s| {
+                    let n = s.field.cols * s.field.rows;
+                    s.field.set_state(&vec![1e30; n], None);
+                },
+                "height",
+            ),
+            (
+                |s| {
+                    let rain = &mut s.rain.as_mut().unwrap().0;
+                    rain.spawn(Particle::new(DVec3::splat(-1e300), DVec3::ZERO, 0.01));
+                },
+                "rain: the saved particle",
+            ),
+            (|s| s.rain.as_mut().unwrap().2 = 1e300, "carries"),
+            (|s| s.energy_ref = f64::NAN, "reference energy"),
+            (
+                |s| s.field = HeightField::with_parameters(96, 96, 0.02, 0.5, 1e-9, 1.0),
+                "not this scene's",
+            ),
+        ];
+        for (i, (edit, says)) in cases.into_iter().enumerate() {
+            let e = load(edit).unwrap_err();
+            assert!(e.contains(says), "case {i}: {e}");
+        }
     }
 
     #[test]
