@@ -11,6 +11,8 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
+use crate::scene;
+
 /// Cells per parallel task when filling the cell ranges.
 const CELL_BLOCK: usize = 4096;
 
@@ -39,8 +41,9 @@ impl Grid {
     /// cover 6.25 r² instead of 9 r², about a third fewer distance tests.
     pub fn subdivided(radius: f64, reach: usize, min: DVec2, max: DVec2) -> Grid {
         let cell = radius / reach as f64;
-        let nx = (((max.x - min.x) / cell).ceil() as usize).max(1);
-        let ny = (((max.y - min.y) / cell).ceil() as usize).max(1);
+        // The scene's validation bounds these very dimensions (`scene::MAX_GRID_CELLS`).
+        let [nx, ny] = scene::grid_dims(radius, reach, min.to_array(), max.to_array());
+        let (nx, ny) = (nx as usize, ny as usize);
         Grid {
             cell,
             reach,
@@ -111,6 +114,12 @@ impl Grid {
                 .enumerate()
                 .for_each(fill);
         }
+    }
+
+    /// The most particles any one cell holds (after `build`).
+    pub fn most_in_a_cell(&self) -> usize {
+        let starts = self.cell_start.windows(2);
+        starts.map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0)
     }
 
     /// The original index of the k-th particle in cell order.
