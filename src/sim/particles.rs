@@ -95,8 +95,11 @@ impl ParticleSystem {
             |s: &ParticleSystem| (s.gravity.to_array().map(f64::to_bits), s.floor.to_bits());
         if rules(self) != rules(like) || self.integrator != like.integrator {
             return Err(format!(
-                "the saved particles fall under gravity {} to a floor at {} m; this scene's, {} to {} m",
-                self.gravity, self.floor, like.gravity, like.floor
+                "the saved particles fall under gravity {:?} to a floor at {:?} m; this scene's, {:?} to {:?} m",
+                self.gravity.to_array(),
+                self.floor,
+                like.gravity.to_array(),
+                like.floor
             ));
         }
         if self.len() as f64 > most {
@@ -117,8 +120,10 @@ impl ParticleSystem {
         };
         match self.particles.iter().position(|p| !sane(p)) {
             Some(i) => Err(format!(
-                "the saved particle {i} is at {} m (this scene's reach {reach} m) with velocity {} m/s and age {} s",
-                self.particles[i].pos, self.particles[i].vel, self.particles[i].age
+                "the saved particle {i} is at {:?} m (this scene's reach {reach:.3} m) with velocity {:?} m/s and age {:?} s",
+                self.particles[i].pos.to_array(),
+                self.particles[i].vel.to_array(),
+                self.particles[i].age
             )),
             None => Ok(()),
         }

@@ -68,10 +68,13 @@ impl Fluid {
         };
         for (i, (x, v)) in self.pos.iter().zip(&self.vel).enumerate() {
             if !(x.x >= d[0] && x.x <= d[2] && x.y >= d[1] && x.y <= d[3]) {
-                return bad(&format!("the position {x}, outside the box"), i);
+                return bad(
+                    &format!("the position {:?}, outside the box", x.to_array()),
+                    i,
+                );
             }
             if !v.is_finite() {
-                return bad(&format!("the velocity {v}"), i);
+                return bad(&format!("the velocity {:?}", v.to_array()), i);
             }
         }
         if let Some(i) = self
@@ -79,11 +82,11 @@ impl Fluid {
             .iter()
             .position(|r| !(r.is_finite() && *r > 0.0))
         {
-            return bad(&format!("the density {}", self.density[i]), i);
+            return bad(&format!("the density {:?}", self.density[i]), i);
         }
         for a in [&self.pressure, &self.kappa, &self.kappa_v] {
             if let Some(i) = a.iter().position(|x| !x.is_finite()) {
-                return bad(&format!("a pressure term {}", a[i]), i);
+                return bad(&format!("a pressure term {:?}", a[i]), i);
             }
         }
         Ok(())

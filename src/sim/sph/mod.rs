@@ -113,14 +113,14 @@ impl Simulation for SphSim {
         // its own time: a state past either would emit or step without bound.
         if !(0.0..1.0).contains(&s.carry) {
             return Err(StateError(format!(
-                "the saved emitter carries {} particles; a run carries less than one",
+                "the saved emitter carries {:?} particles; a run carries less than one",
                 s.carry
             )));
         }
         let dt = self.cfg.dt;
         if (s.solver.time() - s.steps as f64 * dt).abs() > 0.5 * dt {
             return Err(StateError(format!(
-                "the saved SPH time {} s is not that of its {} steps of sph.dt = {dt} s",
+                "the saved SPH time {:?} s is not that of its {} steps of sph.dt = {dt} s",
                 s.solver.time(),
                 s.steps
             )));
@@ -540,7 +540,7 @@ mod tests {
         let cases: [(Edit, &str); 7] = [
             (
                 |s| s.solver.fluid.pos[3] = DVec2::splat(1e300),
-                "outside the box",
+                "position [1e300, 1e300], outside the box",
             ),
             (
                 |s| s.solver.fluid.pos[0] = DVec2::splat(-1e300),

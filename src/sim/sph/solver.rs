@@ -108,7 +108,7 @@ impl Progress {
         ] {
             if !(x.is_finite() && x >= 0.0) {
                 return Err(StateError(format!(
-                    "the saved SPH {name} is {x}; a run keeps it finite and ≥ 0"
+                    "the saved SPH {name} is {x:?}; a run keeps it finite and ≥ 0"
                 )));
             }
         }

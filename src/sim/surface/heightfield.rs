@@ -88,7 +88,7 @@ impl HeightField {
         let reach = self.reach() as f32;
         if let Some(i) = self.u.iter().position(|u| u.is_nan() || u.abs() > reach) {
             return Err(format!(
-                "the saved surface has the height {} m at cell {i}; a run stops before a wave passes {reach} m",
+                "the saved surface has the height {:?} m at cell {i}; a run stops before a wave passes {reach} m",
                 self.u[i]
             ));
         }

@@ -135,14 +135,14 @@ impl Surface {
                 .map_err(|e| StateError(format!("rain: {e}")))?;
             if !(0.0..1.0).contains(carry) {
                 return Err(StateError(format!(
-                    "the saved rain carries {carry} drops; a run carries less than one"
+                    "the saved rain carries {carry:?} drops; a run carries less than one"
                 )));
             }
         }
         for (name, e) in [("energy", s.energy), ("reference energy", s.energy_ref)] {
             if !e.is_finite() {
                 return Err(StateError(format!(
-                    "the saved surface {name} is {e}; a run keeps it finite"
+                    "the saved surface {name} is {e:?}; a run keeps it finite"
                 )));
             }
         }
