@@ -24,13 +24,55 @@ pub struct SurfaceDraw {
     pub origin: [f32; 2],
     /// `rows × cols` heights (y, metres), row-major along x.
     pub heights: Vec<f32>,
-    /// Water colour looking straight down, RGB 0..1.
+    /// Colour of deep water, RGB 0..1: what the water shows where the pool's bottom is too far
+    /// down to see, or everywhere without a pool.
     pub colour: [f32; 3],
-    /// Sky colour reflected at grazing angles, RGB 0..1.
-    pub sky_colour: [f32; 3],
-    /// Direction towards the light.
-    pub light_dir: [f32; 3],
     pub shininess: f32,
+}
+
+/// What surrounds the simulation, the same every frame: drawn before everything else and
+/// reflected by the water.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenery {
+    pub sky: SkyDraw,
+    pub pool: Option<PoolDraw>,
+    /// The fountain's basin: flat water filling the pool at its level.
+    pub basin: Option<SurfaceDraw>,
+    /// The camera's far plane, m: the sky's box fits inside it.
+    pub far: f32,
+}
+
+/// The sky, a gradient by elevation. With `show` false the frame keeps its background colour
+/// and the water reflects `horizon` alone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkyDraw {
+    pub show: bool,
+    pub zenith: [f32; 3],
+    pub horizon: [f32; 3],
+    pub ground: [f32; 3],
+    /// Unit vector towards the sun: the light of the water and the pool.
+    pub sun: [f32; 3],
+}
+
+/// A tiled pool: the box `centre ± half` in x–z from `level − depth` up to `level + rim`, with a
+/// deck `deck` wide round its top. The water fills it to `level` (at rest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoolDraw {
+    /// World (x, z) of the pool's centre.
+    pub centre: [f32; 2],
+    /// Half its inside extent along x and z, m.
+    pub half: [f32; 2],
+    /// The water's rest level (world y), m.
+    pub level: f32,
+    pub depth: f32,
+    pub rim: f32,
+    pub deck: f32,
+    pub tile: f32,
+    pub colour: [f32; 3],
+    pub grout: [f32; 3],
+    pub deck_colour: [f32; 3],
+    /// Distance over which light in the water keeps 1/e of itself, m.
+    pub clarity: f32,
 }
 
 /// Everything one frame draws. Reused between frames so its buffers are allocated once.

@@ -15,4 +15,5 @@ pub mod measure;
 pub mod output;
 pub mod render;
 pub mod scene;
+pub mod scenery;
 pub mod sim;

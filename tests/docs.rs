@@ -608,6 +608,8 @@ fn base_doc(table: &str) -> &'static str {
         "surface" => "[surface]\n",
         "rain" => "[surface]\n[rain]\n",
         "sph" => "[sph]\n[sph.emitter]\n",
+        // The fountain, whose basin takes every pool key (a surface scene refuses pool.size).
+        "sky" | "pool" => "[fountain]\n",
         other => panic!("no base scene for table `{other}`"),
     }
 }
@@ -943,7 +945,10 @@ const EDGE_REFUSED_ELSEWHERE: &[(&str, f64, &str)] = &[
 
 /// Values for vector keys whose default is not a value (it is derived), so that one element
 /// can be set to a range's edge.
-const VECTOR_SAMPLES: &[(&str, &str)] = &[("rain.area", "[-0.5, -0.5, 0.5, 0.5]")];
+const VECTOR_SAMPLES: &[(&str, &str)] = &[
+    ("rain.area", "[-0.5, -0.5, 0.5, 0.5]"),
+    ("pool.size", "[4.0, 4.0]"),
+];
 
 /// `--set` text for `row` at `x`: the number, or for a vector type the default with its first
 /// (lower bound) or last (upper bound) element replaced.

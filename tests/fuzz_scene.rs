@@ -113,8 +113,6 @@ const SURFACE: &[(&str, Kind)] = &[
     ("damping", Float(0.0, 1.0)),
     ("damping_per_step", Float(0.9, 1.0)),
     ("colour", Floats(3, 0.0, 1.0)),
-    ("sky_colour", Floats(3, 0.0, 1.0)),
-    ("light_dir", Floats(3, -1.0, 1.0)),
     ("shininess", Float(1.0, 200.0)),
 ];
 
@@ -223,6 +221,27 @@ const EMITTER: &[(&str, Kind)] = &[
     ("start", Float(0.0, 0.1)),
 ];
 
+const SKY: &[(&str, Kind)] = &[
+    ("show", Bool),
+    ("zenith", Floats(3, 0.0, 1.0)),
+    ("horizon", Floats(3, 0.0, 1.0)),
+    ("ground", Floats(3, 0.0, 1.0)),
+    ("sun", Floats(3, -1.0, 1.0)),
+];
+
+const POOL: &[(&str, Kind)] = &[
+    ("show", Bool),
+    ("depth", Float(0.01, 2.0)),
+    ("rim", Float(0.0, 0.5)),
+    ("deck", Float(0.0, 3.0)),
+    ("tile", Float(0.01, 1.0)),
+    ("size", Floats(2, 0.1, 10.0)),
+    ("colour", Floats(3, 0.0, 1.0)),
+    ("grout", Floats(3, 0.0, 1.0)),
+    ("deck_colour", Floats(3, 0.0, 1.0)),
+    ("clarity", Float(0.01, 5.0)),
+];
+
 /// Every table, by its path, for `--set` paths.
 const TABLES: &[(&str, &[(&str, Kind)])] = &[
     ("output", OUTPUT),
@@ -235,6 +254,8 @@ const TABLES: &[(&str, &[(&str, Kind)])] = &[
     ("rain", RAIN),
     ("sph", SPH),
     ("sph.emitter", EMITTER),
+    ("sky", SKY),
+    ("pool", POOL),
 ];
 
 // Values, as TOML text.
@@ -494,11 +515,16 @@ fn document() -> impl Strategy<Value = String> {
             name,
             prop::option::of(table("[output]", OUTPUT, wild)),
             prop::option::of(table("[camera]", CAMERA, wild)),
+            prop::option::weighted(0.2, table("[sky]", SKY, wild)),
+            prop::option::weighted(0.2, table("[pool]", POOL, wild)),
             sim,
             any::<bool>(),
         )
-            .prop_map(|(name, output, camera, sim, sim_first)| {
-                let view = output.unwrap_or_default() + &camera.unwrap_or_default();
+            .prop_map(|(name, output, camera, sky, pool, sim, sim_first)| {
+                let view = output.unwrap_or_default()
+                    + &camera.unwrap_or_default()
+                    + &sky.unwrap_or_default()
+                    + &pool.unwrap_or_default();
                 match sim_first {
                     true => name + &sim + &view,
                     false => name + &view + &sim,

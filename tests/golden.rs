@@ -123,7 +123,9 @@ fn fountain_with_msaa_matches_goldens() {
 
 #[test]
 fn frames_show_the_fountain_growing_then_levelling_off() {
-    let scene = small("fountain", 128, 200);
+    // The particles alone on the background, so every lit pixel is a particle.
+    let mut scene = small("fountain", 128, 200);
+    scene.sky.show = false;
     let frames = render_kept(&scene, &[0, 5, 100, 199]);
     let lit = |img: &RgbaImage| img.pixels().filter(|p| p.0[2] > 60).count();
     let counts: Vec<usize> = frames.iter().map(|(_, i)| lit(i)).collect();

@@ -170,7 +170,8 @@ impl<'a> Frames<'a> {
     fn open(scene: &'a Scene, opts: &RunOptions) -> Result<Frames<'a>, RunError> {
         let out = &scene.output;
         // The GL context first: without one, no set-up work is spent.
-        let renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
+        let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
+        renderer.set_scenery(crate::scenery::of(scene))?;
         let mut simulation = sim::build(scene)?;
         if let Some(s) = &opts.stop {
             simulation.set_interrupt(s.interrupt());

@@ -2,6 +2,7 @@
 
 pub mod context;
 pub mod points;
+pub mod scenery;
 pub mod shader;
 pub mod surface;
 pub mod target;
@@ -11,7 +12,7 @@ use std::time::{Duration, Instant};
 pub use crate::camera::Camera;
 pub use context::{ContextInfo, DeviceChoice, GlContext};
 
-use crate::draw::DrawData;
+use crate::draw::{DrawData, Scenery};
 
 /// The Debian packages that provide EGL and Mesa's software rasteriser.
 pub const EGL_PACKAGES: &str = "libegl1 libegl-mesa0 libgl1-mesa-dri";
@@ -66,11 +67,24 @@ pub struct RenderStats {
     pub draw_calls: u64,
 }
 
+/// The sky a surface reflects in a frame without scenery (one drawn from bare draw data):
+/// [`crate::scene::Sky`]'s colours, hidden.
+const NO_SKY: crate::draw::SkyDraw = crate::draw::SkyDraw {
+    show: false,
+    zenith: [0.22, 0.42, 0.72],
+    horizon: [0.72, 0.82, 0.92],
+    ground: [0.42, 0.43, 0.38],
+    sun: [0.0, 0.447_213_6, -0.894_427_2],
+};
+
 pub struct Renderer {
     // Pipelines and target hold GL names: dropped before the context (field order).
     points: points::Points,
     /// Built on the first frame that has a surface: a scene without one never compiles it.
     surface: Option<surface::Surface>,
+    /// Built with a scenery that shows its sky.
+    surroundings: Option<scenery::Surroundings>,
+    scenery: Option<Scenery>,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -102,6 +116,8 @@ impl Renderer {
         Ok(Renderer {
             points,
             surface: None,
+            surroundings: None,
+            scenery: None,
             target,
             context,
             stats: RenderStats::default(),
@@ -117,6 +133,16 @@ impl Renderer {
         self.target.samples
     }
 
+    /// What surrounds every later frame (the sky, the pool, the fountain's basin), compiling
+    /// the pipelines it needs.
+    pub fn set_scenery(&mut self, scenery: Option<Scenery>) -> Result<(), RenderError> {
+        if scenery.as_ref().is_some_and(|s| s.sky.show) && self.surroundings.is_none() {
+            self.surroundings = Some(scenery::Surroundings::new()?);
+        }
+        self.scenery = scenery;
+        check_gl("setting up the scenery")
+    }
+
     /// Draw one frame and wait for it, so the next call reads a finished image.
     pub fn draw(
         &mut self,
@@ -126,9 +152,17 @@ impl Renderer {
     ) -> Result<(), RenderError> {
         let t0 = Instant::now();
         self.target.bind();
-        // Depth matters only where a surface is drawn: a frame of sprites alone neither clears
-        // nor tests it (llvmpipe spent ~1 ms of a 1280×720 frame clearing it).
-        let depth = data.surface.is_some();
+        let scenery = self.scenery.as_ref();
+        let water = data
+            .surface
+            .as_ref()
+            .or(scenery.and_then(|s| s.basin.as_ref()));
+        let pool = scenery.and_then(|s| s.pool.as_ref());
+        // Depth matters only where a surface or the surroundings are drawn: a frame of sprites
+        // alone neither clears nor tests it (llvmpipe spent ~1 ms of a 1280×720 frame clearing
+        // it).
+        let sky = scenery.filter(|s| s.sky.show);
+        let depth = water.is_some() || sky.is_some();
         unsafe {
             gl::ClearColor(background[0], background[1], background[2], 1.0);
             gl::ClearDepth(1.0);
@@ -138,12 +172,17 @@ impl Renderer {
                 gl::COLOR_BUFFER_BIT
             });
         }
-        if let Some(s) = &data.surface {
+        if let (Some(s), Some(pipeline)) = (sky, &mut self.surroundings) {
+            pipeline.draw(&s.sky, pool, camera, s.far);
+            self.stats.draw_calls += scenery::Surroundings::draw_calls(pool);
+        }
+        if let Some(s) = water {
             if self.surface.is_none() {
                 self.surface = Some(surface::Surface::new()?);
             }
             let pipeline = self.surface.as_mut().expect("just built");
-            self.stats.draw_calls += pipeline.draw(s, camera, camera.eye)?;
+            let sky = scenery.map_or(NO_SKY, |s| s.sky);
+            self.stats.draw_calls += pipeline.draw(s, &sky, pool, camera)?;
         }
         self.stats.draw_calls += self.points.draw(
             &data.points,

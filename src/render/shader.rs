@@ -21,6 +21,18 @@ macro_rules! shader_source {
             text: include_str!(concat!("../../shaders/", $file)),
         }
     };
+    // A shader that uses a library: the library (which starts with `#version`) goes first, and
+    // `#line 1` makes the driver's messages count the shader's own lines.
+    ($file:literal, $library:literal) => {
+        $crate::render::shader::Source {
+            file: concat!("shaders/", $file),
+            text: concat!(
+                include_str!(concat!("../../shaders/", $library)),
+                "\n#line 1\n",
+                include_str!(concat!("../../shaders/", $file))
+            ),
+        }
+    };
 }
 
 pub struct Program {
@@ -29,6 +41,16 @@ pub struct Program {
 
 impl Program {
     pub fn new(vertex: Source, fragment: Source) -> Result<Program, RenderError> {
+        Program::with_attributes(vertex, fragment, &[])
+    }
+
+    /// A program whose vertex attributes `attributes[i]` sit in slot `i`, so programs sharing a
+    /// vertex shader can share one vertex array (GLSL 1.40 has no `layout(location)`).
+    pub fn with_attributes(
+        vertex: Source,
+        fragment: Source,
+        attributes: &[&str],
+    ) -> Result<Program, RenderError> {
         unsafe {
             let vs = compile(gl::VERTEX_SHADER, vertex)?;
             let fs = match compile(gl::FRAGMENT_SHADER, fragment) {
@@ -41,6 +63,10 @@ impl Program {
             let id = gl::CreateProgram();
             gl::AttachShader(id, vs);
             gl::AttachShader(id, fs);
+            for (slot, name) in attributes.iter().enumerate() {
+                let c = CString::new(*name).expect("attribute names have no NUL");
+                gl::BindAttribLocation(id, slot as GLuint, c.as_ptr());
+            }
             gl::LinkProgram(id);
             gl::DeleteShader(vs);
             gl::DeleteShader(fs);

@@ -1,36 +1,45 @@
-//! The height-field pipeline. Each frame the heights go into an R32F texture and their
-//! central-difference slopes into an RG16F texture, one texel per cell; a coarse mesh (its index
-//! buffer built once per grid) is displaced by the heights in the vertex shader, and the fragment
-//! shader lights every pixel with the normal from the bilinearly sampled slopes.
+//! The height-field pipeline. Each frame the grid's central-difference slopes go into an RG16F
+//! texture, one texel per cell, and the heights averaged over each vertex's share of the grid
+//! into a small R32F texture, one texel per vertex of a coarse mesh (its index buffer built
+//! once per grid) that the vertex shader displaces; the fragment shader lights every pixel with
+//! the normal from the bilinearly sampled slopes.
 //!
 //! Shaped by what llvmpipe pays (1280×720, 256² grid, measured): about 0.37 µs per triangle —
-//! the full grid as 130k triangles took 48 ms a frame, a 64² mesh 3 ms, a 32² mesh under 1 ms —
-//! and about 0.9 ms per float texture fetch per pixel, so the slopes are computed once per cell
-//! here (0.1 ms) rather than from four height fetches per pixel; half floats (11-bit mantissa,
-//! ample for a normal) sample faster than f32 there (surface-rain 98 → 103 frames/s, best of 3). A wave a few cells long shows
-//! in the normals, not in the silhouette, so the coarse mesh loses nothing visible.
+//! the full grid as 130k triangles took 48 ms a frame — and, more than that, the 4×4-pixel
+//! blocks a triangle's edges cut: llvmpipe shades a block whole however few of its pixels are
+//! covered, so a mesh of small triangles shades the surface's edge blocks over again (a 32²
+//! mesh cost 35 % more CPU than a 16² one with a shader that discards every pixel; see
+//! `MESH_QUADS_MAX`). The slopes are computed once per cell here (0.1 ms) rather than from
+//! four height fetches per pixel; half floats (11-bit mantissa, ample for a normal) sample
+//! faster than f32 there. A wave a few cells long shows in the normals, not in the silhouette,
+//! so the coarse mesh loses nothing visible.
 
 use gl::types::{GLint, GLuint};
 use rayon::prelude::*;
 
 use super::RenderError;
+use super::scenery::{SkyUniforms, TileUniforms};
 use super::shader::Program;
 use crate::camera::Camera;
-use crate::draw::SurfaceDraw;
+use crate::draw::{PoolDraw, SkyDraw, SurfaceDraw};
 use crate::shader_source;
 
-/// Most quads of the render mesh along each axis.
-pub const MESH_QUADS_MAX: u32 = 32;
+/// Most quads of the render mesh along each axis: 16 cells a quad on the default 256² grid,
+/// fine enough for the silhouette of a standing wave of the pool's third mode (53 cells long).
+pub const MESH_QUADS_MAX: u32 = 16;
 
 pub struct Surface {
     program: Program,
     vao: GLuint,
     ebo: GLuint,
-    /// Heights (R32F) for the vertex shader, slopes (RG16F) for the fragment shader.
+    /// Mean heights per mesh vertex (R32F) for the vertex shader, slopes per cell (RG16F) for
+    /// the fragment shader.
     textures: [GLuint; 2],
     mesh: (u32, u32),
     /// (∂u/∂x, ∂u/∂z) per cell.
     slopes: Vec<[f32; 2]>,
+    /// Mean height per mesh vertex.
+    vertex_heights: Vec<f32>,
     /// Grid the index buffer was built for, and its index count.
     grid: (u32, u32),
     indices: i32,
@@ -46,17 +55,21 @@ struct Uniforms {
     span: GLint,
     texel: GLint,
     eye: GLint,
-    light_dir: GLint,
     colour: GLint,
-    sky: GLint,
     shininess: GLint,
+    has_pool: GLint,
+    box_lo: GLint,
+    box_hi: GLint,
+    clarity: GLint,
+    sky: SkyUniforms,
+    tiles: TileUniforms,
 }
 
 impl Surface {
     pub fn new() -> Result<Surface, RenderError> {
         let program = Program::new(
             shader_source!("surface.vert"),
-            shader_source!("surface.frag"),
+            shader_source!("surface.frag", "scenery.glsl"),
         )?;
         let u = |n: &str| program.uniform(n);
         let uniforms = Uniforms {
@@ -68,10 +81,14 @@ impl Surface {
             span: u("u_span")?,
             texel: u("u_texel")?,
             eye: u("u_eye")?,
-            light_dir: u("u_light_dir")?,
             colour: u("u_colour")?,
-            sky: u("u_sky")?,
             shininess: u("u_shininess")?,
+            has_pool: u("u_has_pool")?,
+            box_lo: u("u_box_lo")?,
+            box_hi: u("u_box_hi")?,
+            clarity: u("u_clarity")?,
+            sky: SkyUniforms::new(&program, false)?,
+            tiles: TileUniforms::new(&program)?,
         };
         let (mut vao, mut ebo, mut textures) = (0, 0, [0; 2]);
         unsafe {
@@ -86,6 +103,7 @@ impl Surface {
             textures,
             mesh: (0, 0),
             slopes: Vec::new(),
+            vertex_heights: Vec::new(),
             grid: (0, 0),
             indices: 0,
             uniforms,
@@ -116,17 +134,17 @@ impl Surface {
                 gl::STATIC_DRAW,
             );
             gl::BindVertexArray(0);
-            for (texture, format, layout) in [
-                (self.textures[0], gl::R32F, gl::RED),
-                (self.textures[1], gl::RG16F, gl::RG),
+            for (texture, format, layout, size) in [
+                (self.textures[0], gl::R32F, gl::RED, (mx + 1, mz + 1)),
+                (self.textures[1], gl::RG16F, gl::RG, (cols, rows)),
             ] {
                 gl::BindTexture(gl::TEXTURE_2D, texture);
                 gl::TexImage2D(
                     gl::TEXTURE_2D,
                     0,
                     format as i32,
-                    cols as i32,
-                    rows as i32,
+                    size.0 as i32,
+                    size.1 as i32,
                     0,
                     layout,
                     gl::FLOAT,
@@ -150,12 +168,13 @@ impl Surface {
     }
 
     /// Draw the surface opaque, writing depth, so particles drawn after it are hidden behind
-    /// waves.
+    /// waves. It reflects `sky` and shows `pool` through itself.
     pub fn draw(
         &mut self,
         s: &SurfaceDraw,
+        sky: &SkyDraw,
+        pool: Option<&PoolDraw>,
         camera: &Camera,
-        eye: [f32; 3],
     ) -> Result<u64, RenderError> {
         if s.cols < 2 || s.rows < 2 || s.heights.len() != (s.cols * s.rows) as usize {
             return Err(RenderError::Config(format!(
@@ -169,15 +188,27 @@ impl Surface {
             self.build(s.cols, s.rows);
         }
         fill_slopes(&mut self.slopes, s);
+        fill_vertex_heights(&mut self.vertex_heights, s, self.mesh);
         let u = &self.uniforms;
         let h = s.cell_size;
+        let (mx, mz) = self.mesh;
         unsafe {
             gl::PixelStorei(gl::UNPACK_ALIGNMENT, 4);
             let uploads = [
-                (self.textures[0], gl::RED, s.heights.as_ptr() as *const _),
-                (self.textures[1], gl::RG, self.slopes.as_ptr() as *const _),
+                (
+                    self.textures[0],
+                    gl::RED,
+                    (mx + 1, mz + 1),
+                    self.vertex_heights.as_ptr() as *const _,
+                ),
+                (
+                    self.textures[1],
+                    gl::RG,
+                    (s.cols, s.rows),
+                    self.slopes.as_ptr() as *const _,
+                ),
             ];
-            for (unit, (texture, layout, data)) in uploads.into_iter().enumerate() {
+            for (unit, (texture, layout, size, data)) in uploads.into_iter().enumerate() {
                 gl::ActiveTexture(gl::TEXTURE0 + unit as u32);
                 gl::BindTexture(gl::TEXTURE_2D, texture);
                 gl::TexSubImage2D(
@@ -185,8 +216,8 @@ impl Surface {
                     0,
                     0,
                     0,
-                    s.cols as i32,
-                    s.rows as i32,
+                    size.0 as i32,
+                    size.1 as i32,
                     layout,
                     gl::FLOAT,
                     data,
@@ -200,12 +231,29 @@ impl Surface {
             gl::Uniform2f(u.first, s.origin[0] + 0.5 * h, s.origin[1] + 0.5 * h);
             gl::Uniform2f(u.span, (s.cols - 1) as f32 * h, (s.rows - 1) as f32 * h);
             gl::Uniform2f(u.texel, 1.0 / s.cols as f32, 1.0 / s.rows as f32);
-            gl::Uniform3fv(u.eye, 1, eye.as_ptr());
-            let light = glam::Vec3::from(s.light_dir).normalize_or(glam::Vec3::Y);
-            gl::Uniform3fv(u.light_dir, 1, light.as_ref().as_ptr());
+            gl::Uniform3fv(u.eye, 1, camera.eye.as_ptr());
             gl::Uniform3fv(u.colour, 1, s.colour.as_ptr());
-            gl::Uniform3fv(u.sky, 1, s.sky_colour.as_ptr());
             gl::Uniform1f(u.shininess, s.shininess);
+            u.sky.set(sky);
+            gl::Uniform1f(u.has_pool, if pool.is_some() { 1.0 } else { 0.0 });
+            if let Some(p) = pool {
+                let (lo, hi) = (
+                    [
+                        p.centre[0] - p.half[0],
+                        p.level - p.depth,
+                        p.centre[1] - p.half[1],
+                    ],
+                    [
+                        p.centre[0] + p.half[0],
+                        p.level + p.rim,
+                        p.centre[1] + p.half[1],
+                    ],
+                );
+                gl::Uniform3fv(u.box_lo, 1, lo.as_ptr());
+                gl::Uniform3fv(u.box_hi, 1, hi.as_ptr());
+                gl::Uniform1f(u.clarity, p.clarity);
+                u.tiles.set(p);
+            }
             gl::Enable(gl::DEPTH_TEST);
             gl::DepthMask(gl::TRUE);
             gl::BindVertexArray(self.vao);
@@ -241,6 +289,36 @@ fn fill_slopes(slopes: &mut Vec<[f32; 2]>, s: &SurfaceDraw) {
                 *t = [(r - l) * inv, (down[j] - up[j]) * inv];
             }
         });
+}
+
+/// The height of each mesh vertex: the mean of the grid's heights within half a quad of it,
+/// a box filter as wide as a quad, so a ripple narrower than a quad averages out instead of
+/// lifting whichever vertex it happens to pass under.
+fn fill_vertex_heights(out: &mut Vec<f32>, s: &SurfaceDraw, (mx, mz): (u32, u32)) {
+    let (cols, rows) = (s.cols as usize, s.rows as usize);
+    let (mx, mz) = (mx as usize, mz as usize);
+    // The cell under vertex i of n along an axis of `cells`, and the window round it.
+    let window = |i: usize, n: usize, cells: usize| {
+        let step = (cells - 1) as f64 / n as f64;
+        let centre = (i as f64 * step).round() as usize;
+        let half = (0.5 * step).floor() as usize;
+        centre.saturating_sub(half)..(centre + half + 1).min(cells)
+    };
+    out.clear();
+    for r in 0..=mz {
+        let rs = window(r, mz, rows);
+        for c in 0..=mx {
+            let cs = window(c, mx, cols);
+            let mut sum = 0.0f64;
+            for row in rs.clone() {
+                sum += s.heights[row * cols..][cs.clone()]
+                    .iter()
+                    .map(|&h| h as f64)
+                    .sum::<f64>();
+            }
+            out.push((sum / (rs.len() * cs.len()) as f64) as f32);
+        }
+    }
 }
 
 impl Drop for Surface {

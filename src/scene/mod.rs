@@ -10,6 +10,7 @@
 
 mod flight;
 mod fountain;
+mod look;
 mod overrides;
 mod shape;
 mod sph;
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 pub use flight::{Flight, Launch, MAX_LIVE_PARTICLES, MAX_REACH};
 pub use fountain::{Fountain, Layer, MAX_LAYERS};
+pub use look::{MAX_POOL_SIZE, Pool, Sky};
 pub use sph::{
     ColourBy, Emitter, GRID_REACH, KernelSet, MAX_BLOCKS, MAX_GRID_CELLS, MAX_PARTICLES,
     MAX_WALL_PARTICLES, SolverKind, Sph, SphLayout, StateEquation, WallRule, block_lattice,
@@ -243,6 +245,10 @@ pub struct Scene {
     pub output: Output,
     pub camera: Camera,
     pub sim: SimConfig,
+    /// `[sky]`: the environment of a surface or fountain scene (SPH scenes refuse the table).
+    pub sky: Sky,
+    /// `[pool]`: the pool round a surface scene's water, or the fountain's basin.
+    pub pool: Pool,
 }
 
 /// The simulation a scene runs, with its tables.
@@ -276,6 +282,11 @@ struct SceneFile {
     rain: Option<Rain>,
     /// 2D smoothed-particle hydrodynamics in the x–y plane.
     sph: Option<Sph>,
+    /// Absent from SPH scenes' documents, which refuse them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sky: Option<Sky>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pool: Option<Pool>,
 }
 
 impl SceneFile {
@@ -295,6 +306,8 @@ impl SceneFile {
             surface,
             mut rain,
             sph,
+            sky,
+            pool,
         } = self;
         let sim = match (fountain, surface, sph) {
             (Some(f), None, None) => SimConfig::Fountain(f),
@@ -325,6 +338,16 @@ impl SceneFile {
         if rain.is_some() {
             return Err(invalid("rain", "needs a [surface] to fall on"));
         }
+        if matches!(sim, SimConfig::Sph(_)) {
+            for (key, table) in [("sky", sky.is_some()), ("pool", pool.is_some())] {
+                if table {
+                    return Err(invalid(
+                        key,
+                        "is for the surface and fountain scenes: an SPH scene is a 2D side view of its tank; remove the table",
+                    ));
+                }
+            }
+        }
         let name = if name.is_empty() {
             default_name.to_string()
         } else {
@@ -335,6 +358,8 @@ impl SceneFile {
             output,
             camera,
             sim,
+            sky: sky.unwrap_or_default(),
+            pool: pool.unwrap_or_default(),
         })
     }
 }
@@ -342,6 +367,7 @@ impl SceneFile {
 impl From<Scene> for SceneFile {
     fn from(scene: Scene) -> SceneFile {
         let (mut fountain, mut surface, mut rain, mut sph) = (None, None, None, None);
+        let surroundings = !matches!(scene.sim, SimConfig::Sph(_));
         match scene.sim {
             SimConfig::Fountain(f) => fountain = Some(f),
             SimConfig::Surface {
@@ -358,6 +384,8 @@ impl From<Scene> for SceneFile {
             surface,
             rain,
             sph,
+            sky: surroundings.then_some(scene.sky),
+            pool: surroundings.then_some(scene.pool),
         }
     }
 }
@@ -538,6 +566,11 @@ impl Scene {
                 }
             }
             SimConfig::Sph(s) => sph::validate_sph(&mut v, s),
+        }
+        if !matches!(self.sim, SimConfig::Sph(_)) {
+            look::validate_sky(&mut v, &self.sky);
+            let surface = matches!(self.sim, SimConfig::Surface { .. });
+            look::validate_pool(&mut v, &self.pool, surface);
         }
         v.finish()
     }
@@ -839,7 +872,7 @@ mod tests {
         let rain = Scene::load("surface-rain").unwrap();
         assert_eq!(
             serde_json::to_string(&rain).unwrap(),
-            r#"{"name":"surface-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
+            r#"{"name":"surface-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null,"sky":{"show":true,"zenith":[0.22,0.42,0.72],"horizon":[0.72,0.82,0.92],"ground":[0.42,0.43,0.38],"sun":[0.0,0.5,-1.0]},"pool":{"show":true,"depth":0.3,"rim":0.05,"deck":0.6,"tile":0.16,"size":null,"colour":[0.45,0.72,0.8],"grout":[0.88,0.92,0.92],"deck_colour":[0.66,0.62,0.55],"clarity":0.6}}"#
         );
         let emitter = Scene::load("sph-emitter").unwrap();
         assert_eq!(

@@ -82,12 +82,9 @@ pub struct Surface {
     pub initial: Initial,
     /// Scripted mouse strokes.
     pub strokes: Vec<Stroke>,
-    /// Water colour (RGB 0..1) seen looking straight down.
+    /// Colour of deep water (RGB 0..1): seen where the pool's bottom is too deep to show, or
+    /// everywhere without a pool. The light and what the water reflects are `[sky]`'s.
     pub colour: [f32; 3],
-    /// Sky colour (RGB 0..1) reflected at grazing angles.
-    pub sky_colour: [f32; 3],
-    /// Direction towards the light (need not be unit length).
-    pub light_dir: [f32; 3],
     /// Specular exponent of the highlight.
     pub shininess: f32,
 }
@@ -107,8 +104,6 @@ impl Default for Surface {
             initial: Initial::default(),
             strokes: Vec::new(),
             colour: [0.05, 0.25, 0.45],
-            sky_colour: [0.65, 0.78, 0.92],
-            light_dir: [0.0, 0.5, -1.0],
             shininess: 100.0,
         }
     }
@@ -443,13 +438,6 @@ pub(super) fn validate_surface(v: &mut Validator, s: &Surface) {
         validate_stroke_brushes(v, s);
     }
     v.colour("surface.colour", &s.colour);
-    v.colour("surface.sky_colour", &s.sky_colour);
-    for (i, x) in s.light_dir.iter().enumerate() {
-        v.finite(&format!("surface.light_dir[{i}]"), *x as f64);
-    }
-    if glam::Vec3::from(s.light_dir).length() < 1e-6 {
-        v.fail("surface.light_dir", "must not be the zero vector");
-    }
     v.positive("surface.shininess", s.shininess as f64);
 }
 

@@ -283,8 +283,6 @@ impl Simulation for Surface {
         s.heights.clear();
         s.heights.extend_from_slice(f.heights());
         s.colour = self.cfg.colour;
-        s.sky_colour = self.cfg.sky_colour;
-        s.light_dir = self.cfg.light_dir;
         s.shininess = self.cfg.shininess;
         if let Some(rain) = &self.rain {
             let colour = rain.colour;
