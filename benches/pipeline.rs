@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use splash::draw::DrawData;
 use splash::job::{self, RunOptions, RunReport};
-use splash::output::png::{PngSequence, write_png};
+use splash::output::png::{Compression, PngSequence, write_png};
 use splash::output::{Frame, MemorySink};
 use splash::scene::Scene;
 use splash::sim;
@@ -109,13 +109,13 @@ fn main() {
         for i in 0..n {
             let mut f = frame.clone();
             f.index = i;
-            bytes = write_png(dir.path(), &f).unwrap();
+            bytes = write_png(dir.path(), &f, Compression::Fast).unwrap();
         }
         (t0.elapsed(), bytes)
     });
     let enc_ms = 1e3 * enc.as_secs_f64() / n as f64;
     println!(
-        "encode      {enc_ms:8.3} ms/frame on one thread ({:.0} KB per frame, fdeflate fast level)",
+        "encode      {enc_ms:8.3} ms/frame on one thread ({:.0} KB per frame, the fast level)",
         bytes as f64 / 1e3
     );
     // The stages overlap: the render thread simulates, draws and reads back while the workers

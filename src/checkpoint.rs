@@ -77,13 +77,15 @@ pub struct Checkpoint {
     pub state: Vec<u8>,
 }
 
-/// The scene as a checkpoint records it: everything that decides the frames, except how many
-/// and the rate a video plays them at.
+/// The scene as a checkpoint records it: everything that decides the frames, except how many,
+/// the rate a video plays them at and how hard their PNGs are compressed.
 pub fn fingerprint(scene: &crate::scene::Scene) -> String {
     let mut v = serde_json::to_value(scene).expect("a scene serialises to JSON");
     if let Some(o) = v.get_mut("output").and_then(|o| o.as_object_mut()) {
         o.remove("frames");
         o.remove("fps");
+        // Every level writes the same pixels: a render's parts and resumes may differ in it.
+        o.remove("png_compression");
     }
     v.to_string()
 }

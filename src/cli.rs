@@ -11,6 +11,7 @@ use splash::job::sweep::VariantSpec;
 use splash::job::{Files, Overrides, PartSpec, Request, Show};
 use splash::output::diagnostics::ExportFormat;
 use splash::render::DeviceChoice;
+use splash::scene::PngCompression;
 
 #[derive(Parser)]
 #[command(
@@ -86,6 +87,11 @@ pub struct RenderArgs {
     /// PNG encoder threads [default: the number of CPU cores].
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// How hard the PNG frames are compressed (the pixels are the same): fast, or zlib's
+    /// default or best level, many times slower for smaller files [default: the scene's
+    /// output.png_compression].
+    #[arg(long, value_enum, value_name = "LEVEL")]
+    pub png_compression: Option<PngCompressionArg>,
     /// Print the time per frame of each stage (simulate, draw, readback, encode) at the end.
     #[arg(long)]
     pub stats: bool,
@@ -310,6 +316,7 @@ impl SceneFlags {
             samples: self.samples,
             fps,
             seed: self.seed,
+            png_compression: None,
         }
     }
 }
@@ -353,6 +360,24 @@ impl From<ExportArg> for ExportFormat {
     }
 }
 
+/// `--png-compression`: the command line's names for [`PngCompression`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PngCompressionArg {
+    Fast,
+    Default,
+    Best,
+}
+
+impl From<PngCompressionArg> for PngCompression {
+    fn from(a: PngCompressionArg) -> PngCompression {
+        match a {
+            PngCompressionArg::Fast => PngCompression::Fast,
+            PngCompressionArg::Default => PngCompression::Default,
+            PngCompressionArg::Best => PngCompression::Best,
+        }
+    }
+}
+
 /// `splash bench`'s subjects: the command line's names for [`Which`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum WhichArg {
@@ -380,7 +405,10 @@ impl RenderArgs {
         Request {
             scenes: self.scenes,
             out: self.out,
-            overrides: self.scene.overrides(self.fps),
+            overrides: Overrides {
+                png_compression: self.png_compression.map(Into::into),
+                ..self.scene.overrides(self.fps)
+            },
             sets: self.scene.set,
             device: self.device,
             jobs: self.jobs,

@@ -72,6 +72,7 @@ const OUTPUT: &[(&str, Kind)] = &[
     ("steps_per_frame", Int(1, 4)),
     ("samples", Int(1, 8)),
     ("background", Floats(3, 0.0, 1.0)),
+    ("png_compression", Word(&["fast", "default", "best"])),
 ];
 
 const CAMERA: &[(&str, Kind)] = &[

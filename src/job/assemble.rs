@@ -67,6 +67,8 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         height: m.height,
         fps,
         sheet_frames: a.sheet_frames,
+        // render.json does not record the level: the default, as for a plain render.
+        level: Default::default(),
     };
     let mut tee = Tee {
         sinks: whole.open(&written)?,

@@ -271,6 +271,7 @@ fn load(spec: &str, request: &Request) -> Result<Scene, JobError> {
         samples,
         fps,
         seed,
+        png_compression,
     } = request.overrides;
     let scene = Scene::load_edited(spec, &request.sets, |scene| {
         let o = &mut scene.output;
@@ -279,6 +280,7 @@ fn load(spec: &str, request: &Request) -> Result<Scene, JobError> {
         o.height = height.unwrap_or(o.height);
         o.samples = samples.unwrap_or(o.samples);
         o.fps = fps.unwrap_or(o.fps);
+        o.png_compression = png_compression.unwrap_or(o.png_compression);
         if let Some(seed) = seed {
             scene.set_seed(seed);
         }

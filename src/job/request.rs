@@ -7,6 +7,7 @@ use super::part::PartSpec;
 use super::sweep::VariantSpec;
 use crate::output::diagnostics::ExportFormat;
 use crate::render::DeviceChoice;
+use crate::scene::PngCompression;
 
 /// One `splash render` call: the scenes, where they go, and every flag.
 #[derive(Debug, Clone, Default)]
@@ -61,6 +62,7 @@ pub struct Overrides {
     pub samples: Option<u32>,
     pub fps: Option<f64>,
     pub seed: Option<u64>,
+    pub png_compression: Option<PngCompression>,
 }
 
 /// Files beside the frames, as the request names them (with several scenes each gets its own

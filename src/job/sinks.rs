@@ -4,16 +4,26 @@
 use super::plan::Job;
 use super::request::Files;
 use crate::output::apng::Apng;
-use crate::output::png::PngSequence;
+use crate::output::png::{Compression, PngSequence};
 use crate::output::sheet::{self, ContactSheet};
 use crate::output::video::{self, Video};
 use crate::output::{FrameSink, OutputError, Tee};
+use crate::scene::PngCompression;
+
+/// The scene's `output.png_compression` as the encoders take it (`output` knows no scene).
+pub fn level(c: PngCompression) -> Compression {
+    match c {
+        PngCompression::Fast => Compression::Fast,
+        PngCompression::Default => Compression::Default,
+        PngCompression::Best => Compression::Best,
+    }
+}
 
 /// The PNG sequence first: its folder is checked (and created) before anything else is opened.
 pub fn png(job: &Job, workers: usize) -> Result<PngSequence, OutputError> {
     let o = &job.scene.output;
     let frame_bytes = o.width as usize * o.height as usize * 4;
-    PngSequence::new(&job.out, workers, frame_bytes)
+    PngSequence::with_level(&job.out, workers, frame_bytes, level(o.png_compression))
 }
 
 /// The tee of `frames` and the other sinks `job` asks for. The animations announce their frame
@@ -26,6 +36,7 @@ pub fn tee(job: &Job, frames: PngSequence, sheet_frames: u64) -> Result<Tee<'sta
         height: o.height,
         fps: o.fps,
         sheet_frames,
+        level: level(o.png_compression),
     };
     let mut sinks: Vec<Box<dyn FrameSink>> = vec![Box::new(frames)];
     sinks.extend(whole.open(&job.selection.frames())?);
@@ -39,6 +50,8 @@ pub struct WholeFiles<'a> {
     pub height: u32,
     pub fps: f64,
     pub sheet_frames: u64,
+    /// The animation's level; the contact sheet's too when it is `best`.
+    pub level: Compression,
 }
 
 impl WholeFiles<'_> {
@@ -50,13 +63,16 @@ impl WholeFiles<'_> {
             .files
             .contact_sheet
             .as_deref()
-            .map(|p| ContactSheet::new(p, sheet::pick(written, self.sheet_frames as usize)))
+            .map(|p| {
+                let chosen = sheet::pick(written, self.sheet_frames as usize);
+                ContactSheet::with_level(p, chosen, self.level)
+            })
             .transpose()?;
         let apng = self
             .files
             .apng
             .as_deref()
-            .map(|p| Apng::create(p, w, h, written.len() as u32, fps))
+            .map(|p| Apng::create(p, w, h, written.len() as u32, fps, self.level))
             .transpose()?;
         let video = self
             .files

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::atomic::Pending;
+use super::png::Compression;
 use super::{Frame, FrameSink, OutputError, SinkStats};
 
 pub struct Apng {
@@ -23,13 +24,15 @@ pub struct Apng {
 }
 
 impl Apng {
-    /// An animation of exactly `frames` frames of `width × height` at `fps`.
+    /// An animation of exactly `frames` frames of `width × height` at `fps`, compressed at
+    /// `level` (RGBA whatever the frames: the header, written first, fixes the colour type).
     pub fn create(
         path: &Path,
         width: u32,
         height: u32,
         frames: u32,
         fps: f64,
+        level: Compression,
     ) -> Result<Apng, OutputError> {
         let tmp = Pending::create(path)?;
         let encode = |e: png::EncodingError| OutputError::Encode {
@@ -39,7 +42,12 @@ impl Apng {
         let mut enc = png::Encoder::new(tmp.writer()?, width, height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Fast);
+        enc.set_compression(match level {
+            // fdeflate with adaptive filters, as before the levels.
+            Compression::Fast => png::Compression::Fast,
+            Compression::Default => png::Compression::Balanced,
+            Compression::Best => png::Compression::High,
+        });
         enc.set_animated(frames.max(1), 0).map_err(encode)?;
         // The delay is a fraction of a second: frames/s as a ratio of small integers.
         let (num, den) = delay(fps);
@@ -133,7 +141,7 @@ mod tests {
     fn an_animation_round_trips_and_a_short_one_is_discarded() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("a.png");
-        let mut a = Apng::create(&path, 4, 2, 3, 25.0).unwrap();
+        let mut a = Apng::create(&path, 4, 2, 3, 25.0, Compression::Fast).unwrap();
         for i in 0..3u8 {
             a.write(Frame {
                 index: i as u64,
@@ -156,7 +164,7 @@ mod tests {
         }
 
         let short = dir.path().join("b.png");
-        let mut b = Apng::create(&short, 4, 2, 3, 25.0).unwrap();
+        let mut b = Apng::create(&short, 4, 2, 3, 25.0, Compression::Fast).unwrap();
         b.write(Frame {
             index: 0,
             time: 0.0,

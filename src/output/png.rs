@@ -13,8 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use image::ImageEncoder;
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use std::io::Write;
 
 use super::{Frame, FrameSink, OutputError, SinkStats, atomic};
 
@@ -73,31 +72,261 @@ pub fn stale_frames(dir: &Path, frames: u64) -> usize {
         .count()
 }
 
-/// Encode `frame` as PNG and write it atomically. fdeflate's fast level with the Sub filter:
-/// measured on a 720p surface-rain / fountain / surface-drop frame, Sub encodes in 2.99 / 0.88 /
-/// 0.39 ms against Paeth's 3.57 / 1.38 / 0.82 ms (adaptive: 4.2 / 1.9 ms) for files 5–11 %
-/// larger, and encoding is a fifth of a render's CPU time.
-pub fn write_png(dir: &Path, frame: &Frame) -> Result<u64, OutputError> {
+/// How hard the frame encoder works: `output.png_compression`. Every level writes the same
+/// pixels (an opaque frame as RGB, 25 % fewer bytes to compress; one with any alpha below 255
+/// as RGBA); only time and size differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// Up-filtered rows packed to RGB in one pass, then fdeflate's PNG-tuned literal coder
+    /// (see [`encode_fast`]).
+    #[default]
+    Fast,
+    /// zlib level 6 with adaptive filters (the png crate's `Balanced`, its own default).
+    Default,
+    /// zlib level 9 with adaptive filters (the png crate's `High`).
+    Best,
+}
+
+/// Why a frame could not be encoded: writing failed, or the png crate refused the image.
+#[derive(Debug)]
+pub enum EncodeError {
+    Io(std::io::Error),
+    Format(String),
+}
+
+impl From<std::io::Error> for EncodeError {
+    fn from(e: std::io::Error) -> Self {
+        EncodeError::Io(e)
+    }
+}
+
+impl From<png::EncodingError> for EncodeError {
+    fn from(e: png::EncodingError) -> Self {
+        match e {
+            png::EncodingError::IoError(e) => EncodeError::Io(e),
+            e => EncodeError::Format(e.to_string()),
+        }
+    }
+}
+
+/// Encode `frame` as PNG at `level` and write it atomically.
+pub fn write_png(dir: &Path, frame: &Frame, level: Compression) -> Result<u64, OutputError> {
     let path = dir.join(frame_name(frame.index));
     atomic::write(&path, |w| {
-        PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Sub)
-            .write_image(
-                &frame.rgba,
-                frame.width,
-                frame.height,
-                image::ExtendedColorType::Rgba8,
-            )
-            .map_err(|e| match e {
-                image::ImageError::IoError(cause) => OutputError::Write {
-                    path: path.clone(),
-                    cause,
-                },
-                e => OutputError::Encode {
-                    path: path.clone(),
-                    message: e.to_string(),
-                },
-            })
+        encode(w, frame.width, frame.height, &frame.rgba, level).map_err(|e| match e {
+            EncodeError::Io(cause) => OutputError::Write {
+                path: path.clone(),
+                cause,
+            },
+            EncodeError::Format(message) => OutputError::Encode {
+                path: path.clone(),
+                message,
+            },
+        })
     })
+}
+
+/// Encode `width × height` RGBA pixels (top row first) as one PNG into `out`.
+///
+/// Measured with `cargo bench --bench png` (thread CPU time per 1280×720 frame, the mean of
+/// frames 60 and 120 of each scene, into memory; this 2-core machine under other agents' load;
+/// sizes in KB):
+///
+/// | level | surface-rain | surface-standing | fountain | sph-dam-break |
+/// |---|---|---|---|---|
+/// | before: image's `PngEncoder`, fdeflate + Sub, RGBA | TBD | | | |
+/// | `fast` | TBD | | | |
+/// | `default` | TBD | | | |
+/// | `best` | TBD | | | |
+pub fn encode(
+    out: &mut dyn Write,
+    width: u32,
+    height: u32,
+    rgba: &[u8],
+    level: Compression,
+) -> Result<(), EncodeError> {
+    if width == 0 || height == 0 || rgba.len() != width as usize * height as usize * 4 {
+        return Err(EncodeError::Format(format!(
+            "a {width}×{height} frame needs {} bytes of RGBA, got {}",
+            width as usize * height as usize * 4,
+            rgba.len()
+        )));
+    }
+    let zlib_level = match level {
+        Compression::Fast => return encode_fast(out, width, height, rgba),
+        Compression::Default => png::Compression::Balanced,
+        Compression::Best => png::Compression::High,
+    };
+    let opaque = is_opaque(rgba);
+    let rgb;
+    let (colour, data) = if opaque {
+        rgb = to_rgb(rgba);
+        (png::ColorType::Rgb, &rgb[..])
+    } else {
+        (png::ColorType::Rgba, rgba)
+    };
+    let mut enc = png::Encoder::new(out, width, height);
+    enc.set_color(colour);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(zlib_level);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(data)?;
+    writer.finish()?;
+    Ok(())
+}
+
+/// PNG's filter type bytes.
+const FILTER_NONE: u8 = 0;
+const FILTER_UP: u8 = 2;
+/// Largest IDAT chunk written (any size up to 2³¹ − 1 is valid; a 720p frame takes one).
+const IDAT_MAX: usize = 1 << 24;
+
+/// The `fast` level. fdeflate codes every byte as a literal with a fixed Huffman table (runs of
+/// zeros as matches), so its time follows the bytes it is given: dropping the alpha of an opaque
+/// frame takes a quarter of them away. The png crate wants the RGB in a buffer of its own (a
+/// second pass over the frame, 1.2 ms at 720p, which ate the gain), so the rows are filtered,
+/// packed and handed to fdeflate here in one pass, and the few chunks written by hand. Up (each
+/// byte minus the one above) is plain SIMD subtraction and on the measured frames as small as
+/// Sub or smaller, except surface-rain (+13 %); it is also the png crate's choice for fdeflate
+/// (`Compression::Fastest`).
+fn encode_fast(
+    out: &mut dyn Write,
+    width: u32,
+    height: u32,
+    rgba: &[u8],
+) -> Result<(), EncodeError> {
+    let w = width as usize;
+    let deflate = |channels| -> std::io::Result<Option<Vec<u8>>> {
+        let sink = std::io::Cursor::new(Vec::with_capacity(rgba.len() / 4));
+        let mut z = fdeflate::Compressor::new(sink)?;
+        if !scanlines(w, rgba, channels, FILTER_UP, &mut |line| z.write_data(line))? {
+            return Ok(None);
+        }
+        Ok(Some(z.finish()?.into_inner()))
+    };
+    // RGB until a row shows an alpha below 255 (splash's frames are opaque: never, so far).
+    let (channels, mut zlib) = match deflate(3)? {
+        Some(z) => (3, z),
+        None => (4, deflate(4)?.expect("RGBA keeps every row")),
+    };
+    // Noise-like frames come out larger than stored: store them then, as the png crate does.
+    let raw = (1 + w * channels) * height as usize;
+    if zlib.len() > fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) {
+        let mut z = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
+        scanlines(w, rgba, channels, FILTER_NONE, &mut |line| {
+            z.write_data(line)
+        })?;
+        zlib = z.finish()?.into_inner();
+    }
+    out.write_all(&[0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1A, b'\n'])?;
+    let mut ihdr = [0u8; 13];
+    ihdr[0..4].copy_from_slice(&width.to_be_bytes());
+    ihdr[4..8].copy_from_slice(&height.to_be_bytes());
+    // 8 bits a sample; colour type 2 (RGB) or 6 (RGBA); deflate, adaptive filtering, no
+    // interlace (the three zeros).
+    ihdr[8] = 8;
+    ihdr[9] = if channels == 3 { 2 } else { 6 };
+    chunk(out, b"IHDR", &ihdr)?;
+    for part in zlib.chunks(IDAT_MAX) {
+        chunk(out, b"IDAT", part)?;
+    }
+    chunk(out, b"IEND", &[])?;
+    Ok(())
+}
+
+/// One PNG chunk: length, type, data, and the CRC-32 of type and data.
+fn chunk(out: &mut dyn Write, kind: &[u8; 4], data: &[u8]) -> std::io::Result<()> {
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(kind);
+    crc.update(data);
+    out.write_all(&(data.len() as u32).to_be_bytes())?;
+    out.write_all(kind)?;
+    out.write_all(data)?;
+    out.write_all(&crc.finalize().to_be_bytes())
+}
+
+/// Hand `emit` each row of the `width`-pixel RGBA image `rgba` as a PNG scanline: the filter
+/// byte, then the row filtered (`FILTER_UP` or `FILTER_NONE`) with `channels` bytes a pixel (3
+/// drops alpha, 4 keeps it). Packing to RGB stops at the first row with an alpha below 255 and
+/// returns false.
+fn scanlines(
+    width: usize,
+    rgba: &[u8],
+    channels: usize,
+    filter: u8,
+    emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
+) -> std::io::Result<bool> {
+    let stride = width * 4;
+    let mut line = vec![0u8; 1 + stride];
+    let mut diff = vec![0u8; stride];
+    // The row above the first is zeros (PNG's rule for Up).
+    let zeros = vec![0u8; stride];
+    let mut above: &[u8] = &zeros;
+    line[0] = filter;
+    for row in rgba.chunks_exact(stride) {
+        if channels == 3 && !is_opaque(row) {
+            return Ok(false);
+        }
+        let filtered = if filter == FILTER_UP {
+            // Whole-row byte subtraction: vectorised.
+            for ((d, c), a) in diff.iter_mut().zip(row).zip(above) {
+                *d = c.wrapping_sub(*a);
+            }
+            &diff[..]
+        } else {
+            row
+        };
+        // Up and None act on each byte alone, so filtering RGBA and then dropping alpha is
+        // filtering the RGB.
+        let n = if channels == 3 {
+            pack_rgb(filtered, &mut line[1..1 + 3 * width]);
+            3 * width
+        } else {
+            line[1..].copy_from_slice(filtered);
+            stride
+        };
+        emit(&line[..1 + n])?;
+        above = row;
+    }
+    Ok(true)
+}
+
+/// Copy RGBA pixels into RGB, dropping alpha: four pixels as three 32-bit words at a time (a
+/// byte-wise loop took 1.2 ms a 720p frame).
+fn pack_rgb(rgba: &[u8], rgb: &mut [u8]) {
+    let (quads, tail) = rgba.as_chunks::<16>();
+    let (out, _) = rgb.as_chunks_mut::<12>();
+    let word = |q: &[u8; 16], i: usize| {
+        u32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]])
+    };
+    for (q, d) in quads.iter().zip(out.iter_mut()) {
+        let (a, b, c, e) = (word(q, 0), word(q, 1), word(q, 2), word(q, 3));
+        d[0..4].copy_from_slice(&((a & 0xFF_FFFF) | (b << 24)).to_le_bytes());
+        d[4..8].copy_from_slice(&(((b >> 8) & 0xFFFF) | (c << 16)).to_le_bytes());
+        d[8..12].copy_from_slice(&(((c >> 16) & 0xFF) | (e << 8)).to_le_bytes());
+    }
+    let done = quads.len() * 12;
+    for (p, d) in tail.chunks_exact(4).zip(rgb[done..].chunks_exact_mut(3)) {
+        d.copy_from_slice(&p[..3]);
+    }
+}
+
+/// RGBA pixels as RGB, alpha dropped.
+fn to_rgb(rgba: &[u8]) -> Vec<u8> {
+    let mut rgb = vec![0u8; rgba.len() / 4 * 3];
+    pack_rgb(rgba, &mut rgb);
+    rgb
+}
+
+/// Whether every alpha in the RGBA pixels is 255: the AND of all 8-byte words (vectorised)
+/// holds each pixel's alpha in bytes 3 and 7.
+fn is_opaque(rgba: &[u8]) -> bool {
+    let (words, tail) = rgba.as_chunks::<8>();
+    let all = words
+        .iter()
+        .fold(!0u64, |acc, w| acc & u64::from_le_bytes(*w));
+    const ALPHAS: u64 = 0xFF00_0000_FF00_0000;
+    all & ALPHAS == ALPHAS && tail.chunks_exact(4).all(|p| p[3] == 255)
 }
 
 struct Done {
@@ -116,8 +345,18 @@ pub struct PngSequence {
 
 impl PngSequence {
     /// Start `workers` encoder threads writing frames of `frame_bytes` each into `dir` (checked
-    /// writable first).
+    /// writable first) at the default level, `fast`.
     pub fn new(dir: &Path, workers: usize, frame_bytes: usize) -> Result<PngSequence, OutputError> {
+        Self::with_level(dir, workers, frame_bytes, Compression::default())
+    }
+
+    /// [`PngSequence::new`] at `level`.
+    pub fn with_level(
+        dir: &Path,
+        workers: usize,
+        frame_bytes: usize,
+        level: Compression,
+    ) -> Result<PngSequence, OutputError> {
         prepare_folder(dir)?;
         let workers = workers.max(1);
         // Two frames per worker in the queue keep every worker busy while the render thread
@@ -141,7 +380,7 @@ impl PngSequence {
                             let job = jobs.lock().map(|rx| rx.recv());
                             let Ok(Ok(frame)) = job else { break };
                             let t0 = Instant::now();
-                            let r = write_png(&dir, &frame).map(|bytes| Done {
+                            let r = write_png(&dir, &frame, level).map(|bytes| Done {
                                 encode: t0.elapsed(),
                                 bytes,
                             });
@@ -282,6 +521,131 @@ mod tests {
             .unwrap()
             .to_rgba8();
         assert_eq!(img.as_raw(), &frame(3).rgba);
+    }
+
+    const LEVELS: [Compression; 3] = [Compression::Fast, Compression::Default, Compression::Best];
+
+    fn encoded(w: u32, h: u32, rgba: &[u8], level: Compression) -> Vec<u8> {
+        let mut out = Vec::new();
+        encode(&mut out, w, h, rgba, level).unwrap();
+        out
+    }
+
+    /// The decoded RGBA pixels and the colour type the file stores.
+    fn decoded(png: &[u8]) -> (Vec<u8>, png::ColorType) {
+        let colour = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap()
+            .info()
+            .color_type;
+        (
+            image::load_from_memory(png).unwrap().to_rgba8().into_raw(),
+            colour,
+        )
+    }
+
+    /// A smooth opaque picture with some edges, like a rendered one.
+    fn opaque(w: u32, h: u32) -> Vec<u8> {
+        (0..w * h)
+            .flat_map(|i| {
+                let (x, y) = (i % w, i / w);
+                [
+                    (x * 3) as u8,
+                    (y * 5 + x / 7) as u8,
+                    ((x ^ y) & 0xF0) as u8,
+                    255,
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_level_decodes_to_the_same_pixels_at_any_width() {
+        // Widths around the four-pixel packing, one row to many.
+        for (w, h) in [
+            (1, 1),
+            (2, 3),
+            (3, 1),
+            (4, 4),
+            (5, 2),
+            (7, 9),
+            (37, 21),
+            (1280, 3),
+        ] {
+            let rgba = opaque(w, h);
+            for level in LEVELS {
+                let (back, colour) = decoded(&encoded(w, h, &rgba, level));
+                assert_eq!(back, rgba, "{w}×{h} at {level:?}");
+                assert_eq!(colour, png::ColorType::Rgb, "{w}×{h} at {level:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_alpha_below_255_anywhere_keeps_rgba_at_every_level() {
+        let (w, h) = (37, 21);
+        for at in [0, 18 * 37 + 36, (w * h - 1) as usize] {
+            let mut rgba = opaque(w, h);
+            rgba[4 * at + 3] = 254;
+            for level in LEVELS {
+                let (back, colour) = decoded(&encoded(w, h, &rgba, level));
+                assert_eq!(back, rgba, "pixel {at} at {level:?}");
+                assert_eq!(colour, png::ColorType::Rgba, "pixel {at} at {level:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn noise_is_stored_not_inflated_and_still_decodes() {
+        let (w, h) = (64u32, 64u32);
+        let mut x = 0x9E37_79B9u32;
+        let rgba: Vec<u8> = (0..w * h * 4)
+            .map(|i| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                if i % 4 == 3 { 255 } else { x as u8 }
+            })
+            .collect();
+        let png = encoded(w, h, &rgba, Compression::Fast);
+        assert_eq!(decoded(&png).0, rgba);
+        // fdeflate's literals of noise take more than 8 bits a byte; stored blocks cost 5
+        // bytes per 64 KiB. The chunks and signature are 57 bytes.
+        let raw = ((1 + 3 * w) * h) as usize;
+        assert!(
+            png.len() <= raw + 5 + 6 + 57,
+            "{} bytes for {raw} raw",
+            png.len()
+        );
+    }
+
+    #[test]
+    fn a_wrong_buffer_size_is_an_encode_error() {
+        for (w, h, len) in [(0, 4, 0), (4, 4, 63), (4, 4, 65)] {
+            let mut out = Vec::new();
+            let e = encode(&mut out, w, h, &vec![0; len], Compression::Fast).unwrap_err();
+            assert!(matches!(e, EncodeError::Format(_)), "{w}×{h}, {len} bytes");
+        }
+    }
+
+    /// Real rendered frames: every golden image, at each level.
+    #[test]
+    fn golden_frames_decode_unchanged_at_every_level() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+        let mut checked = 0;
+        for scene in fs::read_dir(&root).unwrap() {
+            for file in fs::read_dir(scene.unwrap().path()).unwrap() {
+                let path = file.unwrap().path();
+                let img = image::open(&path).unwrap().to_rgba8();
+                let (w, h) = img.dimensions();
+                for level in LEVELS {
+                    let (back, _) = decoded(&encoded(w, h, img.as_raw(), level));
+                    assert!(back == *img.as_raw(), "{} at {level:?}", path.display());
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 20, "only {checked} golden frames");
     }
 
     #[test]

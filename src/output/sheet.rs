@@ -3,9 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use image::{RgbaImage, imageops};
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use image::{ImageEncoder, RgbaImage, imageops};
 use plotters::prelude::*;
 
+use super::png::Compression;
 use super::{Frame, FrameSink, OutputError, SinkStats, atomic};
 
 /// Widest a tile is drawn, px (frames are scaled down to it, never up).
@@ -19,6 +21,8 @@ pub struct ContactSheet {
     chosen: Vec<u64>,
     tiles: Vec<(u64, f64, RgbaImage)>,
     stats: SinkStats,
+    /// zlib's best level instead of its default.
+    best: bool,
 }
 
 /// `n` frames evenly spaced over `written` (first and last included).
@@ -34,7 +38,18 @@ pub fn pick(written: &[u64], n: usize) -> Vec<u64> {
 }
 
 impl ContactSheet {
+    /// A sheet of the frames `chosen`, written at zlib's default level: one image a run, its
+    /// encoding time is nothing beside the render's, so `fast` would only make it larger.
     pub fn new(path: &Path, chosen: Vec<u64>) -> Result<ContactSheet, OutputError> {
+        Self::with_level(path, chosen, Compression::Default)
+    }
+
+    /// [`ContactSheet::new`], at `best` if `level` is.
+    pub fn with_level(
+        path: &Path,
+        chosen: Vec<u64>,
+        level: Compression,
+    ) -> Result<ContactSheet, OutputError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|cause| OutputError::Write {
                 path: dir.to_path_buf(),
@@ -46,6 +61,7 @@ impl ContactSheet {
             chosen,
             tiles: Vec::new(),
             stats: SinkStats::default(),
+            best: level == Compression::Best,
         })
     }
 
@@ -87,8 +103,14 @@ impl ContactSheet {
             root.present().map_err(|e| e.to_string())?;
         }
         let img = image::RgbImage::from_raw(w, h, raw).ok_or("sheet buffer size")?;
+        let compression = if self.best {
+            CompressionType::Best
+        } else {
+            CompressionType::Default
+        };
         let mut png = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        PngEncoder::new_with_quality(&mut png, compression, FilterType::Adaptive)
+            .write_image(img.as_raw(), w, h, image::ExtendedColorType::Rgb8)
             .map_err(|e| e.to_string())?;
         Ok(png)
     }

@@ -32,7 +32,7 @@ pub use surface::{
     COURANT_LIMIT, COURANT_TARGET, Initial, MAX_BRUSH_CELLS, MAX_SETUP_CELLS, MAX_STROKE_POINTS,
     MAX_STROKES, Rain, Stroke, Surface, brush_cells, brush_reach, bump_reach, bump_span,
 };
-pub use view::{Camera, MAX_EDGE, MAX_FPS, MIN_FPS, Output};
+pub use view::{Camera, MAX_EDGE, MAX_FPS, MIN_FPS, Output, PngCompression};
 
 use validate::Validator;
 
@@ -839,7 +839,7 @@ mod tests {
         let rain = Scene::load("surface-rain").unwrap();
         assert_eq!(
             serde_json::to_string(&rain).unwrap(),
-            r#"{"name":"surface-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06]},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
+            r#"{"name":"surface-rain","output":{"width":1280,"height":720,"frames":300,"fps":50.0,"steps_per_frame":2,"samples":1,"background":[0.02,0.03,0.06],"png_compression":"fast"},"camera":{"eye":[0.0,1.55,2.25],"look_at":[0.0,-0.25,-0.15],"up":[0.0,1.0,0.0],"fov_y_deg":45.0,"near":0.1,"far":100.0},"fountain":null,"surface":{"cols":256,"rows":256,"cell_size":0.01,"wave_speed":0.5,"dt":0.01,"auto_substeps":false,"max_substeps":16,"damping":0.3,"damping_per_step":null,"initial":{"shape":"flat"},"strokes":[],"colour":[0.05,0.25,0.45],"sky_colour":[0.65,0.78,0.92],"light_dir":[0.0,0.5,-1.0],"shininess":100.0},"rain":{"seed":1,"rate":25.0,"area":null,"height":1.2,"velocity":[0.0,-1.5,0.0],"speed_variance":0.2,"gravity":9.81,"size":0.015,"impact":1.0,"radius":0.025,"colour":[0.75,0.85,1.0,0.8]},"sph":null}"#
         );
         let emitter = Scene::load("sph-emitter").unwrap();
         assert_eq!(

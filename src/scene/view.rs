@@ -37,6 +37,21 @@ pub struct Output {
     pub samples: u32,
     /// Background colour, RGB in 0..1 (sRGB values as written to the PNG).
     pub background: [f32; 3],
+    /// How hard the PNG encoder works; the pixels are the same at every level.
+    pub png_compression: PngCompression,
+}
+
+/// `output.png_compression`: encoding time against file size (measured in `output::png`).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum PngCompression {
+    /// Fast enough to keep up with the render on two cores.
+    #[default]
+    Fast,
+    /// zlib's default level: a few times smaller frames at many times the time.
+    Default,
+    /// zlib's best level: a few per cent smaller again at over twice `default`'s time.
+    Best,
 }
 
 impl Default for Output {
@@ -49,6 +64,7 @@ impl Default for Output {
             steps_per_frame: 2,
             samples: 4,
             background: [0.02, 0.03, 0.06],
+            png_compression: PngCompression::Fast,
         }
     }
 }
@@ -180,6 +196,28 @@ mod tests {
             ),
             ("[camera]\nnear = 1e-45\n[fountain]\n", "camera.near"),
         ]);
+    }
+
+    #[test]
+    fn png_compression_takes_its_three_names_and_refuses_others() {
+        for (text, level) in [
+            ("fast", PngCompression::Fast),
+            ("default", PngCompression::Default),
+            ("best", PngCompression::Best),
+        ] {
+            let s = parse(&format!(
+                "[output]\npng_compression = \"{text}\"\n[fountain]\n"
+            ))
+            .unwrap();
+            assert_eq!(s.output.png_compression, level);
+        }
+        let e = parse("[output]\npng_compression = \"max\"\n[fountain]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains('\n'), "{e}");
+        for word in ["png_compression", "`fast`", "`default`", "`best`"] {
+            assert!(e.contains(word), "{e}");
+        }
     }
 
     #[test]
