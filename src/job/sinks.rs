@@ -50,7 +50,7 @@ pub struct WholeFiles<'a> {
     pub height: u32,
     pub fps: f64,
     pub sheet_frames: u64,
-    /// The animation's level; the contact sheet's too when it is `best`.
+    /// The level of the animation and the contact sheet.
     pub level: Compression,
 }
 

@@ -128,16 +128,26 @@ pub fn write_png(dir: &Path, frame: &Frame, level: Compression) -> Result<u64, O
 
 /// Encode `width × height` RGBA pixels (top row first) as one PNG into `out`.
 ///
-/// Measured with `cargo bench --bench png` (thread CPU time per 1280×720 frame, the mean of
-/// frames 60 and 120 of each scene, into memory; this 2-core machine under other agents' load;
-/// sizes in KB):
+/// Measured in one run of `cargo bench --bench png` (thread CPU ms and KB per 1280×720 frame,
+/// the mean of frames 60 and 120 of each scene, encoded into memory; the 2-core machine shared
+/// with other work, load 7):
 ///
 /// | level | surface-rain | surface-standing | fountain | sph-dam-break |
 /// |---|---|---|---|---|
-/// | before: image's `PngEncoder`, fdeflate + Sub, RGBA | TBD | | | |
-/// | `fast` | TBD | | | |
-/// | `default` | TBD | | | |
-/// | `best` | TBD | | | |
+/// | before the levels: image's encoder, fdeflate + Sub, RGBA | 7.93 ms, 806 KB | 6.71, 357 | 2.70, 233 | 2.64, 293 |
+/// | png crate `Fastest` (fdeflate + Up), RGBA | 7.15, 896 | 5.43, 275 | 2.49, 237 | 2.63, 309 |
+/// | png crate `Fast` (fdeflate + adaptive), RGBA | 10.39, 706 | 8.35, 260 | 5.36, 221 | 4.96, 272 |
+/// | **`fast`** (Up, RGB, packed here) | **6.65, 799** | **5.38, 237** | **3.01, 218** | **3.06, 284** |
+/// | **`default`** (zlib 6, adaptive, RGB) | **177.7, 509** | **89.5, 124** | **42.7, 181** | **38.7, 182** |
+/// | **`best`** (zlib 9, adaptive, RGB) | **471.8, 500** | **267.1, 114** | **131.2, 182** | **82.1, 182** |
+///
+/// `fast` against before: 0.84× / 0.80× the time on the surface scenes, whose frames are busy
+/// (the ones the render's speed depends on), 1.11× / 1.16× (+0.3–0.4 ms: packing and the alpha
+/// check) on the mostly dark fountain and SPH frames, whose runs of zeros fdeflate codes almost
+/// for free; files 0.66–0.99× the size. Exploring (same benchmark, other runs): RGB through
+/// the png crate (converted first) was no faster than RGBA; Paeth and adaptive filters were
+/// 1.2–2× the time for 10–15 % smaller files; flate2 level 1 was 4× the time for no smaller
+/// files on surface-rain.
 pub fn encode(
     out: &mut dyn Write,
     width: u32,
@@ -197,7 +207,8 @@ fn encode_fast(
 ) -> Result<(), EncodeError> {
     let w = width as usize;
     let deflate = |channels| -> std::io::Result<Option<Vec<u8>>> {
-        let sink = std::io::Cursor::new(Vec::with_capacity(rgba.len() / 4));
+        // Grown as written: reserving a quarter of the frame up front measured 0.4 ms slower.
+        let sink = std::io::Cursor::new(Vec::new());
         let mut z = fdeflate::Compressor::new(sink)?;
         if !scanlines(w, rgba, channels, FILTER_UP, &mut |line| z.write_data(line))? {
             return Ok(None);

@@ -21,8 +21,7 @@ pub struct ContactSheet {
     chosen: Vec<u64>,
     tiles: Vec<(u64, f64, RgbaImage)>,
     stats: SinkStats,
-    /// zlib's best level instead of its default.
-    best: bool,
+    level: Compression,
 }
 
 /// `n` frames evenly spaced over `written` (first and last included).
@@ -38,13 +37,13 @@ pub fn pick(written: &[u64], n: usize) -> Vec<u64> {
 }
 
 impl ContactSheet {
-    /// A sheet of the frames `chosen`, written at zlib's default level: one image a run, its
-    /// encoding time is nothing beside the render's, so `fast` would only make it larger.
+    /// A sheet of the frames `chosen`, written at the `fast` level.
     pub fn new(path: &Path, chosen: Vec<u64>) -> Result<ContactSheet, OutputError> {
-        Self::with_level(path, chosen, Compression::Default)
+        Self::with_level(path, chosen, Compression::Fast)
     }
 
-    /// [`ContactSheet::new`], at `best` if `level` is.
+    /// [`ContactSheet::new`] at `level`, through image's encoder: `fast` is the fdeflate level
+    /// with adaptive filters the sheet always had (its bytes unchanged), the others zlib's.
     pub fn with_level(
         path: &Path,
         chosen: Vec<u64>,
@@ -61,7 +60,7 @@ impl ContactSheet {
             chosen,
             tiles: Vec::new(),
             stats: SinkStats::default(),
-            best: level == Compression::Best,
+            level,
         })
     }
 
@@ -103,10 +102,10 @@ impl ContactSheet {
             root.present().map_err(|e| e.to_string())?;
         }
         let img = image::RgbImage::from_raw(w, h, raw).ok_or("sheet buffer size")?;
-        let compression = if self.best {
-            CompressionType::Best
-        } else {
-            CompressionType::Default
+        let compression = match self.level {
+            Compression::Fast => CompressionType::Fast,
+            Compression::Default => CompressionType::Default,
+            Compression::Best => CompressionType::Best,
         };
         let mut png = Vec::new();
         PngEncoder::new_with_quality(&mut png, compression, FilterType::Adaptive)
