@@ -3,6 +3,7 @@
 pub mod context;
 pub mod points;
 pub mod shader;
+pub mod splat;
 pub mod surface;
 pub mod target;
 
@@ -112,6 +113,12 @@ impl Renderer {
         &self.context.info
     }
 
+    /// Choose how sprites are drawn (`points::SpritePath`; the driver picks by default), so
+    /// tests and benches can hold the two ways against each other.
+    pub fn set_sprite_path(&mut self, path: points::SpritePath) {
+        self.points.path = path;
+    }
+
     /// MSAA samples per pixel in use.
     pub fn samples(&self) -> u32 {
         self.target.samples
@@ -150,7 +157,7 @@ impl Renderer {
             camera,
             (self.target.width, self.target.height),
             depth,
-        );
+        )?;
         self.target.resolve();
         unsafe { gl::Finish() };
         check_gl("drawing a frame")?;
