@@ -143,4 +143,27 @@ fn main() {
         msaa.fps(),
         plain.fps()
     );
+    dense_fountain();
+}
+
+/// The fountain with 100,000 live particles (`--set fountain.batch_size=4800`), 200 frames at
+/// 1280×720 as `splash render fountain --frames 200 --set fountain.batch_size=4800 --stats`:
+/// end-to-end frames/s and the draw stage, whose sprites are what this scene stresses.
+fn dense_fountain() {
+    let frames = 200;
+    let mut s = Scene::load_with("fountain", &["fountain.batch_size=4800".to_string()]).unwrap();
+    s.output.width = 1280;
+    s.output.height = 720;
+    s.output.frames = frames;
+    println!(
+        "\n== end to end: fountain with batch_size=4800, 1280×720, {frames} frames (best of 3) =="
+    );
+    let r = run_best(&s);
+    println!("{}", r.stage_table());
+    println!(
+        "live particles at the last frame: {}; {:.1} frames/s end to end, draw {:.2} ms/frame",
+        r.counters.particles,
+        r.fps(),
+        1e3 * r.render.draw.as_secs_f64() / r.frames.max(1) as f64
+    );
 }

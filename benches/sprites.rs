@@ -304,9 +304,10 @@ fn variants() -> Vec<Variant> {
     ]
 }
 
-/// The fountain with 100,000 live particles, after `frames` frames.
-fn sprites(frames: u32) -> (Scene, Vec<PointSprite>) {
-    let scene = Scene::load_with("fountain", &["fountain.batch_size=4800".to_string()]).unwrap();
+/// The fountain's sprites after `frames` frames, with `sets` (`--set`) applied.
+fn sprites(sets: &[&str], frames: u32) -> (Scene, Vec<PointSprite>) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::load_with("fountain", &sets).unwrap();
     let mut sim = sim::build(&scene).unwrap();
     for _ in 0..frames * scene.output.steps_per_frame {
         sim.step().unwrap();
@@ -446,6 +447,70 @@ fn draw(var: &Variant, p: &Pipeline, cam: &Camera, vbo: GLuint, pts: &[PointSpri
     }
 }
 
+/// Best wall and best CPU seconds of `rounds` calls of `f` (each with its own minimum).
+fn best(rounds: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..rounds {
+        let (t0, c0) = (Instant::now(), cpu_now());
+        f();
+        wall = wall.min(t0.elapsed().as_secs_f64());
+        cpu = cpu.min(cpu_now() - c0);
+    }
+    (wall, cpu)
+}
+
+/// src/render/points.rs itself on `pts`: both paths, and the CPU splat alone (no upload or
+/// blend), interleaved round by round.
+fn paths(label: &str, pts: &[PointSprite], cam: &Camera, rounds: usize) {
+    let mut points = Points::new().unwrap();
+    let mut layer = Layer::new(W, H);
+    let mut t = [(f64::INFINITY, f64::INFINITY); 4];
+    let min = |a: (f64, f64), b: (f64, f64)| (a.0.min(b.0), a.1.min(b.1));
+    for _ in 0..rounds {
+        for (k, path) in [
+            (0, SpritePath::Gl),
+            (1, SpritePath::Cpu),
+            (3, SpritePath::Auto),
+        ] {
+            points.path = path;
+            unsafe {
+                gl::Clear(gl::COLOR_BUFFER_BIT);
+                gl::Finish();
+            }
+            let r = best(1, || {
+                points.draw(pts, cam, (W, H), false).unwrap();
+                unsafe { gl::Finish() };
+            });
+            t[k] = min(t[k], r);
+        }
+        let r = best(1, || layer.splat(pts, &cam.mvp(), cam.point_scale(H)));
+        t[2] = min(t[2], r);
+    }
+    let r = layer.dirty.map_or(0, |r| r.width() * r.height());
+    println!(
+        "\n{label}: {} sprites, the layer's touched box {:.2}M pixels",
+        pts.len(),
+        r as f64 / 1e6
+    );
+    println!(
+        "{:<44} {:>9} {:>9} {:>8}",
+        "src/render/points.rs", "ms/draw", "CPU ms", "× GL"
+    );
+    for (name, (wall, cpu)) in [
+        ("Points, SpritePath::Gl", t[0]),
+        ("Points, SpritePath::Cpu (splat+upload+blend)", t[1]),
+        ("  of which splat::Layer::splat", t[2]),
+        ("Points, SpritePath::Auto (llvmpipe's default)", t[3]),
+    ] {
+        println!(
+            "{name:<44} {:>9.2} {:>9.2} {:>8.2}",
+            1e3 * wall,
+            1e3 * cpu,
+            wall / t[0].0
+        );
+    }
+}
+
 fn main() {
     let rounds: usize = std::env::var("SPLASH_BENCH_ROUNDS")
         .ok()
@@ -455,7 +520,7 @@ fn main() {
     unsafe { gl::Enable(gl::PROGRAM_POINT_SIZE) };
     let target = Target::new(W, H, 1).unwrap();
     target.bind();
-    let (scene, pts) = sprites(200);
+    let (scene, pts) = sprites(&["fountain.batch_size=4800"], 200);
     let cam = Camera::new(&scene.camera, W, H);
     let diam: Vec<f32> = pts
         .iter()
@@ -467,23 +532,11 @@ fn main() {
     let mean = diam.iter().sum::<f32>() / diam.len() as f32;
     let most = diam.iter().cloned().fold(0.0, f32::max);
     println!(
-        "renderer: {} | {} sprites, diameter mean {mean:.1} px, largest {most:.1} px, {W}×{H}",
+        "renderer: {} | {} sprites, diameter mean {mean:.1} px, largest {most:.1} px, {W}×{H}; CPU splat on {} threads",
         ctx.info.gl_renderer,
-        pts.len()
+        pts.len(),
+        rayon::current_num_threads()
     );
-    if std::env::var_os("SPLASH_BENCH_SPLAT_ONLY").is_some() {
-        let mut layer = Layer::new(W, H);
-        for _ in 0..rounds {
-            let (t0, c0) = (Instant::now(), cpu_now());
-            layer.splat(&pts, &cam.mvp(), cam.point_scale(H));
-            println!(
-                "splat {:.2} ms, {:.2} ms CPU",
-                1e3 * t0.elapsed().as_secs_f64(),
-                1e3 * (cpu_now() - c0)
-            );
-        }
-        return;
-    }
     let mut vbo = 0;
     unsafe { gl::GenBuffers(1, &mut vbo) };
     let mut tex = 0;
@@ -511,78 +564,43 @@ fn main() {
     }
     let vars = variants();
     let pipes: Vec<Pipeline> = vars.iter().map(|v| pipeline(v, vbo)).collect();
-    let mut best = vec![f64::INFINITY; vars.len()];
+    let mut wall = vec![f64::INFINITY; vars.len()];
+    let mut cpu = vec![f64::INFINITY; vars.len()];
     let mut frags = vec![0u64; vars.len()];
     for _ in 0..rounds {
         for (i, (var, p)) in vars.iter().zip(&pipes).enumerate() {
+            let c0 = cpu_now();
             let (t, f) = draw(var, p, &cam, vbo, &pts);
-            best[i] = best[i].min(t);
+            cpu[i] = cpu[i].min(cpu_now() - c0);
+            wall[i] = wall[i].min(t);
             frags[i] = f;
         }
     }
-    // points.rs itself, both paths, and the CPU splat alone (no upload or blend), in rounds
-    // with today's shader again so the ratios come from the same minutes.
-    let mut points = Points::new().unwrap();
-    let mut layer = Layer::new(W, H);
-    let mut own = [f64::INFINITY; 5];
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    for _ in 0..rounds {
-        own[0] = own[0].min(draw(&vars[0], &pipes[0], &cam, vbo, &pts).0);
-        for (k, path) in [(1, SpritePath::Gl), (2, SpritePath::Cpu)] {
-            points.path = path;
-            unsafe {
-                gl::Clear(gl::COLOR_BUFFER_BIT);
-                gl::Finish();
-            }
-            let t0 = Instant::now();
-            points.draw(&pts, &cam, (W, H), false).unwrap();
-            unsafe { gl::Finish() };
-            own[k] = own[k].min(t0.elapsed().as_secs_f64());
-        }
-        let t0 = Instant::now();
-        layer.splat(&pts, &cam.mvp(), cam.point_scale(H));
-        own[3] = own[3].min(t0.elapsed().as_secs_f64());
-        let t0 = Instant::now();
-        one.install(|| layer.splat(&pts, &cam.mvp(), cam.point_scale(H)));
-        own[4] = own[4].min(t0.elapsed().as_secs_f64());
-    }
     println!(
-        "\n{:<40} {:>9} {:>7}",
-        "src/render/points.rs", "ms/draw", "× today"
-    );
-    for (name, t) in [
-        ("today's shader (as above, again)", own[0]),
-        ("Points, SpritePath::Gl", own[1]),
-        ("Points, SpritePath::Cpu (splat+upload+blend)", own[2]),
-        ("splat::Layer::splat alone", own[3]),
-        ("splat::Layer::splat alone, 1 thread", own[4]),
-    ] {
-        println!("{name:<40} {:>9.2} {:>7.2}", 1e3 * t, t / own[0]);
-    }
-    println!(
-        "CPU splat on {} threads (rayon)",
-        rayon::current_num_threads()
-    );
-    let base = best[0];
-    println!(
-        "{:<32} {:>9} {:>7} {:>10} {:>9}",
-        "variant", "ms/draw", "× today", "fragments", "ns/frag"
+        "{:<32} {:>9} {:>9} {:>8} {:>10} {:>9}",
+        "GL variant", "ms/draw", "CPU ms", "× today", "fragments", "ns/frag"
     );
     for (i, var) in vars.iter().enumerate() {
         println!(
-            "{:<32} {:>9.2} {:>7.2} {:>9.2}M {:>9.2}",
+            "{:<32} {:>9.2} {:>9.2} {:>8.2} {:>9.2}M {:>9.2}",
             var.name,
-            1e3 * best[i],
-            best[i] / base,
+            1e3 * wall[i],
+            1e3 * cpu[i],
+            wall[i] / wall[0],
             frags[i] as f64 / 1e6,
-            1e9 * best[i] / frags[i].max(1) as f64
+            1e9 * wall[i] / frags[i].max(1) as f64
         );
     }
     println!(
-        "(fragments: GL_SAMPLES_PASSED, after discard; the frame is {:.2}M pixels)",
+        "(fragments: GL_SAMPLES_PASSED, after discard; the frame is {:.2}M pixels; CPU ms: every thread of the process, llvmpipe's included)",
         (W * H) as f64 / 1e6
     );
+    paths(
+        "the fountain with batch_size=4800, frame 200",
+        &pts,
+        &cam,
+        rounds,
+    );
+    let (_, few) = sprites(&[], 300);
+    paths("the default fountain, frame 300", &few, &cam, 4 * rounds);
 }

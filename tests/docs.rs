@@ -49,6 +49,7 @@ const NOT_RUN: &[(&str, &str)] = &[
     ),
     ("cargo bench --bench pipeline", "a benchmark, not a check"),
     ("cargo bench --bench surface", "a benchmark, not a check"),
+    ("cargo bench --bench sprites", "a benchmark, not a check"),
     ("cargo bench --bench sph", "a benchmark, not a check"),
     (
         "cargo bench --bench sph -- peers",

@@ -14,24 +14,26 @@ use gl::types::{GLint, GLuint};
 
 use super::RenderError;
 use super::shader::Program;
-use super::splat::Layer;
+use super::splat::{Layer, Rect};
 use crate::camera::Camera;
 use crate::draw::PointSprite;
 use crate::shader_source;
 
 /// How sprites reach the frame. Both draw the same discs (to within the golden tolerance,
-/// `tests/sprites.rs`); which is faster depends on the driver.
+/// `tests/sprites.rs`); which is faster depends on the driver and the frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SpritePath {
     /// GL points, shaded by points.frag: for GPUs, and for sprites depth-tested on a surface.
     Gl,
-    /// Splatted on the CPU, blended over the frame as one layer: for software drivers.
+    /// Splatted on the CPU, blended over the frame as one layer.
     Cpu,
+    /// Per frame, whichever costs less on a software driver (`PIXELS_PER_SPRITE`).
+    Auto,
 }
 
 impl SpritePath {
-    /// The faster path for the current context's driver: CPU splatting on Mesa's software
-    /// rasterisers, GL points on anything else.
+    /// The path for the current context's driver: `Auto` on Mesa's software rasterisers, GL
+    /// points on anything else.
     pub fn for_current_driver() -> SpritePath {
         let renderer = unsafe {
             let p = gl::GetString(gl::RENDERER);
@@ -43,12 +45,15 @@ impl SpritePath {
                 .to_lowercase()
         };
         if renderer.contains("llvmpipe") || renderer.contains("softpipe") {
-            SpritePath::Cpu
+            SpritePath::Auto
         } else {
             SpritePath::Gl
         }
     }
 }
+
+/// Below this many box pixels per sprite the CPU path pays (see `Points::draw`).
+const PIXELS_PER_SPRITE: usize = 50;
 
 pub struct Points {
     pub path: SpritePath,
@@ -113,9 +118,10 @@ impl LayerPipeline {
         })
     }
 
-    fn draw(&mut self, points: &[PointSprite], camera: &Camera) {
+    /// Blend the layer `Layer::project` filled over the frame.
+    fn draw(&mut self) {
         let l = &mut self.layer;
-        l.splat(points, &camera.mvp(), camera.point_scale(l.height as u32));
+        l.render();
         let Some(r) = l.dirty else {
             return;
         };
@@ -233,7 +239,7 @@ impl Points {
         // Multisampling asked for is done by GL: the layer has one sample a pixel.
         let mut samples = 0;
         unsafe { gl::GetIntegerv(gl::SAMPLES, &mut samples) };
-        if self.path == SpritePath::Cpu && !depth_test && samples <= 1 {
+        if self.path != SpritePath::Gl && !depth_test && samples <= 1 {
             let fits = self
                 .layer
                 .as_ref()
@@ -242,11 +248,18 @@ impl Points {
                 self.layer = None;
                 self.layer = Some(LayerPipeline::new(viewport.0, viewport.1)?);
             }
-            self.layer
-                .as_mut()
-                .expect("just built")
-                .draw(points, camera);
-            return Ok(1);
+            let p = self.layer.as_mut().expect("just built");
+            let touched = p
+                .layer
+                .project(points, &camera.mvp(), camera.point_scale(viewport.1));
+            // The layer costs its touched box (blend, upload, composite: ~30 ns a pixel), a GL
+            // point ~1.7 µs more than a splatted sprite (llvmpipe here; benches/sprites.rs):
+            // a few sprites over a wide box are cheaper as points.
+            let pays = |r: Rect| points.len() * PIXELS_PER_SPRITE >= r.width() * r.height();
+            if self.path == SpritePath::Cpu || touched.is_some_and(pays) {
+                p.draw();
+                return Ok(1);
+            }
         }
         unsafe {
             gl::UseProgram(self.program.id);

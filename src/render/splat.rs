@@ -54,8 +54,10 @@ pub struct Layer {
     pub width: usize,
     pub height: usize,
     pub rgba: Vec<u8>,
-    /// What the last `splat` touched; everything outside it is transparent black.
+    /// What the last `render` touched; everything outside it is transparent black.
     pub dirty: Option<Rect>,
+    /// What the discs `project` placed will touch.
+    pending: Option<Rect>,
     /// Sprites are blended in f32 (premultiplied) and rounded to 8 bits once, at the end.
     /// Planar by row, so LANES pixels of one channel are one SIMD vector: each row is its red,
     /// green, blue and alpha runs of `stride` floats (the width padded by LANES, so a run of
@@ -86,6 +88,7 @@ impl Layer {
             height,
             rgba: vec![0; width * height * 4],
             dirty: None,
+            pending: None,
             acc: vec![0.0; (width + LANES) * 4 * height],
             stride: width + LANES,
             discs: Vec::new(),
@@ -96,6 +99,18 @@ impl Layer {
     /// Replace the layer's contents with `points` drawn in order, as points.vert places them
     /// under `mvp` with `point_scale` (`Camera::point_scale`).
     pub fn splat(&mut self, points: &[PointSprite], mvp: &Mat4, point_scale: f32) {
+        self.project(points, mvp, point_scale);
+        self.render();
+    }
+
+    /// Place `points` on the layer (`splat`'s first half) and say what they will touch, so a
+    /// caller can still choose GL for them; the layer's pixels are unchanged until `render`.
+    pub fn project(
+        &mut self,
+        points: &[PointSprite],
+        mvp: &Mat4,
+        point_scale: f32,
+    ) -> Option<Rect> {
         let (w, h) = (self.width as f32, self.height as f32);
         self.discs.clear();
         self.discs.extend(points.iter().filter_map(|p| {
@@ -125,12 +140,18 @@ impl Layer {
             }
             dirty = Some(union(dirty, r));
         }
+        self.pending = dirty;
+        dirty
+    }
+
+    /// Draw the discs `project` placed (`splat`'s second half).
+    pub fn render(&mut self) {
         // The 8-bit pixels to write: this frame's, and last frame's to make transparent again.
-        let rewrite = match (self.dirty, dirty) {
+        let rewrite = match (self.dirty, self.pending) {
             (old, Some(new)) => Some(union(old, new)),
             (old, None) => old,
         };
-        self.dirty = dirty;
+        self.dirty = self.pending.take();
         let Some(rewrite) = rewrite else {
             return;
         };
@@ -155,16 +176,24 @@ impl Layer {
                     }
                     draw_disc(d, acc, stride, width, y0, y1);
                 }
+                let (x0, x1) = (rewrite.x0, rewrite.x1);
                 for y in rewrite.y0.max(y0)..rewrite.y1.min(y1) {
                     let row = &mut acc[(y - y0) * 4 * stride..][..4 * stride];
-                    let out =
-                        &mut rgba[((y - y0) * width + rewrite.x0) * 4..][..rewrite.width() * 4];
+                    let (red, rest) = row.split_at_mut(stride);
+                    let (green, rest) = rest.split_at_mut(stride);
+                    let (blue, alpha) = rest.split_at_mut(stride);
+                    let (red, green) = (&mut red[x0..x1], &mut green[x0..x1]);
+                    let (blue, alpha) = (&mut blue[x0..x1], &mut alpha[x0..x1]);
+                    let out = &mut rgba[((y - y0) * width + x0) * 4..][..(x1 - x0) * 4];
+                    let byte = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
                     for (i, o) in out.chunks_exact_mut(4).enumerate() {
-                        for (k, v) in o.iter_mut().enumerate() {
-                            let a = &mut row[k * stride + rewrite.x0 + i];
-                            *v = (a.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-                            *a = 0.0;
-                        }
+                        o[0] = byte(red[i]);
+                        o[1] = byte(green[i]);
+                        o[2] = byte(blue[i]);
+                        o[3] = byte(alpha[i]);
+                    }
+                    for plane in [red, green, blue, alpha] {
+                        plane.fill(0.0);
                     }
                 }
             });
@@ -200,8 +229,7 @@ const INV_065: f32 = 1.0 / 0.65;
 const INV_035: f32 = 1.0 / 0.35;
 
 /// Pixels a row's inner loop shades at once: plain arrays of this length that the compiler
-/// turns into SIMD. A scalar loop over each row's exact span took ~25 ns a pixel; whole runs of
-/// lanes over the sprite's box, most of them outside the disc, cost less than finding the span.
+/// turns into SIMD (a scalar loop took ~25 ns a pixel here).
 const LANES: usize = 8;
 
 /// The LANES floats of a channel's run from `x`.
@@ -251,22 +279,34 @@ fn draw_disc(d: &Disc, acc: &mut [f32], stride: usize, width: usize, y0: usize, 
             continue;
         }
         let hy2 = (dy + 0.35) * (dy + 0.35);
+        // The highlight is a disc of radius √0.35 about (−0.35, −0.35): most rows miss it.
+        let lit = hy2 < 0.35;
+        // Runs of lanes over this row's part of the disc only; lanes a run carries past it
+        // are outside the disc, opacity 0, and change nothing (the row is padded for them).
+        let half = d.radius * (1.0 - dy2).sqrt();
+        let xa = ((d.cx - half - 0.5).ceil().max(r.x0 as f32)) as usize;
+        let xb = ((d.cx + half - 0.5).floor() + 1.0)
+            .min(r.x1 as f32)
+            .max(0.0) as usize;
         let row = &mut acc[(y - y0) * 4 * stride..][..4 * stride];
         let (red, rest) = row.split_at_mut(stride);
         let (green, rest) = rest.split_at_mut(stride);
         let (blue, alpha_run) = rest.split_at_mut(stride);
-        let mut x = r.x0;
-        while x < r.x1 {
+        let mut x = xa;
+        while x < xb {
             let dx0 = (x as f32 + 0.5 - d.cx) * inv;
             let mut alpha = [0.0f32; LANES];
             let mut highlight = [0.0f32; LANES];
             for l in 0..LANES {
                 let dx = dx0 + lane[l];
-                // Outside the disc (r2 > 1, where points.frag discards) the opacity is 0:
-                // blending it changes nothing.
+                // Outside the disc (r2 > 1, where points.frag discards) the opacity is 0.
                 alpha[l] = ca * (1.0 - smoothstep(0.35, INV_065, dx * dx + dy2));
-                let hx = dx + 0.35;
-                highlight[l] = 0.25 * (1.0 - smoothstep(0.0, INV_035, hx * hx + hy2));
+            }
+            if lit {
+                for l in 0..LANES {
+                    let hx = dx0 + lane[l] + 0.35;
+                    highlight[l] = 0.25 * (1.0 - smoothstep(0.0, INV_035, hx * hx + hy2));
+                }
             }
             for (plane, c) in [(&mut *red, cr), (&mut *green, cg), (&mut *blue, cb)] {
                 let p = run(plane, x);
