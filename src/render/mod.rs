@@ -4,6 +4,7 @@ pub mod context;
 pub mod points;
 pub mod scenery;
 pub mod shader;
+pub mod splat;
 pub mod surface;
 pub mod target;
 
@@ -128,6 +129,12 @@ impl Renderer {
         &self.context.info
     }
 
+    /// Choose how sprites are drawn (`points::SpritePath`; the driver picks by default), so
+    /// tests and benches can hold the two ways against each other.
+    pub fn set_sprite_path(&mut self, path: points::SpritePath) {
+        self.points.path = path;
+    }
+
     /// MSAA samples per pixel in use.
     pub fn samples(&self) -> u32 {
         self.target.samples
@@ -184,12 +191,16 @@ impl Renderer {
             let sky = scenery.map_or(NO_SKY, |s| s.sky);
             self.stats.draw_calls += pipeline.draw(s, &sky, pool, camera)?;
         }
+        // Sprites hide behind a simulated surface's waves. The scenery needs no test: the
+        // fountain's particles die at its basin's water, above it, and the sky and the ground
+        // are behind everything (and untested sprites may take the CPU layer, `points`).
+        let hidden_by_waves = data.surface.is_some();
         self.stats.draw_calls += self.points.draw(
             &data.points,
             camera,
             (self.target.width, self.target.height),
-            depth,
-        );
+            hidden_by_waves,
+        )?;
         self.target.resolve();
         unsafe { gl::Finish() };
         check_gl("drawing a frame")?;
