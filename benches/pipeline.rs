@@ -52,6 +52,10 @@ fn run_best(scene: &Scene) -> RunReport {
 }
 
 fn main() {
+    if std::env::var_os("SPLASH_BENCH_ONLY_LIQUID").is_some() {
+        liquid_draw();
+        return;
+    }
     // `cargo bench` passes --bench; nothing here takes arguments.
     let frames: u32 = std::env::var("SPLASH_BENCH_FRAMES")
         .ok()
@@ -142,5 +146,77 @@ fn main() {
         plain.fps() / msaa.fps(),
         msaa.fps(),
         plain.fps()
+    );
+    liquid_draw();
+}
+
+/// SPH drawn as liquid (issue 15): sph-dam-break at 1280×720 with 6,400 particles
+/// (`sph.spacing = 0.005`, half the default). First the `draw` row of a whole render, as
+/// `splash render sph-dam-break --width 1280 --height 720 --frames 100 --stats` prints it (the
+/// first frame compiles the liquid's shaders, as every render's does); then the draw alone of
+/// one mid-run frame (the front half-way down the tank), repeated, split into the liquid's
+/// parts. `SPLASH_BENCH_LIQUID_QUICK=1` skips the whole render (it simulates for about a
+/// minute).
+fn liquid_draw() {
+    use splash::render::{Camera, DeviceChoice, Renderer};
+    let mut scene = named("sph-dam-break", 1, 100);
+    scene.sph_mut().unwrap().spacing = 0.005;
+    println!("\n== SPH as liquid: sph-dam-break, 1280×720, sph.spacing = 0.005 ==");
+    if std::env::var_os("SPLASH_BENCH_LIQUID_QUICK").is_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let mut sink = PngSequence::new(dir.path(), jobs, 1280 * 720 * 4).unwrap();
+        let r = job::render(&scene, &RunOptions::default(), &mut sink).unwrap();
+        println!(
+            "whole render, {} frames, {} particles: draw {:.3} ms/frame (target ≤ 5)",
+            r.frames,
+            r.counters.particles,
+            1e3 * r.render.draw.as_secs_f64() / r.render.frames_drawn.max(1) as f64
+        );
+    }
+    let mut sim = sim::build(&scene).unwrap();
+    for _ in 0..30 * scene.output.steps_per_frame {
+        sim.step().unwrap();
+    }
+    let mut data = DrawData::default();
+    sim.draw(&mut data);
+    let mut renderer = Renderer::new(DeviceChoice::Auto, 1280, 720, 1).unwrap();
+    let camera = Camera::new(&scene.camera, 1280, 720);
+    let bg = scene.output.background;
+    renderer.draw(&data, &camera, bg).unwrap();
+    let n = 200;
+    let mut times: Vec<f64> = (0..n)
+        .map(|_| {
+            let before = renderer.stats.draw;
+            renderer.draw(&data, &camera, bg).unwrap();
+            1e3 * (renderer.stats.draw - before).as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let foam = data.points.len();
+    println!(
+        "one frame ({} particles, {foam} foam sprites) drawn {n} times: median {:.3} ms, best {:.3} ms",
+        data.liquid.as_ref().map_or(0, |l| l.particles.len()),
+        times[n / 2],
+        times[0]
+    );
+    // The field alone (the CPU's share of the draw).
+    let l = data.liquid.as_ref().unwrap();
+    let mut field = splash::render::liquid_field::Field::default();
+    let mut f: Vec<f64> = (0..n)
+        .map(|_| {
+            let t0 = Instant::now();
+            field.build(l, 4096);
+            1e3 * t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    f.sort_by(f64::total_cmp);
+    println!(
+        "  of which the density field on the CPU ({}×{} cells, {} tiles drawn): median {:.3} ms, best {:.3} ms",
+        field.cols,
+        field.rows,
+        field.tiles.len(),
+        f[n / 2],
+        f[0]
     );
 }

@@ -33,11 +33,37 @@ pub struct SurfaceDraw {
     pub shininess: f32,
 }
 
+/// A 2D liquid in the z = 0 plane: the renderer turns its particles into one body of water in
+/// `domain` and draws `walls` solid around it.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct LiquidDraw {
+    /// Fluid particle centres (x, y), metres.
+    pub particles: Vec<[f32; 2]>,
+    /// The particles' lattice spacing, metres (each stands for spacing² of fluid).
+    pub spacing: f32,
+    /// Radius of a particle's footprint in the density field, metres.
+    pub radius: f32,
+    /// The box the fluid fills [x_min, y_min, x_max, y_max]: the field covers it, and mirrors
+    /// the particles at its walls so the liquid meets them flush.
+    pub domain: [f32; 4],
+    /// Solid rectangles [x_min, y_min, x_max, y_max] around the box.
+    pub walls: Vec<[f32; 4]>,
+    /// Water just under the free surface and deep below it, RGB 0..1.
+    pub colour: [f32; 3],
+    pub deep_colour: [f32; 3],
+    /// Absorption depth below the free surface, metres.
+    pub depth: f32,
+    /// Free-surface highlight and wall colour, RGB 0..1.
+    pub rim_colour: [f32; 3],
+    pub wall_colour: [f32; 3],
+}
+
 /// Everything one frame draws. Reused between frames so its buffers are allocated once.
 #[derive(Debug, Default, Clone)]
 pub struct DrawData {
     pub points: Vec<PointSprite>,
     pub surface: Option<SurfaceDraw>,
+    pub liquid: Option<LiquidDraw>,
 }
 
 impl DrawData {
@@ -46,6 +72,10 @@ impl DrawData {
         self.points.clear();
         if let Some(s) = &mut self.surface {
             s.heights.clear();
+        }
+        if let Some(l) = &mut self.liquid {
+            l.particles.clear();
+            l.walls.clear();
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Headless GL rendering of [`DrawData`]: knows cameras and primitives, nothing of physics.
 
 pub mod context;
+pub mod liquid;
+pub mod liquid_field;
 pub mod points;
 pub mod shader;
 pub mod surface;
@@ -71,6 +73,8 @@ pub struct Renderer {
     points: points::Points,
     /// Built on the first frame that has a surface: a scene without one never compiles it.
     surface: Option<surface::Surface>,
+    /// Built on the first frame that has a liquid, like the surface.
+    liquid: Option<liquid::Liquid>,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -102,6 +106,7 @@ impl Renderer {
         Ok(Renderer {
             points,
             surface: None,
+            liquid: None,
             target,
             context,
             stats: RenderStats::default(),
@@ -144,6 +149,13 @@ impl Renderer {
             }
             let pipeline = self.surface.as_mut().expect("just built");
             self.stats.draw_calls += pipeline.draw(s, camera, camera.eye)?;
+        }
+        if let Some(l) = &data.liquid {
+            if self.liquid.is_none() {
+                self.liquid = Some(liquid::Liquid::new()?);
+            }
+            let pipeline = self.liquid.as_mut().expect("just built");
+            self.stats.draw_calls += pipeline.draw(l, camera)?;
         }
         self.stats.draw_calls += self.points.draw(
             &data.points,

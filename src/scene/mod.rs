@@ -10,6 +10,7 @@
 
 mod flight;
 mod fountain;
+mod liquid;
 mod overrides;
 mod shape;
 mod sph;
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 pub use flight::{Flight, Launch, MAX_LIVE_PARTICLES, MAX_REACH};
 pub use fountain::{Fountain, Layer, MAX_LAYERS};
+pub use liquid::{FOAM_SPEED_FRACTION, Liquid, Look};
 pub use sph::{
     ColourBy, Emitter, GRID_REACH, KernelSet, MAX_BLOCKS, MAX_GRID_CELLS, MAX_PARTICLES,
     MAX_WALL_PARTICLES, SolverKind, Sph, SphLayout, StateEquation, WallRule, block_lattice,

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::liquid::{Liquid, Look, validate_liquid};
 use super::validate::{Validator, count, number};
 
 /// Most particles a scene may hold.
@@ -233,6 +234,10 @@ pub struct Sph {
     pub colour_range: Option<[f64; 2]>,
     /// Sprite diameter, m; default 1.5 × spacing.
     pub point_size: Option<f32>,
+    /// A liquid body or the particles themselves.
+    pub look: Look,
+    /// The liquid look's colours and foam.
+    pub liquid: Liquid,
 }
 
 impl Default for Sph {
@@ -267,6 +272,8 @@ impl Default for Sph {
             colour_by: ColourBy::Speed,
             colour_range: None,
             point_size: None,
+            look: Look::Liquid,
+            liquid: Liquid::default(),
         }
     }
 }
@@ -395,6 +402,7 @@ impl Default for Emitter {
 pub(super) fn validate_sph(v: &mut Validator, s: &Sph) {
     validate_box_and_fluid(v, s);
     validate_solver(v, s);
+    validate_liquid(v, &s.liquid);
     if s.blocks.is_empty() && s.emitter.is_none() {
         v.fail(
             "sph.blocks",

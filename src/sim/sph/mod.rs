@@ -16,7 +16,7 @@ use glam::DVec2;
 
 use super::{Counters, Interrupt, ParticleFields, SimError, Simulation, StateError};
 use crate::draw::{DrawData, PointSprite};
-use crate::scene::{self, ColourBy, SolverKind};
+use crate::scene::{self, ColourBy, FOAM_SPEED_FRACTION, Look, SolverKind};
 use solver::Solver;
 
 pub struct SphSim {
@@ -76,6 +76,97 @@ impl SphSim {
         if self.solver.len() as u64 >= e.max_particles as u64 {
             self.carry = 0.0;
         }
+    }
+
+    /// Each particle a sprite coloured by `colour_by`, the wall particles dim dots.
+    fn draw_particles(&self, out: &mut DrawData) {
+        let s = &self.solver;
+        // The walls' particles, dim, so the box is visible.
+        let wall_size = s.spacing() as f32;
+        out.points
+            .extend(s.wall_particles().iter().map(|p| PointSprite {
+                pos: [p.x as f32, p.y as f32, 0.0],
+                size: wall_size,
+                colour: [0.35, 0.38, 0.45, 1.0],
+            }));
+        let [lo, hi] = self.colour_range;
+        let f = &s.fluid;
+        out.points.extend((0..s.len()).map(|i| {
+            let value = match self.cfg.colour_by {
+                ColourBy::Speed => f.vel[i].length(),
+                ColourBy::Density => f.density[i],
+                ColourBy::Pressure => f.pressure[i],
+            };
+            let c = colour_map(((value - lo) / (hi - lo)) as f32);
+            PointSprite {
+                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
+                size: self.point_size,
+                colour: [c[0], c[1], c[2], 1.0],
+            }
+        }));
+    }
+
+    /// The particles as one body of water (the renderer builds it from their positions), solid
+    /// walls, and a foam sprite on each particle with few neighbours or a high speed.
+    fn draw_liquid(&self, out: &mut DrawData) {
+        let s = &self.solver;
+        let l = &self.cfg.liquid;
+        let spacing = s.spacing();
+        let d = s.domain();
+        let t = self.cfg.support * spacing;
+        let body = out.liquid.get_or_insert_with(Default::default);
+        let f = &s.fluid;
+        body.particles
+            .extend(f.pos.iter().map(|p| [p.x as f32, p.y as f32]));
+        body.spacing = spacing as f32;
+        body.radius = (l.radius * spacing) as f32;
+        body.domain = d.map(|x| x as f32);
+        // The box is closed on all four sides (the solver's walls are), each wall as thick as
+        // the wall particles' layers; the floor and lid span the corners.
+        body.walls.extend(
+            [
+                [d[0] - t, d[1] - t, d[2] + t, d[1]],
+                [d[0] - t, d[3], d[2] + t, d[3] + t],
+                [d[0] - t, d[1], d[0], d[3]],
+                [d[2], d[1], d[2] + t, d[3]],
+            ]
+            .map(|r| r.map(|x| x as f32)),
+        );
+        body.colour = l.colour;
+        body.deep_colour = l.deep_colour;
+        body.depth = l.depth as f32;
+        body.rim_colour = l.rim_colour;
+        body.wall_colour = l.wall_colour;
+        // Foam fades in over a quarter of its density threshold and half its speed threshold,
+        // so a particle crossing one does not pop in or out between frames.
+        let rho0 = self.cfg.rest_density;
+        let fd = l.foam_density;
+        let fs = l
+            .foam_speed
+            .unwrap_or(FOAM_SPEED_FRACTION * self.cfg.expected_max_speed());
+        let [r, g, b, a] = l.foam_colour;
+        let size = (1.2 * spacing) as f32;
+        out.points.extend((0..s.len()).filter_map(|i| {
+            let ramp = |x: f64, edge: f64| {
+                if edge > 0.0 {
+                    (x / edge).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            };
+            let ratio = f.density[i] / rho0;
+            let sparse = ramp(fd - ratio, 0.25 * fd);
+            // Speed makes foam only where the particle lacks neighbours (on the surface of a
+            // surge, not inside it): the body's particles sit at ρ0 within 0.1 %, those on a
+            // moving surface 5–30 % under it (measured on the dam break).
+            let fast = ramp(f.vel[i].length() - fs, 0.5 * fs) * ramp(1.0 - ratio, 0.1);
+            let alpha = a * sparse.max(fast) as f32;
+            (alpha > 0.02).then(|| PointSprite {
+                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
+                size,
+                colour: [r, g, b, alpha],
+            })
+        }));
     }
 }
 
@@ -168,30 +259,10 @@ impl Simulation for SphSim {
     }
 
     fn draw(&self, out: &mut DrawData) {
-        let s = &self.solver;
-        // The walls' particles, dim, so the box is visible.
-        let wall_size = s.spacing() as f32;
-        out.points
-            .extend(s.wall_particles().iter().map(|p| PointSprite {
-                pos: [p.x as f32, p.y as f32, 0.0],
-                size: wall_size,
-                colour: [0.35, 0.38, 0.45, 1.0],
-            }));
-        let [lo, hi] = self.colour_range;
-        let f = &s.fluid;
-        out.points.extend((0..s.len()).map(|i| {
-            let value = match self.cfg.colour_by {
-                ColourBy::Speed => f.vel[i].length(),
-                ColourBy::Density => f.density[i],
-                ColourBy::Pressure => f.pressure[i],
-            };
-            let c = colour_map(((value - lo) / (hi - lo)) as f32);
-            PointSprite {
-                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
-                size: self.point_size,
-                colour: [c[0], c[1], c[2], 1.0],
-            }
-        }));
+        match self.cfg.look {
+            Look::Liquid => self.draw_liquid(out),
+            Look::Particles => self.draw_particles(out),
+        }
     }
 
     fn counters(&self) -> Counters {
