@@ -15,7 +15,7 @@ use image::RgbaImage;
 use splash::compare::{self, Tolerance};
 use splash::job::{self, RunOptions};
 use splash::output::{MemorySink, png::PngSequence};
-use splash::scene::Scene;
+use splash::scene::{Look, Scene};
 
 fn small(name: &str, size: u32, frames: u32) -> Scene {
     let mut s = Scene::load(name).unwrap();
@@ -215,20 +215,54 @@ fn waves_rain_matches_goldens() {
     check_goldens("surface-rain", &render_kept(&scene, &[50, 120]));
 }
 
+/// An SPH scene drawn as it was before `sph.look` (each particle a sprite, the walls dots):
+/// the goldens of that look stay as they were.
+fn particles(name: &str, size: u32, frames: u32) -> Scene {
+    let mut s = small(name, size, frames);
+    s.sph_mut().unwrap().look = Look::Particles;
+    s
+}
+
 #[test]
 fn sph_falling_square_matches_goldens() {
-    let scene = small("sph-falling-square", 256, 51);
+    let scene = particles("sph-falling-square", 256, 51);
     check_goldens("sph-falling-square", &render_kept(&scene, &[0, 25, 50]));
 }
 
 #[test]
 fn sph_dam_break_matches_goldens() {
-    let scene = small("sph-dam-break", 256, 41);
+    let scene = particles("sph-dam-break", 256, 41);
     check_goldens("sph-dam-break", &render_kept(&scene, &[0, 20, 40]));
 }
 
 #[test]
 fn sph_emitter_matches_goldens() {
-    let scene = small("sph-emitter", 256, 121);
+    let scene = particles("sph-emitter", 256, 121);
     check_goldens("sph-emitter", &render_kept(&scene, &[40, 120]));
+}
+
+// The built-in SPH scenes as they render by default: liquid.
+
+#[test]
+fn sph_falling_square_liquid_matches_goldens() {
+    let scene = small("sph-falling-square", 256, 51);
+    check_goldens(
+        "sph-falling-square-liquid",
+        &render_kept(&scene, &[0, 25, 50]),
+    );
+}
+
+#[test]
+fn sph_dam_break_liquid_matches_goldens() {
+    let scene = small("sph-dam-break", 256, 61);
+    check_goldens(
+        "sph-dam-break-liquid",
+        &render_kept(&scene, &[0, 20, 40, 60]),
+    );
+}
+
+#[test]
+fn sph_emitter_liquid_matches_goldens() {
+    let scene = small("sph-emitter", 256, 121);
+    check_goldens("sph-emitter-liquid", &render_kept(&scene, &[40, 120]));
 }

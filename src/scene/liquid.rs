@@ -38,8 +38,9 @@ pub struct Liquid {
     pub rim_colour: [f32; 3],
     /// Foam and spray sprites, RGBA 0..1 (alpha: opacity of a sprite's centre).
     pub foam_colour: [f32; 4],
-    /// A particle whose density is under this fraction of ρ0 has few neighbours: spray (on the
-    /// dam break a particle in the body sits at ρ0 within 0.1 %, a few in flight under 0.7).
+    /// A particle whose density is under this fraction of ρ0 has few neighbours: spray. (On
+    /// the dam break a particle in the body sits at ρ0 within 0.1 %, a few in flight under 0.7;
+    /// a block's corner particle is over 0.5, under 0.75.)
     pub foam_density: f64,
     /// A particle faster than this, m/s, shows foam; default 0.8 × √(2gH).
     pub foam_speed: Option<f64>,
@@ -58,7 +59,7 @@ impl Default for Liquid {
             depth: 0.25,
             rim_colour: [0.80, 0.93, 1.0],
             foam_colour: [0.92, 0.96, 1.0, 0.85],
-            foam_density: 0.75,
+            foam_density: 0.5,
             foam_speed: None,
             wall_colour: [0.42, 0.45, 0.50],
             radius: 2.0,
@@ -77,7 +78,7 @@ pub(super) fn validate_liquid(v: &mut Validator, l: &Liquid) {
         v.fail(
             "sph.liquid.foam_density",
             &format!(
-                "must be a fraction of sph.rest_density in 0..=1 (got {}); 0 shows no spray, 0.75 is the default",
+                "must be a fraction of sph.rest_density in 0..=1 (got {}); 0 shows no spray, 0.5 is the default",
                 l.foam_density
             ),
         );

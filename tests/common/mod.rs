@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 
 use assert_cmd::Command;
 
+pub mod surface_line;
+
 /// The `splash` binary with no device or ffmpeg chosen from the environment.
 pub fn splash() -> Command {
     let mut c = Command::cargo_bin("splash").unwrap();

@@ -145,7 +145,7 @@ impl SphSim {
             .foam_speed
             .unwrap_or(FOAM_SPEED_FRACTION * self.cfg.expected_max_speed());
         let [r, g, b, a] = l.foam_colour;
-        let size = (1.2 * spacing) as f32;
+
         out.points.extend((0..s.len()).filter_map(|i| {
             let ramp = |x: f64, edge: f64| {
                 if edge > 0.0 {
@@ -161,9 +161,11 @@ impl SphSim {
             // moving surface 5–30 % under it (measured on the dam break).
             let fast = ramp(f.vel[i].length() - fs, 0.5 * fs) * ramp(1.0 - ratio, 0.1);
             let alpha = a * sparse.max(fast) as f32;
+            // Spray a little wider than a spacing, so a thin jet (the emitter's, its drops
+            // 1.25 spacings apart) reads as a stream rather than a dotted line.
             (alpha > 0.02).then(|| PointSprite {
                 pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
-                size,
+                size: ((1.2 + 0.5 * sparse) * spacing) as f32,
                 colour: [r, g, b, alpha],
             })
         }));
