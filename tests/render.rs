@@ -40,7 +40,7 @@ fn draw(points: Vec<PointSprite>, samples: u32) -> Vec<u8> {
     r.draw(
         &DrawData {
             points,
-            surface: None,
+            ..DrawData::default()
         },
         &cam,
         BG,

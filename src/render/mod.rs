@@ -1,6 +1,8 @@
 //! Headless GL rendering of [`DrawData`]: knows cameras and primitives, nothing of physics.
 
 pub mod context;
+pub mod liquid;
+pub mod liquid_field;
 pub mod points;
 pub mod scenery;
 pub mod shader;
@@ -86,6 +88,8 @@ pub struct Renderer {
     /// Built with a scenery that shows its sky.
     surroundings: Option<scenery::Surroundings>,
     scenery: Option<Scenery>,
+    /// Built on the first frame that has a liquid, like the surface.
+    liquid: Option<liquid::Liquid>,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -119,6 +123,7 @@ impl Renderer {
             surface: None,
             surroundings: None,
             scenery: None,
+            liquid: None,
             target,
             context,
             stats: RenderStats::default(),
@@ -195,6 +200,13 @@ impl Renderer {
         // fountain's particles die at its basin's water, above it, and the sky and the ground
         // are behind everything (and untested sprites may take the CPU layer, `points`).
         let hidden_by_waves = data.surface.is_some();
+        if let Some(l) = &data.liquid {
+            if self.liquid.is_none() {
+                self.liquid = Some(liquid::Liquid::new()?);
+            }
+            let pipeline = self.liquid.as_mut().expect("just built");
+            self.stats.draw_calls += pipeline.draw(l, camera)?;
+        }
         self.stats.draw_calls += self.points.draw(
             &data.points,
             camera,
