@@ -211,6 +211,7 @@ const SPH: &[(&str, Kind)] = &[
     ("colour_by", Word(&["speed", "density", "pressure"])),
     ("colour_range", Floats(2, 0.0, 10.0)),
     ("point_size", Float(0.01, 0.1)),
+    ("look", Word(&["liquid", "particles"])),
 ];
 
 const EMITTER: &[(&str, Kind)] = &[
@@ -522,10 +523,15 @@ fn document() -> impl Strategy<Value = String> {
             any::<bool>(),
         )
             .prop_map(|(name, output, camera, sky, pool, sim, sim_first)| {
-                let view = output.unwrap_or_default()
-                    + &camera.unwrap_or_default()
-                    + &sky.unwrap_or_default()
-                    + &pool.unwrap_or_default();
+                // SPH refuses `[sky]` and `[pool]`, so an SPH document leaves them out (or too
+                // few would reach the solver); the refusal is fuzzed by the `--set`s and by the
+                // documents that hold two simulations.
+                let sph_only = sim.contains("[sph") && !sim.contains("[fountain");
+                let surroundings = match sph_only {
+                    true => String::new(),
+                    false => sky.unwrap_or_default() + &pool.unwrap_or_default(),
+                };
+                let view = output.unwrap_or_default() + &camera.unwrap_or_default() + &surroundings;
                 match sim_first {
                     true => name + &sim + &view,
                     false => name + &view + &sim,

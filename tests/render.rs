@@ -177,3 +177,80 @@ fn context_is_gl_3_1_or_newer() {
     assert!(major >= 3, "{v}");
     assert!(!ctx.info.gl_renderer.is_empty());
 }
+
+/// The still layers (sky, ground, pool, basin) are drawn on the first frame and copied in
+/// under the later ones: a frame drawn that way is the frame drawn whole, pixel for pixel
+/// (nothing of the frame before it shows), and a new camera draws them again rather than
+/// showing the old view's copy.
+#[test]
+fn frames_over_the_kept_still_layers_equal_frames_drawn_whole() {
+    let _gl = common::gl_lock();
+    for (name, samples) in [
+        ("fountain", 1),
+        ("surface-rain", 1),
+        ("surface-standing", 4),
+    ] {
+        let mut s = scene::Scene::load(name).unwrap();
+        s.output.width = 96;
+        s.output.height = 64;
+        let mut sim = splash::sim::build(&s).unwrap();
+        let mut frames = Vec::new();
+        for _ in 0..2 {
+            for _ in 0..40 {
+                sim.step().unwrap();
+            }
+            let mut data = DrawData::default();
+            sim.draw(&mut data);
+            frames.push(data);
+        }
+        let cam = Camera::new(&s.camera, 96, 64);
+        let mut moved = s.camera.clone();
+        moved.eye[0] += 0.4;
+        let cam2 = Camera::new(&moved, 96, 64);
+        let setup = || {
+            let mut r = Renderer::new(DeviceChoice::Auto, 96, 64, samples).unwrap();
+            r.set_scenery(splash::scenery::of(&s)).unwrap();
+            r
+        };
+        let mut px = Vec::new();
+        let mut whole = |data: &DrawData, cam: &Camera| {
+            let mut r = setup();
+            r.draw(data, cam, s.output.background).unwrap();
+            r.read(&mut px).unwrap();
+            px.clone()
+        };
+        // Each renderer has its own context: the whole frames are drawn before the one that
+        // keeps its layers is made current.
+        let (whole1, whole2) = (whole(&frames[1], &cam), whole(&frames[1], &cam2));
+        assert!(whole1 != whole2, "{name}: the two views look the same");
+        assert!(
+            whole1 != whole(&frames[0], &cam),
+            "{name}: the two frames look the same"
+        );
+        let mut r = setup();
+        r.draw(&frames[0], &cam, s.output.background).unwrap();
+        let still = r.stats.still_draw_calls;
+        assert!(still > 0, "{name}: no still layer drawn");
+        r.draw(&frames[1], &cam, s.output.background).unwrap();
+        assert_eq!(
+            r.stats.still_draw_calls, still,
+            "{name}: still layers drawn again"
+        );
+        r.read(&mut px).unwrap();
+        assert!(
+            px == whole1,
+            "{name}: the kept layers differ from a whole frame"
+        );
+        r.draw(&frames[1], &cam2, s.output.background).unwrap();
+        assert_eq!(
+            r.stats.still_draw_calls,
+            2 * still,
+            "{name}: a new view kept the old"
+        );
+        r.read(&mut px).unwrap();
+        assert!(
+            px == whole2,
+            "{name}: the new view differs from a whole frame"
+        );
+    }
+}

@@ -37,8 +37,13 @@ fn the_fountain_builds_no_height_field_and_no_neighbour_grid() {
         ),
         (0, 0, 0, 0)
     );
-    // One sprite batch per frame, nothing else (frame 0 is the empty fountain: no call).
-    assert_eq!(r.render.draw_calls, 11);
+    // One sprite batch per frame (frame 0 is the empty fountain: no call), and the still
+    // layers (sky, ground, basin) drawn once, on the first frame.
+    let still = r.render.still_draw_calls;
+    assert!(still > 0);
+    assert_eq!(r.render.draw_calls - still, 11);
+    let (longer, _) = run("fountain", 24, 1);
+    assert_eq!(longer.render.still_draw_calls, still);
 }
 
 #[test]
@@ -51,8 +56,10 @@ fn a_wave_scene_without_rain_runs_no_particle_system() {
     // Every substep updates every cell once, no more.
     assert_eq!(c.cells_updated % c.surface_cells, 0);
     assert!(c.cells_updated >= c.surface_cells * c.steps);
-    // The surface's draw calls only: the same number every frame, no sprite pass.
-    assert_eq!(r.render.draw_calls % r.render.frames_drawn, 0);
+    // The surface's draw calls only: the same number every frame, no sprite pass (and the
+    // still surroundings once).
+    let moving = r.render.draw_calls - r.render.still_draw_calls;
+    assert_eq!(moving % r.render.frames_drawn, 0);
     let (rain, _) = run("surface-rain", 6, 1);
     assert!(rain.counters.particle_steps > 0);
     assert!(rain.render.draw_calls > r.render.draw_calls);

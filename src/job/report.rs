@@ -53,6 +53,7 @@ impl RunReport {
                 "draw": ms(self.render.draw, self.render.frames_drawn),
                 "readback": ms(self.render.readback, self.render.frames_read),
                 "encode_cpu": ms(self.sink.encode, self.sink.frames),
+                "sync_wall": ms(self.sink.sync, self.sink.frames),
                 "wall": ms(self.wall, self.frames),
             },
             "counters": self.counters,
@@ -60,6 +61,7 @@ impl RunReport {
                 "frames_drawn": self.render.frames_drawn,
                 "frames_read": self.render.frames_read,
                 "draw_calls": self.render.draw_calls,
+                "still_draw_calls": self.render.still_draw_calls,
             },
             "output": {
                 "folder": out.display().to_string(),
@@ -125,6 +127,12 @@ impl RunReport {
             per(self.sink.encode, self.sink.frames),
             self.sink.bytes as f64 / 1e6
         );
+        if !self.sink.sync.is_zero() {
+            s += &format!(
+                "sync        {:8.3}  (wall time per frame making the files durable, beside the encoders)\n",
+                per(self.sink.sync, self.sink.frames)
+            );
+        }
         s += &format!(
             "wall        {:8.3}  ({:.1} frames/s end to end)\n",
             per(self.wall, f),
@@ -136,9 +144,10 @@ impl RunReport {
             c.steps, c.particle_steps, c.neighbour_searches, c.surface_cells, c.cells_updated
         );
         s += &format!(
-            "      {} frames drawn, {} draw calls, {} read back, {} encoded",
+            "      {} frames drawn, {} draw calls ({} of them the still layers), {} read back, {} encoded",
             self.render.frames_drawn,
             self.render.draw_calls,
+            self.render.still_draw_calls,
             self.render.frames_read,
             self.sink.frames
         );

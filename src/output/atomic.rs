@@ -1,5 +1,7 @@
 //! The one way splash puts a file in place: write a temporary sibling `.NAME.tmp`, fsync it,
-//! rename it onto `NAME`, fsync the folder.
+//! rename it onto `NAME`, fsync the folder. (Frames, written many a second, take the fsyncs
+//! later and together: [`write_unsynced`], then [`sync_placed`] before anything says they are
+//! there.)
 //!
 //! A rename within a folder is atomic, so the final name only ever holds a complete file, the
 //! old one or the new one, even after `kill -9`; the two fsyncs make the same true after a power
@@ -38,13 +40,61 @@ pub fn write(
     path: &Path,
     body: impl FnOnce(&mut dyn Write) -> Result<(), OutputError>,
 ) -> Result<u64, OutputError> {
+    write_with(path, body, Durable::Now)
+}
+
+/// [`write`] without its two fsyncs: the file is in place and whole for every reader and after
+/// any kill of this process (the rename is still atomic), but it survives a power loss only
+/// once [`sync_placed`] has run for it. For the frames: a disk answers an fsync in ~10 ms
+/// however small the file, so syncing each in turn holds an encoder idle for longer than it
+/// takes to encode the frame. Whoever writes this way syncs before saying the files are there.
+pub fn write_unsynced(
+    path: &Path,
+    body: impl FnOnce(&mut dyn Write) -> Result<(), OutputError>,
+) -> Result<u64, OutputError> {
+    write_with(path, body, Durable::Later)
+}
+
+/// Make files put in place by [`write_unsynced`] durable: each file's data, then each of their
+/// folders (for the renames). Files removed since are skipped: nothing of them is left to keep.
+pub fn sync_placed(paths: &[PathBuf]) -> Result<(), OutputError> {
+    let mut folders: Vec<&Path> = Vec::new();
+    for path in paths {
+        match File::open(path) {
+            Ok(f) => f.sync_all().map_err(|e| write_error(path, e))?,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => return Err(write_error(path, e)),
+        }
+        let dir = folder_of(path);
+        if !folders.contains(&dir) {
+            folders.push(dir);
+        }
+    }
+    for dir in folders {
+        sync_folder(dir).map_err(|e| write_error(dir, e))?;
+    }
+    Ok(())
+}
+
+/// When a placed file is made durable.
+#[derive(Clone, Copy, PartialEq)]
+enum Durable {
+    Now,
+    Later,
+}
+
+fn write_with(
+    path: &Path,
+    body: impl FnOnce(&mut dyn Write) -> Result<(), OutputError>,
+    sync: Durable,
+) -> Result<u64, OutputError> {
     let pending = Pending::create(path)?;
     let mut w = pending.writer()?;
     body(&mut w)?;
     let file = w
         .into_inner()
         .map_err(|e| write_error(path, e.into_error()))?;
-    pending.place(file)
+    pending.place(file, sync)
 }
 
 /// [`write_bytes`] for a file several processes may put in place at once with the same bytes
@@ -58,7 +108,7 @@ pub fn write_bytes_shared(path: &Path, bytes: &[u8]) -> Result<u64, OutputError>
     let file = w
         .into_inner()
         .map_err(|e| write_error(path, e.into_error()))?;
-    pending.place(file)
+    pending.place(file, Durable::Now)
 }
 
 /// [`write`] of bytes already in memory.
@@ -179,18 +229,22 @@ impl Pending {
     pub fn commit(self) -> Result<u64, OutputError> {
         // Opened by name: another program may have replaced the file we created.
         let file = File::open(&self.tmp).map_err(|e| write_error(&self.target, e))?;
-        self.place(file)
+        self.place(file, Durable::Now)
     }
 
-    fn place(mut self, file: File) -> Result<u64, OutputError> {
+    fn place(mut self, file: File, sync: Durable) -> Result<u64, OutputError> {
         let err = |e| write_error(&self.target, e);
-        file.sync_all().map_err(err)?;
+        if sync == Durable::Now {
+            file.sync_all().map_err(err)?;
+        }
         let bytes = file.metadata().map_err(err)?.len();
         drop(file);
         fs::rename(&self.tmp, &self.target).map_err(err)?;
         self.placed = true;
-        let dir = folder_of(&self.target);
-        sync_folder(dir).map_err(|e| write_error(dir, e))?;
+        if sync == Durable::Now {
+            let dir = folder_of(&self.target);
+            sync_folder(dir).map_err(|e| write_error(dir, e))?;
+        }
         Ok(bytes)
     }
 }
@@ -288,6 +342,31 @@ mod tests {
         assert_eq!(write_bytes(&path, &bytes).unwrap(), bytes.len() as u64);
         assert_eq!(fs::read(&path).unwrap(), bytes);
         assert_eq!(names(&dir.path().join("sub")), ["a.bin"]);
+    }
+
+    fn put_unsynced(path: &Path, bytes: &[u8]) -> u64 {
+        write_unsynced(path, |w| {
+            w.write_all(bytes).map_err(|e| write_error(path, e))
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn an_unsynced_write_is_in_place_whole_and_syncs_later() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.png"), dir.path().join("sub/b.png"));
+        assert_eq!(put_unsynced(&a, b"aa"), 2);
+        assert_eq!(put_unsynced(&b, b"bbb"), 3);
+        assert_eq!(fs::read(&a).unwrap(), b"aa");
+        assert_eq!(names(dir.path()), ["a.png", "sub"]);
+        // A file removed before its sync (a stale frame cleared) is no failure.
+        let gone = dir.path().join("gone.png");
+        sync_placed(&[a, b, gone]).unwrap();
+        // A folder that is no longer there is.
+        let lost = dir.path().join("lost/c.png");
+        put_unsynced(&lost, b"c");
+        fs::remove_dir_all(dir.path().join("lost")).unwrap();
+        assert!(sync_placed(&[lost]).is_err());
     }
 
     #[test]

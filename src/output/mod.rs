@@ -64,6 +64,9 @@ pub struct SinkStats {
     pub encode: Duration,
     pub bytes: u64,
     pub workers: usize,
+    /// Wall time spent making the written files durable (fsync), on a thread of its own
+    /// beside the encoders; zero for sinks that sync as they write.
+    pub sync: Duration,
 }
 
 pub trait FrameSink {
@@ -153,6 +156,7 @@ impl FrameSink for Tee<'_> {
             total.encode += st.encode;
             total.bytes += st.bytes;
             total.workers += st.workers;
+            total.sync += st.sync;
         }
         Ok(total)
     }

@@ -4,10 +4,14 @@
 //! drawing the next frames while memory stays flat however long the run: when the workers fall
 //! behind, the render thread waits. Written frames' buffers come back over a second channel and
 //! are reused for readback. Each file is put in place by `atomic`, so a run killed at any moment
-//! leaves only complete PNGs.
+//! leaves only complete PNGs. The fsyncs that make them survive a power loss run on a thread of
+//! their own, a batch at a time, behind the encoders: a sync waits ~10 ms for the disk whatever
+//! the file's size, longer than a frame takes to encode, and would otherwise hold a worker idle
+//! for it. `flush` and `finish` wait for them, so a checkpoint, or the end of a run, only ever
+//! follows frames that are on disk.
 
 use std::fs::{self, File};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -109,20 +113,32 @@ impl From<png::EncodingError> for EncodeError {
     }
 }
 
-/// Encode `frame` as PNG at `level` and write it atomically.
+/// Encode `frame` as PNG at `level` and write it atomically and durably.
 pub fn write_png(dir: &Path, frame: &Frame, level: Compression) -> Result<u64, OutputError> {
     let path = dir.join(frame_name(frame.index));
-    atomic::write(&path, |w| {
-        encode(w, frame.width, frame.height, &frame.rgba, level).map_err(|e| match e {
-            EncodeError::Io(cause) => OutputError::Write {
-                path: path.clone(),
-                cause,
-            },
-            EncodeError::Format(message) => OutputError::Encode {
-                path: path.clone(),
-                message,
-            },
-        })
+    atomic::write(&path, |w| encode_into(w, &path, frame, level))
+}
+
+/// [`write_png`] without the fsyncs (`atomic::write_unsynced`): the caller syncs the file.
+fn write_png_unsynced(path: &Path, frame: &Frame, level: Compression) -> Result<u64, OutputError> {
+    atomic::write_unsynced(path, |w| encode_into(w, path, frame, level))
+}
+
+fn encode_into(
+    w: &mut dyn Write,
+    path: &Path,
+    frame: &Frame,
+    level: Compression,
+) -> Result<(), OutputError> {
+    encode(w, frame.width, frame.height, &frame.rgba, level).map_err(|e| match e {
+        EncodeError::Io(cause) => OutputError::Write {
+            path: path.to_path_buf(),
+            cause,
+        },
+        EncodeError::Format(message) => OutputError::Encode {
+            path: path.to_path_buf(),
+            message,
+        },
     })
 }
 
@@ -345,11 +361,68 @@ struct Done {
     bytes: u64,
 }
 
+/// What the encoders and the sink tell the sync thread.
+enum ToSync {
+    /// A frame file now in place, to be made durable.
+    Placed(PathBuf),
+    /// Answer once every file sent before this is durable, with the first failure since the
+    /// last answer.
+    Barrier(Sender<Result<Duration, OutputError>>),
+}
+
+/// Files synced together at most: the folder is synced once per batch.
+const SYNC_BATCH: usize = 64;
+
+/// The sync thread: makes placed files durable in batches of whatever has arrived, until the
+/// sink hangs up. Failures and the time spent go out with the barriers' answers.
+fn sync_files(rx: Receiver<ToSync>) {
+    #[derive(Default)]
+    struct Syncer {
+        batch: Vec<PathBuf>,
+        failed: Option<OutputError>,
+        spent: Duration,
+    }
+    impl Syncer {
+        fn sync(&mut self) {
+            if self.batch.is_empty() {
+                return;
+            }
+            let t0 = Instant::now();
+            if let Err(e) = atomic::sync_placed(&self.batch) {
+                self.failed.get_or_insert(e);
+            }
+            self.spent += t0.elapsed();
+            self.batch.clear();
+        }
+    }
+    let mut s = Syncer::default();
+    while let Ok(msg) = rx.recv() {
+        let mut next = Some(msg);
+        // Take what else is waiting, so one folder sync covers it.
+        while let Some(msg) = next.take() {
+            match msg {
+                ToSync::Placed(path) => s.batch.push(path),
+                ToSync::Barrier(answer) => {
+                    s.sync();
+                    let _ = answer.send(s.failed.take().map_or(Ok(s.spent), Err));
+                }
+            }
+            if s.batch.len() < SYNC_BATCH {
+                next = rx.try_recv().ok();
+            }
+        }
+        s.sync();
+    }
+    s.sync();
+}
+
 pub struct PngSequence {
     queue: Option<SyncSender<Frame>>,
     results: Receiver<Result<Done, OutputError>>,
     buffers: Receiver<Vec<u8>>,
     workers: Vec<JoinHandle<()>>,
+    to_sync: Option<Sender<ToSync>>,
+    syncer: Option<JoinHandle<()>>,
     in_flight: u64,
     stats: SinkStats,
 }
@@ -378,9 +451,15 @@ impl PngSequence {
         let jobs = Arc::new(Mutex::new(jobs));
         let (result_tx, results) = mpsc::channel();
         let (buffer_tx, buffers) = mpsc::channel();
+        let (to_sync, sync_rx) = mpsc::channel();
+        let syncer = std::thread::Builder::new()
+            .name("png-sync".into())
+            .spawn(move || sync_files(sync_rx))
+            .expect("spawning the PNG sync thread");
         let handles = (0..workers)
             .map(|i| {
                 let jobs = Arc::clone(&jobs);
+                let to_sync: Sender<ToSync> = to_sync.clone();
                 let result_tx: Sender<_> = result_tx.clone();
                 let buffer_tx: Sender<Vec<u8>> = buffer_tx.clone();
                 let dir = dir.to_path_buf();
@@ -391,10 +470,16 @@ impl PngSequence {
                             let job = jobs.lock().map(|rx| rx.recv());
                             let Ok(Ok(frame)) = job else { break };
                             let t0 = Instant::now();
-                            let r = write_png(&dir, &frame, level).map(|bytes| Done {
+                            let path = dir.join(frame_name(frame.index));
+                            let r = write_png_unsynced(&path, &frame, level).map(|bytes| Done {
                                 encode: t0.elapsed(),
                                 bytes,
                             });
+                            // Before the result: a flush that has every result has queued
+                            // every file ahead of its barrier.
+                            if r.is_ok() {
+                                let _ = to_sync.send(ToSync::Placed(path));
+                            }
                             let _ = buffer_tx.send(frame.rgba);
                             if result_tx.send(r).is_err() {
                                 break;
@@ -409,6 +494,8 @@ impl PngSequence {
             results,
             buffers,
             workers: handles,
+            to_sync: Some(to_sync),
+            syncer: Some(syncer),
             in_flight: 0,
             stats: SinkStats {
                 workers,
@@ -462,7 +549,7 @@ impl FrameSink for PngSequence {
             let r = self.results.recv().map_err(|_| OutputError::PoolGone)?;
             self.collect(r)?;
         }
-        Ok(())
+        self.synced()
     }
 
     /// The files are what a resumed run replays from: never written twice.
@@ -483,7 +570,27 @@ impl FrameSink for PngSequence {
         for h in self.workers.drain(..) {
             let _ = h.join();
         }
+        if let Err(e) = self.synced() {
+            first_error.get_or_insert(e);
+        }
+        self.to_sync = None;
+        if let Some(h) = self.syncer.take() {
+            let _ = h.join();
+        }
         first_error.map_or(Ok(self.stats), Err)
+    }
+}
+
+impl PngSequence {
+    /// Wait until every file placed so far is durable.
+    fn synced(&mut self) -> Result<(), OutputError> {
+        let (answer, answered) = mpsc::channel();
+        let to_sync = self.to_sync.as_ref().ok_or(OutputError::PoolGone)?;
+        to_sync
+            .send(ToSync::Barrier(answer))
+            .map_err(|_| OutputError::PoolGone)?;
+        self.stats.sync = answered.recv().map_err(|_| OutputError::PoolGone)??;
+        Ok(())
     }
 }
 
@@ -491,6 +598,12 @@ impl Drop for PngSequence {
     fn drop(&mut self) {
         self.queue = None;
         for h in self.workers.drain(..) {
+            let _ = h.join();
+        }
+        // Unfinished (an error, a stop): the frames already placed are still synced, as they
+        // were when each was synced on its own.
+        self.to_sync = None;
+        if let Some(h) = self.syncer.take() {
             let _ = h.join();
         }
     }

@@ -1,5 +1,6 @@
 //! Headless GL rendering of [`DrawData`]: knows cameras and primitives, nothing of physics.
 
+pub mod backdrop;
 pub mod context;
 pub mod liquid;
 pub mod liquid_field;
@@ -68,6 +69,9 @@ pub struct RenderStats {
     pub frames_drawn: u64,
     pub frames_read: u64,
     pub draw_calls: u64,
+    /// Of `draw_calls`, those that drew the still layers (sky, ground, pool, basin): once per
+    /// render when the backdrop copy keeps them, every frame otherwise.
+    pub still_draw_calls: u64,
 }
 
 /// The sky a surface reflects in a frame without scenery (one drawn from bare draw data):
@@ -90,6 +94,10 @@ pub struct Renderer {
     scenery: Option<Scenery>,
     /// Built on the first frame that has a liquid, like the surface.
     liquid: Option<liquid::Liquid>,
+    /// The still layers' copy, made on the first frame that has any; `None` after a failed
+    /// allocation too (`backdrop_tried`), and those frames draw every layer.
+    backdrop: Option<backdrop::Backdrop>,
+    backdrop_tried: bool,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -124,6 +132,8 @@ impl Renderer {
             surroundings: None,
             scenery: None,
             liquid: None,
+            backdrop: None,
+            backdrop_tried: false,
             target,
             context,
             stats: RenderStats::default(),
@@ -152,6 +162,9 @@ impl Renderer {
             self.surroundings = Some(scenery::Surroundings::new()?);
         }
         self.scenery = scenery;
+        if let Some(b) = &mut self.backdrop {
+            b.forget();
+        }
         check_gl("setting up the scenery")
     }
 
@@ -165,35 +178,51 @@ impl Renderer {
         let t0 = Instant::now();
         self.target.bind();
         let scenery = self.scenery.as_ref();
-        let water = data
-            .surface
-            .as_ref()
-            .or(scenery.and_then(|s| s.basin.as_ref()));
-        let pool = scenery.and_then(|s| s.pool.as_ref());
-        // Depth matters only where a surface or the surroundings are drawn: a frame of sprites
-        // alone neither clears nor tests it (llvmpipe spent ~1 ms of a 1280×720 frame clearing
-        // it).
-        let sky = scenery.filter(|s| s.sky.show);
-        let depth = water.is_some() || sky.is_some();
-        unsafe {
-            gl::ClearColor(background[0], background[1], background[2], 1.0);
-            gl::ClearDepth(1.0);
-            gl::Clear(if depth {
-                gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT
-            } else {
-                gl::COLOR_BUFFER_BIT
-            });
-        }
-        if let (Some(s), Some(pipeline)) = (sky, &mut self.surroundings) {
-            pipeline.draw(&s.sky, pool, camera, s.far);
-            self.stats.draw_calls += scenery::Surroundings::draw_calls(pool);
-        }
-        if let Some(s) = water {
-            if self.surface.is_none() {
-                self.surface = Some(surface::Surface::new()?);
+        // The fountain's basin is still water, drawn where no simulated surface is.
+        let basin = match data.surface {
+            None => scenery.and_then(|s| s.basin.as_ref()).is_some(),
+            Some(_) => false,
+        };
+        let sky = scenery.is_some_and(|s| s.sky.show);
+        let key = backdrop::Key {
+            camera: *camera,
+            background,
+            basin,
+        };
+        let restored = match &self.backdrop {
+            Some(b) if (sky || basin) && b.holds(&key) => {
+                b.restore(self.target.draw_fbo());
+                self.target.bind();
+                true
             }
-            let pipeline = self.surface.as_mut().expect("just built");
+            _ => false,
+        };
+        if !restored {
+            // Depth matters only where a surface or the surroundings are drawn: a frame of
+            // sprites alone neither clears nor tests it (llvmpipe spent ~1 ms of a 1280×720
+            // frame clearing it).
+            let depth = data.surface.is_some() || basin || sky;
+            unsafe {
+                gl::ClearColor(background[0], background[1], background[2], 1.0);
+                gl::ClearDepth(1.0);
+                gl::Clear(if depth {
+                    gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT
+                } else {
+                    gl::COLOR_BUFFER_BIT
+                });
+            }
+            if sky || basin {
+                let calls = self.draw_still(sky, basin, camera)?;
+                self.stats.draw_calls += calls;
+                self.stats.still_draw_calls += calls;
+                self.keep_backdrop(key);
+            }
+        }
+        if let Some(s) = &data.surface {
+            let scenery = self.scenery.as_ref();
+            let pipeline = Self::surface_pipeline(&mut self.surface)?;
             let sky = scenery.map_or(NO_SKY, |s| s.sky);
+            let pool = scenery.and_then(|s| s.pool.as_ref());
             self.stats.draw_calls += pipeline.draw(s, &sky, pool, camera)?;
         }
         // Sprites hide behind a simulated surface's waves. The scenery needs no test: the
@@ -219,6 +248,49 @@ impl Renderer {
         self.stats.draw += t0.elapsed();
         self.stats.frames_drawn += 1;
         Ok(())
+    }
+
+    fn surface_pipeline(
+        slot: &mut Option<surface::Surface>,
+    ) -> Result<&mut surface::Surface, RenderError> {
+        if slot.is_none() {
+            *slot = Some(surface::Surface::new()?);
+        }
+        Ok(slot.as_mut().expect("just built"))
+    }
+
+    /// The layers that stay the same from frame to frame: the surroundings (with `sky`) and
+    /// the still basin (with `basin`). Returns the draw calls made.
+    fn draw_still(&mut self, sky: bool, basin: bool, camera: &Camera) -> Result<u64, RenderError> {
+        let Some(scenery) = self.scenery.as_ref() else {
+            return Ok(0);
+        };
+        let pool = scenery.pool.as_ref();
+        let mut calls = 0;
+        if let (true, Some(pipeline)) = (sky, &mut self.surroundings) {
+            pipeline.draw(&scenery.sky, pool, camera, scenery.far);
+            calls += scenery::Surroundings::draw_calls(pool);
+        }
+        if let (true, Some(water)) = (basin, scenery.basin.as_ref()) {
+            let pipeline = Self::surface_pipeline(&mut self.surface)?;
+            calls += pipeline.draw(water, &scenery.sky, pool, camera)?;
+        }
+        Ok(calls)
+    }
+
+    /// Copy the still layers just drawn for frames with `key`, making the copy on first use.
+    fn keep_backdrop(&mut self, key: backdrop::Key) {
+        if !self.backdrop_tried {
+            self.backdrop_tried = true;
+            let t = &self.target;
+            self.backdrop = backdrop::Backdrop::new(t.width, t.height, t.samples);
+            // A failed allocation leaves an error behind that is not the frame's.
+            while unsafe { gl::GetError() } != gl::NO_ERROR {}
+        }
+        if let Some(b) = &mut self.backdrop {
+            b.keep(self.target.draw_fbo(), key);
+        }
+        self.target.bind();
     }
 
     /// Read the last drawn frame as RGBA8, top row first.

@@ -102,6 +102,11 @@ impl Target {
         }
     }
 
+    /// The framebuffer draw calls go to.
+    pub fn draw_fbo(&self) -> GLuint {
+        self.draw_fbo
+    }
+
     /// Make this target the destination of draw calls.
     pub fn bind(&self) {
         unsafe {
