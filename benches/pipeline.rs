@@ -56,6 +56,10 @@ fn main() {
         liquid_draw();
         return;
     }
+    if std::env::var_os("SPLASH_BENCH_ONLY_SURFACE").is_some() {
+        surface_draw();
+        return;
+    }
     // `cargo bench` passes --bench; nothing here takes arguments.
     let frames: u32 = std::env::var("SPLASH_BENCH_FRAMES")
         .ok()
@@ -149,6 +153,66 @@ fn main() {
     );
     dense_fountain();
     liquid_draw();
+    surface_draw();
+}
+
+/// Median and best of `n` draws of the same frame, ms.
+fn redraw(
+    renderer: &mut splash::render::Renderer,
+    data: &DrawData,
+    camera: &splash::render::Camera,
+    bg: [f32; 3],
+    n: usize,
+) -> (f64, f64) {
+    renderer.draw(data, camera, bg).unwrap();
+    let mut times: Vec<f64> = (0..n)
+        .map(|_| {
+            let before = renderer.stats.draw;
+            renderer.draw(data, camera, bg).unwrap();
+            1e3 * (renderer.stats.draw - before).as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    (times[n / 2], times[0])
+}
+
+/// The wave surface's draw alone (issue 15): one mid-run frame of surface-rain at 1280×720
+/// (frame 60: rings of several drops on the water), drawn 200 times over its kept still
+/// layers, then the same frame with the surroundings hidden, and the still layers themselves.
+fn surface_draw() {
+    use splash::render::{Camera, DeviceChoice, Renderer};
+    let scene = named("surface-rain", 1, 100);
+    println!("\n== the wave surface's draw alone: surface-rain frame 60, 1280×720 ==");
+    let mut sim = sim::build(&scene).unwrap();
+    for _ in 0..60 * scene.output.steps_per_frame {
+        sim.step().unwrap();
+    }
+    let mut data = DrawData::default();
+    sim.draw(&mut data);
+    let camera = Camera::new(&scene.camera, 1280, 720);
+    let bg = scene.output.background;
+    let n = 200;
+    let mut renderer = Renderer::new(DeviceChoice::Auto, 1280, 720, 1).unwrap();
+    renderer.set_scenery(splash::scenery::of(&scene)).unwrap();
+    let (median, best) = redraw(&mut renderer, &data, &camera, bg, n);
+    println!("over the kept sky and pool: median {median:.3} ms, best {best:.3} ms ({n} draws)");
+    let empty = DrawData::default();
+    let mut still = Renderer::new(DeviceChoice::Auto, 1280, 720, 1).unwrap();
+    still.set_scenery(splash::scenery::of(&scene)).unwrap();
+    let (median, best) = redraw(&mut still, &empty, &camera, bg, n);
+    println!("  the kept layers alone (copy, no water): median {median:.3} ms, best {best:.3} ms");
+    drop(still);
+    let mut bare = Renderer::new(DeviceChoice::Auto, 1280, 720, 1).unwrap();
+    let (median, best) = redraw(&mut bare, &data, &camera, bg, n);
+    // The water's pixels: llvmpipe's cost is per pixel shaded, so this is what the draw pays.
+    let mut px = Vec::new();
+    bare.read(&mut px).unwrap();
+    let bg8 = bg.map(|c| (c * 255.0).round() as u8);
+    let covered = px.chunks(4).filter(|p| p[..3] != bg8).count();
+    println!(
+        "  the water on a cleared frame, no pool seen through it ({covered} pixels, {:.1} ns a pixel at the median): median {median:.3} ms, best {best:.3} ms",
+        1e6 * median / covered.max(1) as f64
+    );
 }
 
 /// The fountain with 100,000 live particles (`--set fountain.batch_size=4800`), 200 frames at
