@@ -37,11 +37,16 @@ fn the_fountain_builds_no_height_field_and_no_neighbour_grid() {
         ),
         (0, 0, 0, 0)
     );
-    // One sprite batch per frame (frame 0 is the empty fountain: no call), and the still
-    // layers (sky, ground, basin) drawn once, on the first frame.
+    // The still layers (sky, ground, basin) drawn once, on the first frame. Then on a
+    // software driver every frame is composed in memory, without a draw call; elsewhere each
+    // has one sprite batch (frame 0 is the empty fountain: no call).
     let still = r.render.still_draw_calls;
     assert!(still > 0);
-    assert_eq!(r.render.draw_calls - still, 11);
+    let per_frame = r.render.draw_calls - still;
+    match r.render.cpu_frames {
+        0 => assert_eq!(per_frame, 11),
+        n => assert_eq!((n, per_frame), (12, 0)),
+    }
     let (longer, _) = run("fountain", 24, 1);
     assert_eq!(longer.render.still_draw_calls, still);
 }

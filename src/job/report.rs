@@ -62,6 +62,7 @@ impl RunReport {
                 "frames_read": self.render.frames_read,
                 "draw_calls": self.render.draw_calls,
                 "still_draw_calls": self.render.still_draw_calls,
+                "frames_composed_in_memory": self.render.cpu_frames,
             },
             "output": {
                 "folder": out.display().to_string(),
@@ -144,8 +145,9 @@ impl RunReport {
             c.steps, c.particle_steps, c.neighbour_searches, c.surface_cells, c.cells_updated
         );
         s += &format!(
-            "      {} frames drawn, {} draw calls ({} of them the still layers), {} read back, {} encoded",
+            "      {} frames drawn ({} composed in memory), {} draw calls ({} of them the still layers), {} read back, {} encoded",
             self.render.frames_drawn,
+            self.render.cpu_frames,
             self.render.draw_calls,
             self.render.still_draw_calls,
             self.render.frames_read,

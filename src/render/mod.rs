@@ -2,6 +2,7 @@
 
 pub mod backdrop;
 pub mod context;
+pub mod cpu_frame;
 pub mod liquid;
 pub mod liquid_field;
 pub mod points;
@@ -69,6 +70,9 @@ pub struct RenderStats {
     pub frames_drawn: u64,
     pub frames_read: u64,
     pub draw_calls: u64,
+    /// Frames composed in memory (`cpu_frame`): their sprites blended by the CPU, no draw
+    /// call and no readback.
+    pub cpu_frames: u64,
     /// Of `draw_calls`, those that drew the still layers (sky, ground, pool, basin): once per
     /// render when the backdrop copy keeps them, every frame otherwise.
     pub still_draw_calls: u64,
@@ -98,6 +102,10 @@ pub struct Renderer {
     /// allocation too (`backdrop_tried`), and those frames draw every layer.
     backdrop: Option<backdrop::Backdrop>,
     backdrop_tried: bool,
+    /// Whether frames of sprites alone are composed in memory (`cpu_frame`): on software
+    /// drivers.
+    compose_on_cpu: bool,
+    cpu: cpu_frame::CpuFrames,
     target: target::Target,
     context: GlContext,
     pub stats: RenderStats,
@@ -134,6 +142,8 @@ impl Renderer {
             liquid: None,
             backdrop: None,
             backdrop_tried: false,
+            compose_on_cpu: points::SpritePath::for_current_driver() == points::SpritePath::Auto,
+            cpu: cpu_frame::CpuFrames::default(),
             target,
             context,
             stats: RenderStats::default(),
@@ -148,6 +158,7 @@ impl Renderer {
     /// tests and benches can hold the two ways against each other.
     pub fn set_sprite_path(&mut self, path: points::SpritePath) {
         self.points.path = path;
+        self.compose_on_cpu = path == points::SpritePath::Cpu;
     }
 
     /// MSAA samples per pixel in use.
@@ -165,6 +176,7 @@ impl Renderer {
         if let Some(b) = &mut self.backdrop {
             b.forget();
         }
+        self.cpu.key = None;
         check_gl("setting up the scenery")
     }
 
@@ -176,6 +188,19 @@ impl Renderer {
         background: [f32; 3],
     ) -> Result<(), RenderError> {
         let t0 = Instant::now();
+        self.cpu.ready = false;
+        if self.compose_on_cpu
+            && self.points.path != points::SpritePath::Gl
+            && self.target.samples == 1
+            && data.surface.is_none()
+            && data.liquid.is_none()
+        {
+            self.compose(data, camera, background)?;
+            self.stats.draw += t0.elapsed();
+            self.stats.frames_drawn += 1;
+            self.stats.cpu_frames += 1;
+            return Ok(());
+        }
         self.target.bind();
         let scenery = self.scenery.as_ref();
         // The fountain's basin is still water, drawn where no simulated surface is.
@@ -250,6 +275,50 @@ impl Renderer {
         Ok(())
     }
 
+    /// A frame of sprites composed in memory: the still layers, drawn and read back once per
+    /// view, with the sprites splatted and blended over them by the CPU (`cpu_frame`).
+    fn compose(
+        &mut self,
+        data: &DrawData,
+        camera: &Camera,
+        background: [f32; 3],
+    ) -> Result<(), RenderError> {
+        let scenery = self.scenery.as_ref();
+        let basin = scenery.is_some_and(|s| s.basin.is_some());
+        let sky = scenery.is_some_and(|s| s.sky.show);
+        let key = backdrop::Key {
+            camera: *camera,
+            background,
+            basin,
+        };
+        if self.cpu.key != Some(key) {
+            self.target.bind();
+            unsafe {
+                gl::ClearColor(background[0], background[1], background[2], 1.0);
+                gl::ClearDepth(1.0);
+                gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
+            }
+            let calls = self.draw_still(sky, basin, camera)?;
+            self.stats.draw_calls += calls;
+            self.stats.still_draw_calls += calls;
+            unsafe { gl::Finish() };
+            check_gl("drawing the still layers")?;
+            self.target.read(&mut self.cpu.still)?;
+            self.cpu.key = Some(key);
+        }
+        let sprites = !data.points.is_empty();
+        if sprites {
+            let (w, h) = (self.target.width, self.target.height);
+            let layer = self
+                .cpu
+                .layer
+                .get_or_insert_with(|| splat::Layer::new(w, h));
+            layer.splat(&data.points, &camera.mvp(), camera.point_scale(h));
+        }
+        self.cpu.compose(sprites);
+        Ok(())
+    }
+
     fn surface_pipeline(
         slot: &mut Option<surface::Surface>,
     ) -> Result<&mut surface::Surface, RenderError> {
@@ -296,7 +365,13 @@ impl Renderer {
     /// Read the last drawn frame as RGBA8, top row first.
     pub fn read(&mut self, out: &mut Vec<u8>) -> Result<(), RenderError> {
         let t0 = Instant::now();
-        self.target.read(out)?;
+        if self.cpu.ready {
+            // Composed in memory: nothing to read from GL.
+            out.clear();
+            out.extend_from_slice(&self.cpu.frame);
+        } else {
+            self.target.read(out)?;
+        }
         self.stats.readback += t0.elapsed();
         self.stats.frames_read += 1;
         Ok(())
