@@ -243,6 +243,10 @@ pub struct AssembleArgs {
     /// Frame rate of --video and --apng [default: the render's output.fps].
     #[arg(long)]
     pub fps: Option<f64>,
+    /// How hard --apng and --contact-sheet are compressed (the pixels are the same): fast, or
+    /// zlib's default or best level, slower for smaller files [default: fast].
+    #[arg(long, value_enum, value_name = "LEVEL")]
+    pub png_compression: Option<PngCompressionArg>,
     /// No progress bar and no summary line.
     #[arg(long, short)]
     pub quiet: bool,
@@ -260,6 +264,10 @@ impl AssembleArgs {
             },
             sheet_frames: self.sheet_frames,
             fps: self.fps,
+            level: splash::job::sinks::level(
+                self.png_compression
+                    .map_or(PngCompression::default(), Into::into),
+            ),
             quiet: self.quiet,
         }
     }

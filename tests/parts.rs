@@ -184,6 +184,23 @@ fn parts_run_at_once_rewrite_one_render_byte_for_byte() {
             "{assembled} differs from the one run's {one}"
         );
     }
+    // --png-compression best: the same pixels, in a smaller file than the default (fast).
+    let best = splash()
+        .current_dir(d)
+        .args(["assemble", "fromck", "--contact-sheet", "best.png", "-q"])
+        .args(["--png-compression", "best"])
+        .output()
+        .unwrap();
+    assert!(best.status.success(), "{:?}", best);
+    let pixels = |name: &str| image::open(d.join(name)).unwrap().to_rgba8().into_raw();
+    assert!(pixels("best.png") == pixels("sheet.png"));
+    let size = |name: &str| std::fs::metadata(d.join(name)).unwrap().len();
+    assert!(
+        size("best.png") < size("sheet.png"),
+        "{} >= {}",
+        size("best.png"),
+        size("sheet.png")
+    );
     if ffmpeg_present() {
         let v = splash()
             .current_dir(d)

@@ -13,6 +13,7 @@ use super::request::Files;
 use super::sinks::WholeFiles;
 use super::stop::Stop;
 use super::{JobError, Outcome};
+use crate::output::png::Compression;
 use crate::output::video;
 use crate::output::{Frame, FrameSink, Tee, png};
 
@@ -25,6 +26,8 @@ pub struct Assemble {
     pub sheet_frames: u64,
     /// The rate of the video and APNG (`None`: the render's).
     pub fps: Option<f64>,
+    /// How the APNG and the contact sheet are compressed.
+    pub level: Compression,
     pub quiet: bool,
 }
 
@@ -67,8 +70,7 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         height: m.height,
         fps,
         sheet_frames: a.sheet_frames,
-        // render.json does not record the level: the default, as for a plain render.
-        level: Default::default(),
+        level: a.level,
     };
     let mut tee = Tee {
         sinks: whole.open(&written)?,
