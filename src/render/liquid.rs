@@ -11,6 +11,7 @@ use gl::types::{GLint, GLuint};
 use super::RenderError;
 use super::liquid_field::{Field, THRESHOLD};
 use super::shader::Program;
+use super::texture::{self, Filter};
 use crate::camera::Camera;
 use crate::draw::LiquidDraw;
 use crate::shader_source;
@@ -105,29 +106,14 @@ impl Liquid {
 
     /// A texture of the field's size, bilinear between cell centres and clamped at the box.
     fn allocate(&mut self, cols: usize, rows: usize) {
-        unsafe {
-            gl::BindTexture(gl::TEXTURE_2D, self.texture);
-            gl::TexImage2D(
-                gl::TEXTURE_2D,
-                0,
-                gl::RGBA32F as i32,
-                cols as i32,
-                rows as i32,
-                0,
-                gl::RGBA,
-                gl::FLOAT,
-                std::ptr::null(),
-            );
-            for (k, v) in [
-                (gl::TEXTURE_MIN_FILTER, gl::LINEAR),
-                (gl::TEXTURE_MAG_FILTER, gl::LINEAR),
-                (gl::TEXTURE_WRAP_S, gl::CLAMP_TO_EDGE),
-                (gl::TEXTURE_WRAP_T, gl::CLAMP_TO_EDGE),
-            ] {
-                gl::TexParameteri(gl::TEXTURE_2D, k, v as i32);
-            }
-            gl::TexParameteri(gl::TEXTURE_2D, gl::TEXTURE_MAX_LEVEL, 0);
-        }
+        texture::allocate(
+            self.texture,
+            gl::RGBA32F,
+            gl::RGBA,
+            gl::FLOAT,
+            (cols as u32, rows as u32),
+            Filter::Linear,
+        );
         self.size = (cols, rows);
     }
 

@@ -11,6 +11,8 @@ pub mod shader;
 pub mod splat;
 pub mod surface;
 pub mod target;
+pub mod texture;
+pub mod vertex;
 
 use std::time::{Duration, Instant};
 

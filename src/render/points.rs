@@ -15,6 +15,8 @@ use gl::types::{GLint, GLuint};
 use super::RenderError;
 use super::shader::Program;
 use super::splat::{Layer, Rect};
+use super::texture::{self, Filter};
+use super::vertex;
 use crate::camera::Camera;
 use crate::draw::PointSprite;
 use crate::shader_source;
@@ -89,22 +91,14 @@ impl LayerPipeline {
             gl::UseProgram(program.id);
             gl::Uniform1i(u_layer, 0);
             gl::GenTextures(1, &mut texture);
-            gl::BindTexture(gl::TEXTURE_2D, texture);
-            gl::TexImage2D(
-                gl::TEXTURE_2D,
-                0,
-                gl::RGBA8 as i32,
-                width as i32,
-                height as i32,
-                0,
+            texture::allocate(
+                texture,
+                gl::RGBA8,
                 gl::RGBA,
                 gl::UNSIGNED_BYTE,
-                std::ptr::null(),
+                (width, height),
+                Filter::Nearest,
             );
-            // texelFetch ignores filtering, but a texture without mipmaps must not ask for them
-            // to be complete.
-            gl::TexParameteri(gl::TEXTURE_2D, gl::TEXTURE_MIN_FILTER, gl::NEAREST as i32);
-            gl::TexParameteri(gl::TEXTURE_2D, gl::TEXTURE_MAG_FILTER, gl::NEAREST as i32);
             gl::BindTexture(gl::TEXTURE_2D, 0);
             // Core profiles draw only with a VAO bound, even one without attributes.
             gl::GenVertexArrays(1, &mut vao);
@@ -191,26 +185,11 @@ impl Points {
             ("a_size", 1, offset_of!(PointSprite, size)),
             ("a_colour", 4, offset_of!(PointSprite, colour)),
         ];
-        let (mut vao, mut vbo) = (0, 0);
-        unsafe {
-            gl::GenVertexArrays(1, &mut vao);
-            gl::GenBuffers(1, &mut vbo);
-            gl::BindVertexArray(vao);
-            gl::BindBuffer(gl::ARRAY_BUFFER, vbo);
-            for (name, n, offset) in attrs {
-                let loc = program.attribute(name)?;
-                gl::EnableVertexAttribArray(loc);
-                gl::VertexAttribPointer(
-                    loc,
-                    n,
-                    gl::FLOAT,
-                    gl::FALSE,
-                    size_of::<PointSprite>() as i32,
-                    offset as *const _,
-                );
-            }
-            gl::BindVertexArray(0);
+        let mut located = Vec::new();
+        for (name, floats, offset) in attrs {
+            located.push((program.attribute(name)?, floats, offset));
         }
+        let (vao, vbo) = vertex::float_array(size_of::<PointSprite>(), &located);
         Ok(Points {
             path: SpritePath::for_current_driver(),
             layer: None,

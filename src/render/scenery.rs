@@ -8,6 +8,7 @@ use gl::types::{GLint, GLuint};
 
 use super::RenderError;
 use super::shader::Program;
+use super::vertex;
 use crate::camera::Camera;
 use crate::draw::{PoolDraw, SkyDraw};
 use crate::shader_source;
@@ -147,29 +148,14 @@ impl Surroundings {
         let sky = Part::new(shader_source!("sky.frag", "scenery.glsl"), false)?;
         let ground = Part::new(shader_source!("ground.frag", "scenery.glsl"), false)?;
         let tiles = Part::new(shader_source!("tiles.frag", "scenery.glsl"), true)?;
-        let (mut vao, mut vbo) = (0, 0);
-        unsafe {
-            gl::GenVertexArrays(1, &mut vao);
-            gl::GenBuffers(1, &mut vbo);
-            gl::BindVertexArray(vao);
-            gl::BindBuffer(gl::ARRAY_BUFFER, vbo);
-            // The three programs share the vertex shader, its attributes bound to fixed slots.
-            for (slot, offset) in [
-                (0, offset_of!(Vertex, pos)),
-                (1, offset_of!(Vertex, normal)),
-            ] {
-                gl::EnableVertexAttribArray(slot);
-                gl::VertexAttribPointer(
-                    slot,
-                    3,
-                    gl::FLOAT,
-                    gl::FALSE,
-                    size_of::<Vertex>() as i32,
-                    offset as *const _,
-                );
-            }
-            gl::BindVertexArray(0);
-        }
+        // The three programs share the vertex shader, its attributes bound to fixed slots.
+        let (vao, vbo) = vertex::float_array(
+            size_of::<Vertex>(),
+            &[
+                (0, 3, offset_of!(Vertex, pos)),
+                (1, 3, offset_of!(Vertex, normal)),
+            ],
+        );
         Ok(Surroundings {
             tile_uniforms: TileUniforms::new(&tiles.program)?,
             deck_colour: ground.program.uniform("u_deck_colour")?,

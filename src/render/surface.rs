@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use super::RenderError;
 use super::scenery::{SkyUniforms, TileUniforms};
 use super::shader::Program;
+use super::texture::{self, Filter};
 use crate::camera::Camera;
 use crate::draw::{PoolDraw, SkyDraw, SurfaceDraw};
 use crate::shader_source;
@@ -138,28 +139,8 @@ impl Surface {
                 (self.textures[0], gl::R32F, gl::RED, (mx + 1, mz + 1)),
                 (self.textures[1], gl::RG16F, gl::RG, (cols, rows)),
             ] {
-                gl::BindTexture(gl::TEXTURE_2D, texture);
-                gl::TexImage2D(
-                    gl::TEXTURE_2D,
-                    0,
-                    format as i32,
-                    size.0 as i32,
-                    size.1 as i32,
-                    0,
-                    layout,
-                    gl::FLOAT,
-                    std::ptr::null(),
-                );
                 // Bilinear between cell centres; clamped at the edges like the simulation.
-                for (k, v) in [
-                    (gl::TEXTURE_MIN_FILTER, gl::LINEAR),
-                    (gl::TEXTURE_MAG_FILTER, gl::LINEAR),
-                    (gl::TEXTURE_WRAP_S, gl::CLAMP_TO_EDGE),
-                    (gl::TEXTURE_WRAP_T, gl::CLAMP_TO_EDGE),
-                ] {
-                    gl::TexParameteri(gl::TEXTURE_2D, k, v as i32);
-                }
-                gl::TexParameteri(gl::TEXTURE_2D, gl::TEXTURE_MAX_LEVEL, 0);
+                texture::allocate(texture, format, layout, gl::FLOAT, size, Filter::Linear);
             }
         }
         self.grid = (cols, rows);
