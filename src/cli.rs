@@ -244,7 +244,8 @@ pub struct AssembleArgs {
     #[arg(long)]
     pub fps: Option<f64>,
     /// How hard --apng and --contact-sheet are compressed (the pixels are the same): fast, or
-    /// zlib's default or best level, slower for smaller files [default: fast].
+    /// zlib's default or best level, slower for smaller files [default: the render's
+    /// --png-compression, from DIR/render.json].
     #[arg(long, value_enum, value_name = "LEVEL")]
     pub png_compression: Option<PngCompressionArg>,
     /// No progress bar and no summary line.
@@ -264,10 +265,9 @@ impl AssembleArgs {
             },
             sheet_frames: self.sheet_frames,
             fps: self.fps,
-            level: splash::job::sinks::level(
-                self.png_compression
-                    .map_or(PngCompression::default(), Into::into),
-            ),
+            level: self
+                .png_compression
+                .map(|l| splash::job::sinks::level(l.into())),
             quiet: self.quiet,
         }
     }

@@ -433,3 +433,40 @@ fn a_sweep_renders_each_variant_into_a_folder_that_says_what_made_it() {
         assert!(one_line_error(&o).contains(says), "{extra:?}");
     }
 }
+
+/// `assemble` builds its files at the level the render's frames were written at (render.json
+/// says it) unless told otherwise.
+#[test]
+fn assemble_takes_the_renders_png_level_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let r = splash()
+        .current_dir(d)
+        .args(["render", "fountain", "--out", "f", "--frames", "8"])
+        .args([
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--png-compression",
+            "best",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{r:?}");
+    let assemble = |sheet: &str, level: Option<&str>| {
+        let mut c = splash();
+        c.current_dir(d)
+            .args(["assemble", "f", "--contact-sheet", sheet, "-q"]);
+        if let Some(l) = level {
+            c.args(["--png-compression", l]);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{o:?}");
+        std::fs::read(d.join(sheet)).unwrap()
+    };
+    let implied = assemble("implied.png", None);
+    assert!(implied == assemble("best.png", Some("best")));
+    assert!(implied != assemble("fast.png", Some("fast")));
+}

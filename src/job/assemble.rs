@@ -26,8 +26,8 @@ pub struct Assemble {
     pub sheet_frames: u64,
     /// The rate of the video and APNG (`None`: the render's).
     pub fps: Option<f64>,
-    /// How the APNG and the contact sheet are compressed.
-    pub level: Compression,
+    /// How the APNG and the contact sheet are compressed (`None`: as the render's frames).
+    pub level: Option<Compression>,
     pub quiet: bool,
 }
 
@@ -70,7 +70,9 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         height: m.height,
         fps,
         sheet_frames: a.sheet_frames,
-        level: a.level,
+        level: a
+            .level
+            .unwrap_or_else(|| super::sinks::level(m.png_compression)),
     };
     let mut tee = Tee {
         sinks: whole.open(&written)?,

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::selection::Selection;
 use crate::output::{OutputError, atomic};
-use crate::scene::Scene;
+use crate::scene::{PngCompression, Scene};
 
 pub const FILE_NAME: &str = "render.json";
 
@@ -43,6 +43,10 @@ pub struct Manifest {
     pub dt: f64,
     /// The `--set` overrides, as given (a sweep's variant among them).
     pub sets: Vec<String>,
+    /// The frames' PNG level, which `splash assemble` gives the files it builds from them
+    /// (absent from an older render.json: the default).
+    #[serde(default)]
+    pub png_compression: PngCompression,
 }
 
 impl Manifest {
@@ -70,6 +74,7 @@ impl Manifest {
             steps_per_frame: o.steps_per_frame,
             dt: step_dt(scene),
             sets: sets.to_vec(),
+            png_compression: o.png_compression,
         }
     }
 

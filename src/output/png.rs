@@ -370,16 +370,25 @@ enum ToSync {
     Barrier(Sender<Result<Duration, OutputError>>),
 }
 
-/// Files synced together at most: the folder is synced once per batch.
-const SYNC_BATCH: usize = 64;
+/// Frames placed but not yet synced, at most: the workers wait for the disk beyond it, so a
+/// stop or an error never waits for more than this many syncs (on storage whose fsync takes
+/// 20 ms, an unbounded queue had a thousand frames waiting a second into a run). The files
+/// waiting when the sync thread takes them are synced together, with one folder sync.
+const SYNC_QUEUE: usize = 8;
+
+/// The first failure to sync, for the sink to report at its next frame.
+type Failed = Arc<Mutex<Option<OutputError>>>;
+
+fn take_failure(failed: &Failed) -> Option<OutputError> {
+    failed.lock().unwrap_or_else(|e| e.into_inner()).take()
+}
 
 /// The sync thread: makes placed files durable in batches of whatever has arrived, until the
 /// sink hangs up. Failures and the time spent go out with the barriers' answers.
-fn sync_files(rx: Receiver<ToSync>) {
-    #[derive(Default)]
+fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
     struct Syncer {
         batch: Vec<PathBuf>,
-        failed: Option<OutputError>,
+        failed: Failed,
         spent: Duration,
     }
     impl Syncer {
@@ -389,13 +398,18 @@ fn sync_files(rx: Receiver<ToSync>) {
             }
             let t0 = Instant::now();
             if let Err(e) = atomic::sync_placed(&self.batch) {
-                self.failed.get_or_insert(e);
+                let mut failed = self.failed.lock().unwrap_or_else(|e| e.into_inner());
+                failed.get_or_insert(e);
             }
             self.spent += t0.elapsed();
             self.batch.clear();
         }
     }
-    let mut s = Syncer::default();
+    let mut s = Syncer {
+        batch: Vec::new(),
+        failed,
+        spent: Duration::ZERO,
+    };
     while let Ok(msg) = rx.recv() {
         let mut next = Some(msg);
         // Take what else is waiting, so one folder sync covers it.
@@ -404,10 +418,10 @@ fn sync_files(rx: Receiver<ToSync>) {
                 ToSync::Placed(path) => s.batch.push(path),
                 ToSync::Barrier(answer) => {
                     s.sync();
-                    let _ = answer.send(s.failed.take().map_or(Ok(s.spent), Err));
+                    let _ = answer.send(take_failure(&s.failed).map_or(Ok(s.spent), Err));
                 }
             }
-            if s.batch.len() < SYNC_BATCH {
+            if s.batch.len() < SYNC_QUEUE {
                 next = rx.try_recv().ok();
             }
         }
@@ -421,7 +435,8 @@ pub struct PngSequence {
     results: Receiver<Result<Done, OutputError>>,
     buffers: Receiver<Vec<u8>>,
     workers: Vec<JoinHandle<()>>,
-    to_sync: Option<Sender<ToSync>>,
+    to_sync: Option<SyncSender<ToSync>>,
+    sync_failed: Failed,
     syncer: Option<JoinHandle<()>>,
     in_flight: u64,
     stats: SinkStats,
@@ -451,15 +466,17 @@ impl PngSequence {
         let jobs = Arc::new(Mutex::new(jobs));
         let (result_tx, results) = mpsc::channel();
         let (buffer_tx, buffers) = mpsc::channel();
-        let (to_sync, sync_rx) = mpsc::channel();
+        let (to_sync, sync_rx) = mpsc::sync_channel(SYNC_QUEUE);
+        let sync_failed = Failed::default();
+        let failed = Arc::clone(&sync_failed);
         let syncer = std::thread::Builder::new()
             .name("png-sync".into())
-            .spawn(move || sync_files(sync_rx))
+            .spawn(move || sync_files(sync_rx, failed))
             .expect("spawning the PNG sync thread");
         let handles = (0..workers)
             .map(|i| {
                 let jobs = Arc::clone(&jobs);
-                let to_sync: Sender<ToSync> = to_sync.clone();
+                let to_sync: SyncSender<ToSync> = to_sync.clone();
                 let result_tx: Sender<_> = result_tx.clone();
                 let buffer_tx: Sender<Vec<u8>> = buffer_tx.clone();
                 let dir = dir.to_path_buf();
@@ -495,6 +512,7 @@ impl PngSequence {
             buffers,
             workers: handles,
             to_sync: Some(to_sync),
+            sync_failed,
             syncer: Some(syncer),
             in_flight: 0,
             stats: SinkStats {
@@ -514,6 +532,9 @@ impl PngSequence {
     }
 
     fn drain_ready(&mut self) -> Result<(), OutputError> {
+        if let Some(e) = take_failure(&self.sync_failed) {
+            return Err(e);
+        }
         loop {
             match self.results.try_recv() {
                 Ok(r) => self.collect(r)?,
@@ -770,6 +791,24 @@ mod tests {
             }
         }
         assert!(checked >= 20, "only {checked} golden frames");
+    }
+
+    #[test]
+    fn a_failed_sync_stops_the_next_frame_and_is_said_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut seq = PngSequence::new(dir.path(), 1, 64).unwrap();
+        seq.write(frame(0)).unwrap();
+        seq.flush().unwrap();
+        // What the sync thread leaves when an fsync fails (EIO on a dying disk).
+        let eio = std::io::Error::other("Input/output error");
+        *seq.sync_failed.lock().unwrap() = Some(OutputError::Write {
+            path: dir.path().join(frame_name(0)),
+            cause: eio,
+        });
+        let e = seq.write(frame(1)).unwrap_err();
+        assert!(e.to_string().contains("Input/output error"), "{e}");
+        seq.write(frame(2)).unwrap();
+        seq.finish().unwrap();
     }
 
     #[test]

@@ -242,6 +242,8 @@ impl Renderer {
                 let calls = self.draw_still(sky, basin, camera)?;
                 self.stats.draw_calls += calls;
                 self.stats.still_draw_calls += calls;
+                // Before the copy, whose failed allocation clears the errors it leaves.
+                check_gl("drawing the still layers")?;
                 self.keep_backdrop(key);
             }
         }
