@@ -160,7 +160,14 @@ impl Renderer {
     /// tests and benches can hold the two ways against each other.
     pub fn set_sprite_path(&mut self, path: points::SpritePath) {
         self.points.path = path;
-        self.compose_on_cpu = path == points::SpritePath::Cpu;
+        // Frames composed in memory have their sprites on the CPU: not with GL points.
+        self.compose_on_cpu = match path {
+            points::SpritePath::Gl => false,
+            points::SpritePath::Cpu => true,
+            points::SpritePath::Auto => {
+                points::SpritePath::for_current_driver() == points::SpritePath::Auto
+            }
+        };
     }
 
     /// MSAA samples per pixel in use.
