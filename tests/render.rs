@@ -185,10 +185,14 @@ fn context_is_gl_3_1_or_newer() {
 #[test]
 fn frames_over_the_kept_still_layers_equal_frames_drawn_whole() {
     let _gl = common::gl_lock();
-    for (name, samples) in [
-        ("fountain", 1),
-        ("surface-rain", 1),
-        ("surface-standing", 4),
+    use splash::render::points::SpritePath;
+    // The fountain both through GL (the copy blitted under GL points) and composed in memory
+    // (the copy read back once, the software driver's way).
+    for (name, samples, path) in [
+        ("fountain", 1, SpritePath::Gl),
+        ("fountain", 1, SpritePath::Cpu),
+        ("surface-rain", 1, SpritePath::Auto),
+        ("surface-standing", 4, SpritePath::Auto),
     ] {
         let mut s = scene::Scene::load(name).unwrap();
         s.output.width = 96;
@@ -209,6 +213,7 @@ fn frames_over_the_kept_still_layers_equal_frames_drawn_whole() {
         let cam2 = Camera::new(&moved, 96, 64);
         let setup = || {
             let mut r = Renderer::new(DeviceChoice::Auto, 96, 64, samples).unwrap();
+            r.set_sprite_path(path);
             r.set_scenery(splash::scenery::of(&s)).unwrap();
             r
         };
@@ -239,7 +244,7 @@ fn frames_over_the_kept_still_layers_equal_frames_drawn_whole() {
         r.read(&mut px).unwrap();
         assert!(
             px == whole1,
-            "{name}: the kept layers differ from a whole frame"
+            "{name} {path:?}: the kept layers differ from a whole frame"
         );
         r.draw(&frames[1], &cam2, s.output.background).unwrap();
         assert_eq!(
