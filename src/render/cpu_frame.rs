@@ -33,31 +33,30 @@ pub fn blend_layer(frame: &mut [u8], layer: &Layer) {
     }
 }
 
-/// A renderer's frames composed in memory: the still layers of the current view, and the last
-/// frame made.
+/// A renderer's frames composed in memory: the still layers of the current view, and the
+/// sprites of the last frame drawn, blended over a copy of them when the frame is read.
 #[derive(Default)]
 pub struct CpuFrames {
     /// What the still layers were drawn for.
     pub key: Option<super::backdrop::Key>,
     /// The still layers, RGBA8, top row first.
     pub still: Vec<u8>,
-    /// The last frame, for `Renderer::read`.
-    pub frame: Vec<u8>,
-    /// Whether `frame` is the last frame drawn (no GL frame since).
+    /// The last frame drawn is this one (no GL frame since): the still layers, with `layer`
+    /// over them when `sprites`.
     pub ready: bool,
+    pub sprites: bool,
     pub layer: Option<Layer>,
 }
 
 impl CpuFrames {
-    /// The frame: the still layers, with `layer` (splatted for this frame) over them when
-    /// `sprites`.
-    pub fn compose(&mut self, sprites: bool) {
-        self.frame.clear();
-        self.frame.extend_from_slice(&self.still);
-        if let (true, Some(l)) = (sprites, &self.layer) {
-            blend_layer(&mut self.frame, l);
+    /// The last frame drawn, into `out`: composed straight into the caller's buffer, with no
+    /// frame kept here to copy again.
+    pub fn compose(&self, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend_from_slice(&self.still);
+        if let (true, Some(l)) = (self.sprites, &self.layer) {
+            blend_layer(out, l);
         }
-        self.ready = true;
     }
 }
 
@@ -92,16 +91,17 @@ mod tests {
         let mut frames = CpuFrames {
             still: (0..w * h).flat_map(|i| [i as u8, 100, 200, 255]).collect(),
             layer: Some(layer),
+            sprites: true,
             ..Default::default()
         };
-        frames.compose(true);
+        let mut frame = Vec::new();
+        frames.compose(&mut frame);
         let layer = frames.layer.as_ref().unwrap();
-        assert!(frames.ready);
         let mut changed = 0;
         for row in 0..h {
             for x in 0..w {
                 let (o, s) = (
-                    &frames.frame[(row * w + x) * 4..][..4],
+                    &frame[(row * w + x) * 4..][..4],
                     &frames.still[(row * w + x) * 4..][..4],
                 );
                 let y = h - 1 - row;
@@ -118,7 +118,8 @@ mod tests {
             }
         }
         assert!(changed > 0);
-        frames.compose(false);
-        assert_eq!(frames.frame, frames.still);
+        frames.sprites = false;
+        frames.compose(&mut frame);
+        assert_eq!(frame, frames.still);
     }
 }

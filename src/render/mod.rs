@@ -326,7 +326,8 @@ impl Renderer {
                 .get_or_insert_with(|| splat::Layer::new(w, h));
             layer.splat(&data.points, &camera.mvp(), camera.point_scale(h));
         }
-        self.cpu.compose(sprites);
+        self.cpu.sprites = sprites;
+        self.cpu.ready = true;
         Ok(())
     }
 
@@ -378,8 +379,7 @@ impl Renderer {
         let t0 = Instant::now();
         if self.cpu.ready {
             // Composed in memory: nothing to read from GL.
-            out.clear();
-            out.extend_from_slice(&self.cpu.frame);
+            self.cpu.compose(out);
         } else {
             self.target.read(out)?;
         }

@@ -185,7 +185,14 @@ impl Layer {
                     let (red, green) = (&mut red[x0..x1], &mut green[x0..x1]);
                     let (blue, alpha) = (&mut blue[x0..x1], &mut alpha[x0..x1]);
                     let out = &mut rgba[((y - y0) * width + x0) * 4..][..(x1 - x0) * 4];
-                    let byte = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                    // max/min (not clamp) send a NaN to 0, so the value is always in
+                    // 0.5..=255.5 and the unchecked conversion, which vectorises where the
+                    // saturating `as` does not, is exact.
+                    let byte = |v: f32| {
+                        let x = v.max(0.0).min(1.0) * 255.0 + 0.5;
+                        // SAFETY: x is finite and within 0.5..=255.5, so it fits an i32.
+                        unsafe { x.to_int_unchecked::<i32>() as u8 }
+                    };
                     for (i, o) in out.chunks_exact_mut(4).enumerate() {
                         o[0] = byte(red[i]);
                         o[1] = byte(green[i]);
