@@ -188,6 +188,7 @@ impl Layer {
                     // max/min (not clamp) send a NaN to 0, so the value is always in
                     // 0.5..=255.5 and the unchecked conversion, which vectorises where the
                     // saturating `as` does not, is exact.
+                    #[allow(clippy::manual_clamp)] // clamp keeps a NaN, max/min do not
                     let byte = |v: f32| {
                         let x = v.max(0.0).min(1.0) * 255.0 + 0.5;
                         // SAFETY: x is finite and within 0.5..=255.5, so it fits an i32.
