@@ -198,6 +198,8 @@ fn surface_draw() {
     println!("over the kept sky and pool: median {median:.3} ms, best {best:.3} ms ({n} draws)");
     let empty = DrawData::default();
     let mut still = Renderer::new(DeviceChoice::Auto, 1280, 720, 1).unwrap();
+    // Through GL: a frame without water would otherwise be composed in memory, no copy made.
+    still.set_sprite_path(splash::render::points::SpritePath::Gl);
     still.set_scenery(splash::scenery::of(&scene)).unwrap();
     let (median, best) = redraw(&mut still, &empty, &camera, bg, n);
     println!("  the kept layers alone (copy, no water): median {median:.3} ms, best {best:.3} ms");
