@@ -365,9 +365,9 @@ struct Done {
 enum ToSync {
     /// A frame file now in place, to be made durable.
     Placed(PathBuf),
-    /// Answer once every file sent before this is durable, with the first failure since the
-    /// last answer.
-    Barrier(Sender<Result<Duration, OutputError>>),
+    /// Answer, with the time spent syncing so far, once every file sent before this has been
+    /// synced (or has failed to, which the shared slot says).
+    Barrier(Sender<Duration>),
 }
 
 /// Frames placed but not yet synced, at most: the workers wait for the disk beyond it, so a
@@ -384,7 +384,7 @@ fn take_failure(failed: &Failed) -> Option<OutputError> {
 }
 
 /// The sync thread: makes placed files durable in batches of whatever has arrived, until the
-/// sink hangs up. Failures and the time spent go out with the barriers' answers.
+/// sink hangs up. The first failure goes into `failed`, for the sink's next frame or barrier.
 fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
     struct Syncer {
         batch: Vec<PathBuf>,
@@ -418,7 +418,7 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
                 ToSync::Placed(path) => s.batch.push(path),
                 ToSync::Barrier(answer) => {
                     s.sync();
-                    let _ = answer.send(take_failure(&s.failed).map_or(Ok(s.spent), Err));
+                    let _ = answer.send(s.spent);
                 }
             }
             if s.batch.len() < SYNC_QUEUE {
@@ -603,15 +603,15 @@ impl FrameSink for PngSequence {
 }
 
 impl PngSequence {
-    /// Wait until every file placed so far is durable.
+    /// Wait until every file placed so far is durable, or say the first that could not be.
     fn synced(&mut self) -> Result<(), OutputError> {
         let (answer, answered) = mpsc::channel();
         let to_sync = self.to_sync.as_ref().ok_or(OutputError::PoolGone)?;
         to_sync
             .send(ToSync::Barrier(answer))
             .map_err(|_| OutputError::PoolGone)?;
-        self.stats.sync = answered.recv().map_err(|_| OutputError::PoolGone)??;
-        Ok(())
+        self.stats.sync = answered.recv().map_err(|_| OutputError::PoolGone)?;
+        take_failure(&self.sync_failed).map_or(Ok(()), Err)
     }
 }
 

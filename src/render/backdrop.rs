@@ -6,7 +6,7 @@
 //! draws them into the target and keeps a copy, colour and depth, in a framebuffer of the same
 //! size and samples; every later frame starts from that copy instead of a clear, and draws only
 //! what moves. A same-format, same-size blit is a plain copy in Mesa (llvmpipe copies the
-//! buffers' memory), about a millisecond for a 720p frame against the ~10 ms of the layers.
+//! buffers' memory), 0.1–0.3 ms for a 720p frame against the ~10 ms of the layers.
 
 use gl::types::GLuint;
 
@@ -44,22 +44,12 @@ impl Backdrop {
         unsafe {
             gl::GenFramebuffers(1, &mut b.fbo);
             gl::BindFramebuffer(gl::FRAMEBUFFER, b.fbo);
-            gl::GenRenderbuffers(2, b.renderbuffers.as_mut_ptr());
             let formats = [gl::RGBA8, gl::DEPTH_COMPONENT24];
             let attachments = [gl::COLOR_ATTACHMENT0, gl::DEPTH_ATTACHMENT];
-            for ((rb, format), attachment) in b.renderbuffers.iter().zip(formats).zip(attachments) {
-                gl::BindRenderbuffer(gl::RENDERBUFFER, *rb);
-                if samples > 1 {
-                    gl::RenderbufferStorageMultisample(
-                        gl::RENDERBUFFER,
-                        samples as i32,
-                        format,
-                        w,
-                        h,
-                    );
-                } else {
-                    gl::RenderbufferStorage(gl::RENDERBUFFER, format, w, h);
-                }
+            for ((rb, format), attachment) in
+                b.renderbuffers.iter_mut().zip(formats).zip(attachments)
+            {
+                *rb = super::target::renderbuffer(samples, format, w, h);
                 gl::FramebufferRenderbuffer(gl::FRAMEBUFFER, attachment, gl::RENDERBUFFER, *rb);
             }
             let complete = gl::CheckFramebufferStatus(gl::FRAMEBUFFER) == gl::FRAMEBUFFER_COMPLETE;

@@ -80,6 +80,19 @@ pub struct RenderStats {
     pub still_draw_calls: u64,
 }
 
+/// Clear the bound target to `background`, and its depth with `depth`.
+fn clear(background: [f32; 3], depth: bool) {
+    unsafe {
+        gl::ClearColor(background[0], background[1], background[2], 1.0);
+        gl::ClearDepth(1.0);
+        gl::Clear(if depth {
+            gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT
+        } else {
+            gl::COLOR_BUFFER_BIT
+        });
+    }
+}
+
 /// The sky a surface reflects in a frame without scenery (one drawn from bare draw data):
 /// [`crate::scene::Sky`]'s colours, hidden.
 const NO_SKY: crate::draw::SkyDraw = crate::draw::SkyDraw {
@@ -199,7 +212,6 @@ impl Renderer {
         let t0 = Instant::now();
         self.cpu.ready = false;
         if self.compose_on_cpu
-            && self.points.path != points::SpritePath::Gl
             && self.target.samples == 1
             && data.surface.is_none()
             && data.liquid.is_none()
@@ -235,16 +247,7 @@ impl Renderer {
             // Depth matters only where a surface or the surroundings are drawn: a frame of
             // sprites alone neither clears nor tests it (llvmpipe spent ~1 ms of a 1280×720
             // frame clearing it).
-            let depth = data.surface.is_some() || basin || sky;
-            unsafe {
-                gl::ClearColor(background[0], background[1], background[2], 1.0);
-                gl::ClearDepth(1.0);
-                gl::Clear(if depth {
-                    gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT
-                } else {
-                    gl::COLOR_BUFFER_BIT
-                });
-            }
+            clear(background, data.surface.is_some() || basin || sky);
             if sky || basin {
                 let calls = self.draw_still(sky, basin, camera)?;
                 self.stats.draw_calls += calls;
@@ -304,11 +307,7 @@ impl Renderer {
         };
         if self.cpu.key != Some(key) {
             self.target.bind();
-            unsafe {
-                gl::ClearColor(background[0], background[1], background[2], 1.0);
-                gl::ClearDepth(1.0);
-                gl::Clear(gl::COLOR_BUFFER_BIT | gl::DEPTH_BUFFER_BIT);
-            }
+            clear(background, true);
             let calls = self.draw_still(sky, basin, camera)?;
             self.stats.draw_calls += calls;
             self.stats.still_draw_calls += calls;

@@ -88,18 +88,9 @@ impl Target {
     }
 
     unsafe fn renderbuffer(&mut self, samples: u32, format: u32, w: i32, h: i32) -> GLuint {
-        unsafe {
-            let mut rb = 0;
-            gl::GenRenderbuffers(1, &mut rb);
-            gl::BindRenderbuffer(gl::RENDERBUFFER, rb);
-            if samples > 1 {
-                gl::RenderbufferStorageMultisample(gl::RENDERBUFFER, samples as i32, format, w, h);
-            } else {
-                gl::RenderbufferStorage(gl::RENDERBUFFER, format, w, h);
-            }
-            self.renderbuffers.push(rb);
-            rb
-        }
+        let rb = renderbuffer(samples, format, w, h);
+        self.renderbuffers.push(rb);
+        rb
     }
 
     /// The framebuffer draw calls go to.
@@ -161,6 +152,21 @@ impl Drop for Target {
             gl::DeleteFramebuffers(1, &self.resolve_fbo);
             gl::DeleteRenderbuffers(self.renderbuffers.len() as i32, self.renderbuffers.as_ptr());
         }
+    }
+}
+
+/// A new render buffer of `format`, `w`×`h` at `samples` per pixel (1: not multisampled).
+pub(super) fn renderbuffer(samples: u32, format: u32, w: i32, h: i32) -> GLuint {
+    unsafe {
+        let mut rb = 0;
+        gl::GenRenderbuffers(1, &mut rb);
+        gl::BindRenderbuffer(gl::RENDERBUFFER, rb);
+        if samples > 1 {
+            gl::RenderbufferStorageMultisample(gl::RENDERBUFFER, samples as i32, format, w, h);
+        } else {
+            gl::RenderbufferStorage(gl::RENDERBUFFER, format, w, h);
+        }
+        rb
     }
 }
 
