@@ -120,6 +120,107 @@ fn metrics_and_a_video_on_one_file_are_refused() {
 }
 
 #[test]
+fn outputs_onto_a_device_a_fifo_or_a_symlink_are_refused_and_left_as_they_are() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    let r = render(dir.path(), "fountain", &["--out", "o", "--metrics", "fifo"]);
+    assert_refused(&r, "--metrics fifo is a FIFO, not a regular file");
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    let r = render(
+        dir.path(),
+        "fountain",
+        &["--out", "o", "--apng", "/dev/null"],
+    );
+    assert_refused(&r, "--apng /dev/null is a device");
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    let target = put(dir.path(), "t.png", b"keep");
+    std::os::unix::fs::symlink(&target, dir.path().join("link.png")).unwrap();
+    let r = render(
+        dir.path(),
+        "fountain",
+        &["--out", "o", "--contact-sheet", "link.png"],
+    );
+    assert_refused(&r, "--contact-sheet link.png is a symbolic link");
+    assert_unchanged(&target, b"keep");
+    assert!(
+        std::fs::symlink_metadata(dir.path().join("link.png"))
+            .unwrap()
+            .is_symlink()
+    );
+    assert!(!dir.path().join("o").exists(), "refused before any work");
+}
+
+#[test]
+fn a_side_output_over_a_finished_render_s_own_files_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let done = render(dir.path(), "fountain", &["--out", "done"]);
+    assert_eq!(done.status.unwrap().code(), Some(0), "{}", done.stderr);
+    let manifest = std::fs::read(dir.path().join("done/render.json")).unwrap();
+    for (flag, path) in [
+        ("--metrics", "done/render.json"),
+        ("--apng", "done/frame_00001.png"),
+        ("--contact-sheet", "done/checkpoints/sheet.png"),
+    ] {
+        let r = render(dir.path(), "fountain", &["--out", "o", flag, path]);
+        assert_refused(
+            &r,
+            &format!("{flag} {path} would replace a file of the render in"),
+        );
+    }
+    assert_unchanged(&dir.path().join("done/render.json"), &manifest);
+    // A file of its own beside them is not the render's.
+    let r = render(
+        dir.path(),
+        "fountain",
+        &["--out", "o", "--apng", "done/anim.png"],
+    );
+    assert_eq!(r.status.unwrap().code(), Some(0), "{}", r.stderr);
+}
+
+/// A render the driver refuses (here a device that is not there) leaves the render already in
+/// its folder as it was: its manifest and its checkpoints.
+#[test]
+fn a_render_the_driver_refuses_leaves_the_folder_s_render_alone() {
+    let _gl = gl_lock();
+    let dir = tempfile::tempdir().unwrap();
+    let first = render(
+        dir.path(),
+        "fountain",
+        &["--out", "o", "--checkpoint-every", "1"],
+    );
+    assert_eq!(first.status.unwrap().code(), Some(0), "{}", first.stderr);
+    let listed = || {
+        let o = dir.path().join("o");
+        [files(&o), files(&o.join("checkpoints"))].concat()
+    };
+    let before = listed();
+    assert!(
+        before
+            .iter()
+            .any(|p| p.ends_with("checkpoints/ckpt_00000002.splash")),
+        "{before:?}"
+    );
+    let manifest = std::fs::read(dir.path().join("o/render.json")).unwrap();
+    let r = render(dir.path(), "surface-drop", &["--out", "o", "--device", "7"]);
+    assert_refused(&r, "--device");
+    assert_eq!(listed(), before);
+    assert_unchanged(&dir.path().join("o/render.json"), &manifest);
+}
+
+#[test]
 fn a_diff_over_either_compared_image_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let a = dir.path().join("a.png");
@@ -293,6 +394,19 @@ fn a_second_render_into_a_folder_being_rendered_is_refused_until_the_first_dies(
     let several = render(dir.path(), "surface-drop", &["fountain", "--out", "all"]);
     assert_refused(&several, &format!("(pid {pid})"));
     assert!(files(&dir.path().join("all/surface-drop")).is_empty());
+    // A side output, or a render's folder, inside the running render's folder.
+    let inside = render(
+        dir.path(),
+        "surface-drop",
+        &["--out", "other", "--metrics", "all/fountain/m.jsonl"],
+    );
+    assert_refused(&inside, "the output folder of another render");
+    let nested = render(dir.path(), "surface-drop", &["--out", "all/fountain/sub"]);
+    assert_refused(&nested, "--out all/fountain/sub is inside");
+    assert!(
+        !dir.path().join("other").exists(),
+        "refused before any work"
+    );
     assert_unchanged(&frame0, &frame0_bytes);
     // SIGKILL: the file stays, the lock goes with the process.
     first.0.kill().unwrap();

@@ -69,13 +69,7 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
     };
     fs::create_dir_all(dir).map_err(failed)?;
     for _ in 0..TRIES {
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(failed)?;
+        let mut file = open_lock(&path).map_err(failed)?;
         let locked = match claim {
             Claim::Whole => file.try_lock(),
             Claim::Part { .. } => file.try_lock_shared(),
@@ -119,6 +113,40 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
         "{FILE_NAME} kept being replaced by another process"
     )))
     .into())
+}
+
+/// Open (or create) the lock file itself: never through a symbolic link, which would have the pid
+/// written into whatever file it names, and never anything but a regular file.
+fn open_lock(path: &Path) -> io::Result<File> {
+    let mut options = OpenOptions::new();
+    options.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // Non-blocking too, so a FIFO planted there cannot hold the open.
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let refused = |what: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!(
+                "{} is {what}, not splash's lock file; remove it and run again",
+                path.display()
+            ),
+        )
+    };
+    let file = match options.open(path) {
+        Ok(f) => f,
+        #[cfg(unix)]
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => {
+            return Err(refused("a symbolic link"));
+        }
+        Err(e) => return Err(e),
+    };
+    if !file.metadata()?.is_file() {
+        return Err(refused("not a regular file"));
+    }
+    Ok(file)
 }
 
 /// Write this part's claim and lock it under a temporary name, then rename it into place: a
@@ -330,6 +358,27 @@ mod tests {
         assert!(!dir.path().join(FILE_NAME).exists(), "removed on release");
         let again = acquire(dir.path(), &Claim::Whole).unwrap();
         drop(again);
+    }
+
+    #[test]
+    fn a_lock_that_is_a_symbolic_link_is_refused_and_its_target_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        fs::create_dir(&out).unwrap();
+        let precious = dir.path().join("precious.txt");
+        fs::write(&precious, "keep me").unwrap();
+        std::os::unix::fs::symlink(&precious, out.join(FILE_NAME)).unwrap();
+        let e = acquire(&out, &Claim::Whole).unwrap_err().to_string();
+        assert!(
+            e.contains("symbolic link") && e.contains("remove it"),
+            "{e}"
+        );
+        assert_eq!(fs::read_to_string(&precious).unwrap(), "keep me");
+        assert!(
+            fs::symlink_metadata(out.join(FILE_NAME))
+                .unwrap()
+                .is_symlink()
+        );
     }
 
     #[test]

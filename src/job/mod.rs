@@ -149,6 +149,9 @@ fn render_job(
     }
     // The folder is checked before any simulation or GL work.
     let frames = sinks::png(&job, workers)?;
+    // The GL context before anything in the folder changes: a refused device or sample count
+    // leaves the render there as it was.
+    let renderer = run::open_renderer(scene, device)?;
     // Parts write it at once through temporaries of their own; a run that has the folder to
     // itself removes those a killed run left.
     if job.part.is_none() {
@@ -185,5 +188,5 @@ fn render_job(
         stop: Some(Arc::clone(stop)),
     };
     let mut tee = sinks::tee(&job, frames, request.sheet_frames)?;
-    Ok(render(&job.scene, &opts, &mut tee)?)
+    Ok(run::render_on(renderer, &job.scene, &opts, &mut tee)?)
 }

@@ -50,12 +50,94 @@ pub fn check(request: &Request, jobs: &[Job]) -> Result<(), JobError> {
             )));
         }
     }
+    let ours: Vec<&Path> = areas.iter().map(|a| a.out.as_path()).collect();
+    for o in &outputs {
+        refuse_unwritable_kind(o)?;
+        refuse_in_another_render(&o.what, &o.given, &o.real, &ours)?;
+    }
+    for a in &areas {
+        refuse_in_another_render("--out", &a.given, &a.out, &ours)?;
+    }
     for input in &inputs {
         for area in &areas {
             check_input(input, area, request)?;
         }
     }
     Ok(())
+}
+
+/// An output is put in place by a rename (`atomic`), which replaces whatever is at its name: a
+/// device or a FIFO would become a plain file, and a symbolic link would be replaced, not
+/// written through. Refused before any work, naming the fix.
+fn refuse_unwritable_kind(o: &Named) -> Result<(), JobError> {
+    let Ok(meta) = std::fs::symlink_metadata(&o.given) else {
+        return Ok(());
+    };
+    if meta.file_type().is_symlink() {
+        return Err(JobError::invalid(format!(
+            "{} {} is a symbolic link (to {}): splash renames its finished files into place, which would replace the link; name the file itself",
+            o.what,
+            o.given.display(),
+            o.real.display()
+        )));
+    }
+    match crate::output::atomic::special_kind(&meta) {
+        None => Ok(()),
+        Some(kind) => Err(JobError::invalid(format!(
+            "{} {} is {kind}, not a regular file: splash writes whole files and renames them into place; name a file",
+            o.what,
+            o.given.display()
+        ))),
+    }
+}
+
+/// One render owns its folder: refuse `real` (resolved; `given` for messages) inside a folder
+/// another render holds (its lock file is there: rendering, or killed), and a file that would
+/// replace a finished render's own (its `render.json`, a frame, a checkpoint). Folders of this
+/// call (`ours`) are the [`Area`]s' business.
+fn refuse_in_another_render(
+    what: &str,
+    given: &Path,
+    real: &Path,
+    ours: &[&Path],
+) -> Result<(), JobError> {
+    for dir in real.ancestors().skip(1) {
+        if ours.contains(&dir) {
+            return Ok(());
+        }
+        if std::fs::symlink_metadata(dir.join(lock::FILE_NAME)).is_ok() {
+            return Err(JobError::invalid(format!(
+                "{what} {} is inside {}, the output folder of another render (it holds {}): one render owns its folder; choose a path outside it",
+                given.display(),
+                dir.display(),
+                lock::FILE_NAME
+            )));
+        }
+    }
+    let Some(parent) = real.parent() else {
+        return Ok(());
+    };
+    let name = real.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let own = |dir: &Path| dir.join(manifest::FILE_NAME).is_file();
+    let replaces =
+        if own(parent) && (name == manifest::FILE_NAME || frame_index(name, "png").is_some()) {
+            Some(parent)
+        } else {
+            // Anything in (or being) a render's checkpoint folder, which resuming reads whole.
+            real.ancestors()
+                .filter_map(|d| Some((d, d.parent()?)))
+                .find(|(d, p)| own(p) && checkpoint::folder(p) == *d)
+                .map(|(_, p)| p)
+        };
+    match replaces {
+        Some(dir) => Err(JobError::invalid(format!(
+            "{what} {} would replace a file of the render in {} (its {}, frames and checkpoints are its own): choose another file",
+            given.display(),
+            dir.display(),
+            manifest::FILE_NAME
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Refuse writing `output` (a flag and its path) over one of `inputs` (each named in words),

@@ -165,13 +165,14 @@ struct Frames<'a> {
 }
 
 impl<'a> Frames<'a> {
-    /// The renderer (its GL context), the camera and the simulation of `scene`; the simulation
-    /// honours `opts.stop` between substeps.
-    fn open(scene: &'a Scene, opts: &RunOptions) -> Result<Frames<'a>, RunError> {
+    /// The camera and the simulation of `scene`, drawn by `renderer` ([`open_renderer`]); the
+    /// simulation honours `opts.stop` between substeps.
+    fn open(
+        scene: &'a Scene,
+        opts: &RunOptions,
+        renderer: Renderer,
+    ) -> Result<Frames<'a>, RunError> {
         let out = &scene.output;
-        // The GL context first: without one, no set-up work is spent.
-        let mut renderer = Renderer::new(opts.device, out.width, out.height, out.samples)?;
-        renderer.set_scenery(crate::scenery::of(scene))?;
         let mut simulation = sim::build(scene)?;
         if let Some(s) = &opts.stop {
             simulation.set_interrupt(s.interrupt());
@@ -314,12 +315,32 @@ pub fn render(
     opts: &RunOptions,
     sink: &mut dyn FrameSink,
 ) -> Result<RunReport, RunError> {
+    let renderer = open_renderer(scene, opts.device)?;
+    render_on(renderer, scene, opts, sink)
+}
+
+/// The GL context `scene` is drawn in, with its scenery: made first, so a device or a setting
+/// the driver refuses (`--samples 8` where it has 4) fails before the job touches its folder.
+pub fn open_renderer(scene: &Scene, device: DeviceChoice) -> Result<Renderer, RunError> {
+    let out = &scene.output;
+    let mut renderer = Renderer::new(device, out.width, out.height, out.samples)?;
+    renderer.set_scenery(crate::scenery::of(scene))?;
+    Ok(renderer)
+}
+
+/// [`render`] in a context already made by [`open_renderer`].
+pub fn render_on(
+    renderer: Renderer,
+    scene: &Scene,
+    opts: &RunOptions,
+    sink: &mut dyn FrameSink,
+) -> Result<RunReport, RunError> {
     let start = Instant::now();
     let selection = opts.selection(scene);
     let last = selection.last();
     let mut diagnostics = Diagnostics::open(scene, opts, selection)?;
     let out = &scene.output;
-    let mut frames = Frames::open(scene, opts)?;
+    let mut frames = Frames::open(scene, opts, renderer)?;
     let stop = opts.stop.as_deref();
     if let Some(dir) = &opts.states {
         return draw_states(

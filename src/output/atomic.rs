@@ -198,6 +198,7 @@ impl Pending {
     }
 
     fn named(target: &Path, tmp_name: &str) -> Result<Pending, OutputError> {
+        refuse_special(target)?;
         let dir = folder_of(target);
         fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
         let tmp = dir.join(tmp_name);
@@ -284,6 +285,53 @@ fn sync_folder(_dir: &Path) -> io::Result<()> {
     Ok(())
 }
 
+/// What kind of file `meta` is, in words, when it is neither a regular file nor a symbolic link:
+/// a rename onto a device, a FIFO, a socket or a folder would replace it (`/dev/null` becomes a
+/// file) or fail after the work is done.
+pub fn special_kind(meta: &fs::Metadata) -> Option<&'static str> {
+    let t = meta.file_type();
+    if t.is_file() || t.is_symlink() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a folder");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_char_device() || t.is_block_device() {
+            return Some("a device");
+        }
+        if t.is_fifo() {
+            return Some("a FIFO");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Refuse to put a file in place over something that is not a file (see [`special_kind`]).
+fn refuse_special(target: &Path) -> Result<(), OutputError> {
+    match fs::symlink_metadata(target)
+        .ok()
+        .as_ref()
+        .and_then(special_kind)
+    {
+        None => Ok(()),
+        Some(kind) => Err(write_error(
+            target,
+            io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "it is {kind}, not a regular file; splash writes whole files and renames them into place, so name a file"
+                ),
+            ),
+        )),
+    }
+}
+
 /// The folder `target` goes in (`.` for a bare name).
 fn folder_of(target: &Path) -> &Path {
     target
@@ -332,6 +380,23 @@ mod tests {
             .collect();
         names.sort();
         names
+    }
+
+    #[test]
+    fn a_fifo_or_a_folder_is_not_replaced_by_a_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("fifo");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+        let e = write_bytes(&fifo, b"x").unwrap_err().to_string();
+        assert!(e.contains("a FIFO, not a regular file"), "{e}");
+        assert!(fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+        let sub = dir.path().join("sub");
+        fs::create_dir(&sub).unwrap();
+        let e = write_bytes(&sub, b"x").unwrap_err().to_string();
+        assert!(e.contains("a folder"), "{e}");
+        assert_eq!(names(dir.path()), ["fifo", "sub"]);
     }
 
     #[test]

@@ -188,8 +188,21 @@ impl Video {
             path: self.path.clone(),
             message,
         };
-        let log = log.trim();
+        // One line, as every error: ffmpeg's lines joined.
+        let log = log
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .collect::<Vec<_>>()
+            .join("; ");
+        let log = log.as_str();
         match status {
+            // ffmpeg runs at `-loglevel error`, so anything it says is an error; some (a
+            // trailer that did not fit on a full disk) it reports and still exits 0, leaving a
+            // file no player opens.
+            Some(Ok(s)) if s.success() && !log.is_empty() => {
+                return Err(fail(format!("ffmpeg reported an error: {log}")));
+            }
             Some(Ok(s)) if s.success() => {}
             Some(Ok(s)) => return Err(fail(format!("ffmpeg exited with {s}: {log}"))),
             Some(Err(e)) => return Err(fail(format!("waiting for ffmpeg: {e}"))),
@@ -287,6 +300,37 @@ mod tests {
         assert!(even.windows(2).any(|w| w == ["-r", "29.97"]), "{even:?}");
         assert!(even.windows(2).any(|w| w == ["-s", "320x240"]), "{even:?}");
         assert_eq!(even.last().unwrap(), "a.mp4");
+    }
+
+    /// An ffmpeg that writes its file, says an error and exits 0 (a full disk at the trailer):
+    /// the render fails naming it, and nothing is left under the video's name.
+    #[test]
+    fn an_error_ffmpeg_reports_fails_the_video_even_with_exit_status_0() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let fake = dir.path().join("ffmpeg");
+        std::fs::write(
+            &fake,
+            "#!/bin/sh\nfor a; do out=$a; done\ncat > \"$out\"\necho 'Error writing trailer of x: No space left on device' >&2\n",
+        )
+        .unwrap();
+        std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let path = dir.path().join("v.mp4");
+        let mut v = Video::create(fake.to_str().unwrap(), &path, 4, 4, 25.0).unwrap();
+        for index in 0..3 {
+            let rgba = vec![0u8; 64];
+            v.write(Frame {
+                index,
+                time: 0.0,
+                width: 4,
+                height: 4,
+                rgba,
+            })
+            .unwrap();
+        }
+        let e = v.finish().unwrap_err().to_string();
+        assert!(e.contains("No space left on device"), "{e}");
+        assert!(!path.exists(), "a failed video was put in place");
     }
 
     #[test]
