@@ -105,7 +105,7 @@ fn main() -> ExitCode {
         }
         Command::Scenes => {
             for (name, about, _) in scene::BUILTIN {
-                println!("{name:<20} {about}");
+                splash::outln!("{name:<20} {about}");
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -118,38 +118,50 @@ fn main() -> ExitCode {
             }
         },
     };
-    result.unwrap_or_else(|e| {
+    let code = result.unwrap_or_else(|e| {
         eprintln!("splash: error: {e:#}");
         ExitCode::from(1)
-    })
+    });
+    match splash::output::stdout::failure() {
+        None => code,
+        // The reader went away (`| head`): what it wanted it has; 141 as a SIGPIPE death
+        // would give, without the noise.
+        Some(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(141),
+        Some(e) => {
+            eprintln!(
+                "splash: error: cannot write to standard output: {e}; send it to a file or a pipe that reads it"
+            );
+            ExitCode::from(1)
+        }
+    }
 }
 
 fn info(device: Option<DeviceChoice>) -> Result<()> {
     let choice = DeviceChoice::resolve(device)?;
     let ctx = GlContext::new(choice)?;
     let i = &ctx.info;
-    println!("EGL vendor:     {}", i.egl_vendor);
-    println!("EGL version:    {}", i.egl_version);
-    println!("device choice:  {choice} (--device or ${DEVICE_ENV})");
-    println!("chosen device:  {}", i.device);
-    println!("GL version:     {}", i.gl_version);
-    println!("GL renderer:    {}", i.gl_renderer);
-    println!("GL vendor:      {}", i.gl_vendor);
-    println!("GLSL version:   {}", i.glsl_version);
-    println!(
+    splash::outln!("EGL vendor:     {}", i.egl_vendor);
+    splash::outln!("EGL version:    {}", i.egl_version);
+    splash::outln!("device choice:  {choice} (--device or ${DEVICE_ENV})");
+    splash::outln!("chosen device:  {}", i.device);
+    splash::outln!("GL version:     {}", i.gl_version);
+    splash::outln!("GL renderer:    {}", i.gl_renderer);
+    splash::outln!("GL vendor:      {}", i.gl_vendor);
+    splash::outln!("GLSL version:   {}", i.glsl_version);
+    splash::outln!(
         "MSAA samples:   up to {} per pixel (output.samples)",
         i.max_samples
     );
-    println!("largest frame:  {0}×{0}", i.max_frame_edge);
-    println!("EGL devices:");
+    splash::outln!("largest frame:  {0}×{0}", i.max_frame_edge);
+    splash::outln!("EGL devices:");
     if i.devices.is_empty() {
-        println!("  (none enumerated)");
+        splash::outln!("  (none enumerated)");
     }
     for d in &i.devices {
-        println!("  {d}");
+        splash::outln!("  {d}");
     }
     for n in &i.notes {
-        println!("note: {n}");
+        splash::outln!("note: {n}");
     }
     Ok(())
 }
@@ -172,11 +184,11 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
     let a = compare::load(&args.expected)?;
     let b = compare::load(&args.actual)?;
     let c = compare::compare(&a, &b, tol)?;
-    println!("{c}");
+    splash::outln!("{c}");
     if let Some(path) = args.diff {
         compare::save(&compare::diff_image(&a, &b, tol), &path)
             .with_context(|| format!("cannot write diff image {}", path.display()))?;
-        println!("diff image: {}", path.display());
+        splash::outln!("diff image: {}", path.display());
     }
     Ok(c.passed())
 }

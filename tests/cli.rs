@@ -16,6 +16,45 @@ fn scenes_lists_the_builtins() {
         .stdout(contains("fountain"));
 }
 
+/// Standard output that cannot be written is one line and exit 1 (a full disk), or a quiet
+/// 141 (a reader that went away), never a panic.
+#[test]
+fn an_unwritable_standard_output_is_an_error_not_a_panic() {
+    let scenes = |stdout: std::process::Stdio| {
+        std::process::Command::new(assert_cmd::cargo::cargo_bin("splash"))
+            .arg("scenes")
+            .stdout(stdout)
+            .output()
+            .unwrap()
+    };
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let r = scenes(full.into());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("cannot write to standard output") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let r = scenes(writer.into());
+    assert_eq!(
+        r.status.code(),
+        Some(141),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(
+        r.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
 #[test]
 fn render_writes_numbered_pngs_of_the_requested_size() {
     let dir = tempfile::tempdir().unwrap();

@@ -20,10 +20,10 @@ pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
         eprintln!("splash bench: {} ...", w.name());
         if w == Which::Stability {
             for map in super::stability::maps(quick) {
-                println!("{}", map.table());
+                crate::outln!("{}", map.table());
                 let written = super::write_map(&map, out)
                     .with_context(|| format!("writing {} to {}", map.name, out.display()))?;
-                println!(
+                crate::outln!(
                     "wrote {} and {}\n",
                     written.csv.display(),
                     written.plot.display()
@@ -32,11 +32,11 @@ pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
             continue;
         }
         for study in w.studies(quick) {
-            println!("{}", study.table());
+            crate::outln!("{}", study.table());
             let written = super::write(&study, out).with_context(|| {
                 format!("writing the {} study to {}", study.name, out.display())
             })?;
-            println!(
+            crate::outln!(
                 "wrote {} and {}\n",
                 written.csv.display(),
                 written.plot.display()

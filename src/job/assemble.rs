@@ -227,7 +227,7 @@ pub fn execute(a: &Assemble, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
         } else {
             format!(" → {}", made.join(", "))
         };
-        println!(
+        crate::outln!(
             "{}: all {} frames ({}..={}, every {}) in {} are complete; {} decoded in {:.2} s{made}",
             m.scene,
             r.frames,

@@ -165,7 +165,7 @@ impl RunReport {
             eprintln!("{} → {}", self.summary(), out.display());
         }
         if show.json {
-            println!("{}", self.to_json(out));
+            crate::outln!("{}", self.to_json(out));
         }
     }
 }

@@ -150,7 +150,7 @@ pub fn execute(
     }
     if !request.show.quiet {
         let dir = checkpoint::folder(&request.out);
-        println!(
+        crate::outln!(
             "{}: simulated frames 0..={} in {:.2} s, {} checkpoint{} for {parts} part{} → {}",
             r.scene,
             r.last_frame,

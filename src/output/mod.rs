@@ -6,6 +6,7 @@ pub mod atomic;
 pub mod diagnostics;
 pub mod png;
 pub mod sheet;
+pub mod stdout;
 pub mod video;
 
 use std::path::PathBuf;
