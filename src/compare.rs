@@ -146,7 +146,7 @@ pub fn save(img: &RgbaImage, path: &Path) -> Result<u64, OutputError> {
 }
 
 pub fn load(path: &Path) -> Result<RgbaImage, CompareError> {
-    image::open(path)
+    crate::output::png::open_image(path, crate::scene::MAX_EDGE)
         .map(|i| i.to_rgba8())
         .map_err(|e| CompareError::Read {
             path: path.display().to_string(),

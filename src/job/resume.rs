@@ -136,7 +136,7 @@ pub fn replay(
         if !selection.contains(index) || !sink.wants_replay(index) {
             continue;
         }
-        let (width, height, rgba) = png::read_frame(dir, index)
+        let (width, height, rgba) = png::read_frame(dir, index, crate::scene::MAX_EDGE)
             .map_err(|e| failed(r, format!("the earlier run's frame {e}")))?;
         if (width, height) != (output.width, output.height) {
             return Err(failed(

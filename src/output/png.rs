@@ -48,13 +48,27 @@ pub fn is_complete(dir: &Path, index: u64) -> bool {
         .is_ok_and(|_| tail == IEND)
 }
 
-/// The RGBA pixels of frame file `index` in `dir`, with its size.
-pub fn read_frame(dir: &Path, index: u64) -> Result<(u32, u32, Vec<u8>), String> {
+/// The RGBA pixels of frame file `index` in `dir`, with its size; frames up to `max_edge` a
+/// side decode ([`open_image`]).
+pub fn read_frame(dir: &Path, index: u64, max_edge: u32) -> Result<(u32, u32, Vec<u8>), String> {
     let path = dir.join(frame_name(index));
-    let img = image::open(&path)
+    let img = open_image(&path, max_edge)
         .map_err(|e| format!("{}: {e}", path.display()))?
         .to_rgba8();
     Ok((img.width(), img.height(), img.into_raw()))
+}
+
+/// An image file decoded with limits that fit what splash renders: up to `max_edge` pixels a
+/// side and its 8-bit RGBA buffer (1 GiB at 16384²; the image crate's default, 512 MiB,
+/// refused the largest frames a render writes), and no more.
+pub fn open_image(path: &Path, max_edge: u32) -> image::ImageResult<image::DynamicImage> {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(max_edge);
+    limits.max_image_height = Some(max_edge);
+    limits.max_alloc = Some(u64::from(max_edge).pow(2) * 4 + (1 << 20));
+    let mut reader = image::ImageReader::open(path)?.with_guessed_format()?;
+    reader.limits(limits);
+    reader.decode()
 }
 
 /// How many `frame_NNNNN.png` files in `dir` have `NNNNN >= frames`: left from an earlier, longer
