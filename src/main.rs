@@ -27,6 +27,7 @@ fn stop_on_signal() -> Arc<Stop> {
     let installed = ctrlc::set_handler(move || match handler.signal() {
         OnSignal::ExitNow => {
             splash::output::atomic::remove_live();
+            splash::job::lock::release_held();
             eprintln!("\nsplash: interrupted");
             std::process::exit(130);
         }

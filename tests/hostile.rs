@@ -81,6 +81,70 @@ fn a_signal_while_a_scene_file_blocks_ends_the_process_at_once() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// One substep whose pressure solve runs 10,000 iterations over 160,000 particles (minutes):
+/// a signal ends the solve at its next iteration; the lock goes with the run.
+#[test]
+fn a_signal_inside_one_long_pressure_solve_stops_it_within_the_solve() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = terminate(
+        dir.path(),
+        &[
+            "render",
+            "sph-dam-break",
+            "--out",
+            "o",
+            "--frames",
+            "3",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--set",
+            "sph.spacing=0.001",
+            "--set",
+            "sph.min_iterations=10000",
+            "--set",
+            "sph.max_iterations=10000",
+            "--set",
+            "sph.density_tolerance=1e-12",
+        ],
+        Duration::from_secs(4),
+        Duration::from_secs(5),
+    );
+    let (code, err) = r.expect("a long pressure solve ignored SIGTERM");
+    assert_eq!(code, 130, "{err}");
+    assert!(err.contains("interrupted after frame 0"), "{err}");
+    assert!(!dir.path().join("o/.splash.lock").exists());
+}
+
+/// `simulate` stops after the frame in flight like `render`, through its own cleanup: whole
+/// checkpoints, and no lock file left in the folder.
+#[test]
+fn an_interrupted_simulate_leaves_no_lock_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = terminate(
+        dir.path(),
+        &[
+            "simulate",
+            "sph-dam-break",
+            "--out",
+            "o",
+            "--checkpoints-for",
+            "2",
+            "--frames",
+            "200",
+            "--set",
+            "sph.spacing=0.004",
+        ],
+        Duration::from_secs(2),
+        Duration::from_secs(5),
+    );
+    let (code, err) = r.expect("simulate ignored SIGTERM");
+    assert_eq!(code, 130, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!dir.path().join("o/.splash.lock").exists(), "{err}");
+}
+
 #[test]
 fn a_signal_inside_a_frame_of_a_million_substeps_stops_it_between_substeps() {
     let dir = tempfile::tempdir().unwrap();

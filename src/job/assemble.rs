@@ -143,11 +143,12 @@ fn whose(m: &Manifest, index: u64) -> String {
 
 /// Frame `index`, decoded, checked against the render's size.
 fn read(dir: &Path, m: &Manifest, index: u64) -> Result<Frame, JobError> {
-    let (width, height, rgba) = png::read_frame(dir, index, crate::scene::MAX_EDGE).map_err(|e| {
-        JobError::Invalid(format!(
-            "frame {index} cannot be decoded ({e}); render it again, then assemble"
-        ))
-    })?;
+    let (width, height, rgba) =
+        png::read_frame(dir, index, crate::scene::MAX_EDGE).map_err(|e| {
+            JobError::Invalid(format!(
+                "frame {index} cannot be decoded ({e}); render it again, then assemble"
+            ))
+        })?;
     if (width, height) != (m.width, m.height) {
         return Err(JobError::Invalid(format!(
             "frame {index} is {width}×{height}, the render's frames are {}×{}: it is from another render; render it again",

@@ -107,6 +107,7 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
                 refuse_overlaps(dir, claim, &own)?;
             }
         }
+        remember(&lock);
         return Ok(lock);
     }
     Err(failed(io::Error::other(format!(
@@ -269,21 +270,64 @@ fn refuse_overlaps(dir: &Path, claim: &Claim, own: &Path) -> Result<(), JobError
 
 impl Drop for FolderLock {
     fn drop(&mut self) {
-        if let Some((file, path)) = self.claim.take() {
-            if still_at(&file, &path) == Some(true) {
-                let _ = fs::remove_file(&path);
-            }
-            // The folder's lock goes too when no other part holds it: only then does an
-            // exclusive lock succeed (flock converts this file's shared lock in place).
-            if self.file.try_lock().is_err() {
-                return;
-            }
+        held_here().retain(|h| h.path != self.path);
+        let claim = self.claim.take();
+        release(&self.file, &self.path, claim.as_ref());
+    }
+}
+
+/// Remove a lock's files while still holding it: the part's claim, then the folder's lock file
+/// when no other part holds it (only then does an exclusive lock succeed: flock converts this
+/// file's shared lock in place). Removed while held, so no other splash holds it now; and only
+/// if still ours (if someone deleted it, another render may have made and locked a new one).
+fn release(file: &File, path: &Path, claim: Option<&(File, PathBuf)>) {
+    if let Some((claim_file, claim_path)) = claim {
+        if still_at(claim_file, claim_path) == Some(true) {
+            let _ = fs::remove_file(claim_path);
         }
-        // Removed while still held, so no other splash holds it now; and only if it is still
-        // ours (if someone deleted it, another render may have made and locked a new one).
-        if still_at(&self.file, &self.path) == Some(true) {
-            let _ = fs::remove_file(&self.path);
+        if file.try_lock().is_err() {
+            return;
         }
+    }
+    if still_at(file, path) == Some(true) {
+        let _ = fs::remove_file(path);
+    }
+}
+
+/// The locks this process holds, as handles of the same open files: a process that exits at
+/// once (a second Ctrl-C, a signal before the frame loop) releases them with [`release_held`],
+/// since no `Drop` runs then.
+struct Held {
+    file: File,
+    path: PathBuf,
+    claim: Option<(File, PathBuf)>,
+}
+
+static HELD: std::sync::Mutex<Vec<Held>> = std::sync::Mutex::new(Vec::new());
+
+fn held_here() -> std::sync::MutexGuard<'static, Vec<Held>> {
+    HELD.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn remember(lock: &FolderLock) {
+    let claim = lock
+        .claim
+        .as_ref()
+        .and_then(|(f, p)| Some((f.try_clone().ok()?, p.clone())));
+    if let Ok(file) = lock.file.try_clone() {
+        held_here().push(Held {
+            file,
+            path: lock.path.clone(),
+            claim,
+        });
+    }
+}
+
+/// Remove the files of every lock this process holds; for a process about to exit without
+/// unwinding (the locks themselves go with the process).
+pub fn release_held() {
+    for h in held_here().drain(..) {
+        release(&h.file, &h.path, h.claim.as_ref());
     }
 }
 

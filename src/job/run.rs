@@ -290,10 +290,10 @@ pub(crate) fn advance(
 
 /// Marks the frame loop as running for as long as it lives, so a signal waits for the frame in
 /// flight; cleared on every way out, errors included.
-struct InLoop<'a>(Option<&'a Stop>);
+pub(crate) struct InLoop<'a>(Option<&'a Stop>);
 
 impl<'a> InLoop<'a> {
-    fn enter(stop: Option<&'a Stop>) -> InLoop<'a> {
+    pub(crate) fn enter(stop: Option<&'a Stop>) -> InLoop<'a> {
         if let Some(s) = stop {
             s.set_in_loop(true);
         }

@@ -104,6 +104,9 @@ pub fn simulate(
         interrupted: false,
     };
     let mut next = wanted.iter().peekable();
+    // A signal now stops after the frame in flight (or between substeps), so the run ends
+    // through its own cleanup: checkpoints whole, the folder's lock removed.
+    let _in_loop = super::run::InLoop::enter(Some(stop));
     for index in 0..=last {
         if next.peek().is_none() {
             break;

@@ -140,6 +140,7 @@ impl Solver {
                 grads: Vec::new(),
                 acc: Vec::new(),
                 exec: Exec::for_len(fluid.len()),
+                interrupt: Default::default(),
             },
             pressure: PressureSolver::new(cfg.solver),
             parallel: None,
@@ -356,6 +357,7 @@ impl Solver {
         interrupt: &Interrupt,
     ) -> Result<u32, SimError> {
         let mut n = 0;
+        self.work.interrupt = interrupt.clone();
         while self.progress.time < t_end - 1e-12 {
             if interrupt.requested() {
                 return Err(SimError::Interrupted {
@@ -367,6 +369,13 @@ impl Solver {
                 break;
             }
             let r = self.step(t_end - self.progress.time);
+            // A solve cut short by a stop request: the step is not the method's, and the run
+            // ends here (nothing is drawn or saved of it).
+            if interrupt.requested() {
+                return Err(SimError::Interrupted {
+                    time: self.progress.time,
+                });
+            }
             let dt = r.dt;
             if dt.is_nan() || dt <= 0.0 || dt.is_infinite() {
                 return Err(self.blow_up("the time step became zero or not a number".into()));

@@ -245,7 +245,10 @@ impl Dfsph {
                 });
                 sum_of(&parts) * dt / n
             };
-            if error <= p.divergence_tolerance || iterations >= p.max_iterations {
+            if error <= p.divergence_tolerance
+                || iterations >= p.max_iterations
+                || work.interrupt.requested()
+            {
                 return Divergence {
                     iterations,
                     error,
@@ -306,7 +309,7 @@ impl Dfsph {
             });
             let error = sum_of(&parts) / n;
             let done = error <= p.density_tolerance && iterations >= p.min_iterations;
-            if done || iterations >= p.max_iterations {
+            if done || iterations >= p.max_iterations || work.interrupt.requested() {
                 // The error is the blended iterate's, measured before the closing pass; on
                 // the dam break at 1,600 particles that pass moved it by −0.5 % on average
                 // (4.70e-4 → 4.68e-4) and never above the tolerance.

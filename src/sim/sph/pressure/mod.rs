@@ -29,6 +29,10 @@ pub struct Work {
     /// Non-pressure (WCSPH: total) acceleration of each particle.
     pub acc: Vec<DVec2>,
     pub exec: Exec,
+    /// A stop request: an iterative solve ends at its next iteration, and the step it was in
+    /// is thrown away (`Solver::advance_interruptible`), so one long solve does not hold the
+    /// process after a signal.
+    pub interrupt: crate::sim::Interrupt,
 }
 
 /// What one step did.
