@@ -118,7 +118,35 @@ pub fn restore(
     simulation
         .load_state(&c.state)
         .map_err(|e| failed(r, e.to_string()))?;
+    consistent(c, simulation.time()).map_err(|e| failed(r, e))?;
     Ok((c.frame + 1, c.written.clone()))
+}
+
+/// A checkpoint's frame, frame log and state must agree (its checksum only says the bytes are
+/// as written): logged frames rise, none after the checkpoint's, at finite times from 0; and
+/// the state's clock is the checkpoint frame's time, which any logged frame `f > 0` at `t`
+/// gives as `frame · t / f` (frames are evenly spaced).
+pub(crate) fn consistent(c: &Checkpoint, state_time: f64) -> Result<(), String> {
+    let mut last = None;
+    for &(f, t) in &c.written {
+        if !(t.is_finite() && t >= 0.0) || last.is_some_and(|l| f <= l) || f > c.frame {
+            return Err(format!(
+                "its frame log is damaged (frame {f} at t = {t} s, checkpoint of frame {}); delete it to start over",
+                c.frame
+            ));
+        }
+        last = Some(f);
+    }
+    if let Some(&(f, t)) = c.written.iter().rev().find(|(f, _)| *f > 0) {
+        let expected = c.frame as f64 * t / f as f64;
+        if (state_time - expected).abs() > 1e-6 * expected.abs().max(1.0) {
+            return Err(format!(
+                "it says frame {} (t = {expected} s by its frame log) but holds the state at t = {state_time} s; delete it to start over",
+                c.frame
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Hand the earlier run's frames, read back from its PNG files, to the sinks that rebuild a
@@ -162,5 +190,40 @@ fn failed(r: &Resume, problem: String) -> RunError {
     RunError::Resume {
         path: r.path.clone(),
         problem,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checkpoint(frame: u64, written: Vec<(u64, f64)>) -> Checkpoint {
+        Checkpoint {
+            frame,
+            scene: String::new(),
+            written,
+            state: Vec::new(),
+        }
+    }
+
+    /// Frames every 0.04 s: a checkpoint of frame 19 holds the state at 0.76 s.
+    #[test]
+    fn a_checkpoint_whose_frame_log_and_state_disagree_is_refused() {
+        let log = |to: u64| (0..=to).map(|f| (f, 0.04 * f as f64)).collect::<Vec<_>>();
+        assert!(consistent(&checkpoint(19, log(19)), 0.76).is_ok());
+        // Only frame 0 logged: nothing to tell the spacing by.
+        assert!(consistent(&checkpoint(19, log(0)), 0.76).is_ok());
+        // The frame number edited to 5, the log left: frames after the checkpoint's.
+        let e = consistent(&checkpoint(5, log(19)), 0.76).unwrap_err();
+        assert!(e.contains("frame log is damaged"), "{e}");
+        // The log trimmed to match: the state is still frame 19's.
+        let e = consistent(&checkpoint(5, log(5)), 0.76).unwrap_err();
+        assert!(e.contains("holds the state at t = 0.76 s"), "{e}");
+        let mut nan = log(19);
+        nan[3].1 = f64::NAN;
+        assert!(consistent(&checkpoint(19, nan), 0.76).is_err());
+        let mut backwards = log(19);
+        backwards.swap(2, 3);
+        assert!(consistent(&checkpoint(19, backwards), 0.76).is_err());
     }
 }

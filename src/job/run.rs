@@ -435,9 +435,17 @@ fn draw_states(
         frames
             .simulation
             .load_state(&c.state)
-            .map_err(|e| RunError::Resume {
+            .map_err(|e| e.to_string())
+            .and_then(|()| match c.frame == index {
+                true => resume::consistent(&c, frames.simulation.time()),
+                false => Err(format!(
+                    "it holds frame {}, not frame {index} as its name says",
+                    c.frame
+                )),
+            })
+            .map_err(|problem| RunError::Resume {
                 path: path.clone(),
-                problem: e.to_string(),
+                problem,
             })?;
         frames.simulate += t0.elapsed();
         diagnostics.write(index, frames.simulation.as_ref())?;
