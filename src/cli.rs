@@ -84,7 +84,8 @@ pub struct RenderArgs {
     /// surfaceless, or an index from `splash info` [env: SPLASH_DEVICE]
     #[arg(long)]
     pub device: Option<DeviceChoice>,
-    /// PNG encoder threads [default: the number of CPU cores].
+    /// PNG encoder threads, 1 to 256, and at most as many as hold 4 GiB of frames (16 at
+    /// 8192×8192) [default: the number of CPU cores, within the same bound].
     #[arg(long)]
     pub jobs: Option<usize>,
     /// How hard the PNG frames are compressed (the pixels are the same): fast, or zlib's

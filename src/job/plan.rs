@@ -23,6 +23,10 @@ use crate::scene::Scene;
 /// more than the cores only wait their turn (30,000 ran out of threads and aborted).
 pub const MAX_JOBS: usize = 256;
 
+/// Most bytes of frames the PNG encoders may hold at once, one frame each (measured: ~1.0× a
+/// frame's RGBA per encoder at 8192², 270 MB each): `--jobs` is bounded by it at large frames.
+pub const ENCODER_BYTES: usize = 4 << 30;
+
 /// One scene of a `render` call, checked and ready.
 #[derive(Debug)]
 pub struct Job {
@@ -98,6 +102,33 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         }
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(2, |n| n.get().min(MAX_JOBS)),
+    };
+    let frame_bytes = jobs
+        .iter()
+        .map(|j| j.scene.output.width as usize * j.scene.output.height as usize * 4)
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let fit = (ENCODER_BYTES / frame_bytes).max(1);
+    let workers = match request.jobs {
+        Some(n) if n > fit => {
+            let o = &jobs
+                .iter()
+                .max_by_key(|j| j.scene.output.width as usize * j.scene.output.height as usize)
+                .expect("a job")
+                .scene
+                .output;
+            return Err(JobError::invalid(format!(
+                "--jobs {n} at {}×{} would hold {n} frames of {} MiB in the encoders, above their {} GiB; use --jobs {fit} or fewer",
+                o.width,
+                o.height,
+                frame_bytes >> 20,
+                ENCODER_BYTES >> 30
+            )));
+        }
+        // The default, one per core, fits itself to the frames.
+        None => workers.min(fit),
+        Some(_) => workers,
     };
     for job in &mut jobs {
         claim(job, request)?;
@@ -479,6 +510,17 @@ mod tests {
         assert_eq!(plan(&r).unwrap().workers, MAX_JOBS);
         r.jobs = None;
         assert!((1..=MAX_JOBS).contains(&plan(&r).unwrap().workers));
+        // At 8192², 256 MiB a frame: 16 encoders fill the budget.
+        r.overrides.width = Some(8192);
+        r.overrides.height = Some(8192);
+        r.jobs = Some(17);
+        let e = plan(&r).unwrap_err().to_string();
+        assert!(
+            e.contains("--jobs 17 at 8192×8192") && e.contains("--jobs 16 or fewer"),
+            "{e}"
+        );
+        r.jobs = Some(16);
+        assert_eq!(plan(&r).unwrap().workers, 16);
     }
 
     #[test]
