@@ -45,10 +45,14 @@ pub enum CheckpointError {
     #[error("checkpoint {path} is not valid: {problem}")]
     Invalid { path: PathBuf, problem: String },
     #[error(
-        "checkpoint {path} was made with other settings ({difference}); run with the scene and flags it was made with, or delete {} to start over",
-        path.parent().unwrap_or(Path::new(".")).display()
+        "checkpoint {path} was made with other settings ({difference}); run with the scene and flags it was made with{fix}"
     )]
-    Mismatch { path: PathBuf, difference: String },
+    Mismatch {
+        path: PathBuf,
+        difference: String,
+        /// More advice for the flag that named it (`--resume`: where to start over).
+        fix: String,
+    },
     #[error(
         "{flag} {path}: this checkpoint is of scene {saved}, but this run renders {now}; {fix}"
     )]
@@ -333,7 +337,7 @@ pub fn check_scene(
         let fix = match flag {
             "--resume" => format!(
                 "this --out holds another scene's run: render into another --out, or delete {} to start over",
-                path.parent().unwrap_or(Path::new(".")).display()
+                folder_of(path).display()
             ),
             _ => format!(
                 "give {flag} a checkpoint of `{}`, or render `{}` from it",
@@ -351,7 +355,20 @@ pub fn check_scene(
     Err(CheckpointError::Mismatch {
         path: path.to_path_buf(),
         difference: difference(&c.scene, fingerprint).unwrap_or_else(|| "the scene differs".into()),
+        // Only a --resume's checkpoints are the run's own to delete; --from-checkpoint and
+        // --checkpoints name files the user keeps.
+        fix: match flag {
+            "--resume" => format!(", or delete {} to start over", folder_of(path).display()),
+            _ => String::new(),
+        },
     })
+}
+
+/// The folder a checkpoint is in, `.` for a bare file name.
+fn folder_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// The checkpoint chosen (with its path), and why newer ones were passed over.
@@ -551,6 +568,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("surface.damping: 0.3 in the checkpoint"), "{e}");
+        assert!(
+            e.contains(&format!(
+                "or delete {} to start over",
+                p.parent().unwrap().display()
+            )),
+            "{e}"
+        );
+        // A file the user keeps is not one to delete; a bare name's folder is `.`, not empty.
+        let e = check_scene(
+            Path::new("good.splash"),
+            &c,
+            &fingerprint(&finer),
+            "--from-checkpoint",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(!e.contains("delete"), "{e}");
+        let e = check_scene(
+            Path::new("good.splash"),
+            &c,
+            &fingerprint(&finer),
+            "--resume",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("or delete . to start over"), "{e}");
         // A crafted name cannot put escapes on the terminal.
         let crafted = c.scene.replace("\"surface-rain\"", "\"\\u001b[2J\"");
         let c = Checkpoint {

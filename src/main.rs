@@ -8,7 +8,7 @@ mod cli;
 use std::process::ExitCode;
 use std::sync::Arc;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Parser;
 
 use cli::{Cli, Command, CompareArgs};
@@ -187,8 +187,14 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
     let c = compare::compare(&a, &b, tol)?;
     splash::outln!("{c}");
     if let Some(path) = args.diff {
-        compare::save(&compare::diff_image(&a, &b, tol), &path)
-            .with_context(|| format!("cannot write diff image {}", path.display()))?;
+        // The cause alone: the render's wording of a write error speaks of frames.
+        compare::save(&compare::diff_image(&a, &b, tol), &path).map_err(|e| {
+            anyhow::anyhow!(
+                "cannot write diff image {}: {}",
+                path.display(),
+                e.into_io()
+            )
+        })?;
         splash::outln!("diff image: {}", path.display());
     }
     Ok(c.passed())

@@ -114,8 +114,15 @@ fn run_plan(request: &Request, plan: plan::Plan, stop: &Arc<Stop>) -> Result<Out
             return Ok(Outcome::Interrupted);
         }
         let out = job.out.clone();
+        let first = job.selection.nth(0);
         let report = render_job(request, device, workers, job, stop)?;
         report.print(request.show, &out);
+        if let Some(frame) = report.interrupted.filter(|&f| f < first) {
+            eprintln!(
+                "splash: interrupted after frame {frame}, before frame {first}, the first this run writes: no frame was written"
+            );
+            return Ok(Outcome::Interrupted);
+        }
         if let Some(frame) = report.interrupted {
             let how = if request.checkpoint_every.is_some() {
                 "run the same command with --resume to finish"

@@ -57,6 +57,14 @@ pub fn check(request: &Request, jobs: &[Job]) -> Result<(), JobError> {
     }
     for a in &areas {
         refuse_in_another_render("--out", &a.given, &a.out, &ours)?;
+        // Found now, not when the first checkpoint is due after frames are written.
+        let taken = std::fs::symlink_metadata(&a.checkpoints).is_ok_and(|m| !m.is_dir());
+        if request.checkpoint_every.is_some() && taken {
+            return Err(JobError::invalid(format!(
+                "--checkpoint-every writes its checkpoints into {}, which is a file, not a folder: move it or choose another --out",
+                checkpoint::folder(&a.given).display()
+            )));
+        }
     }
     for input in &inputs {
         for area in &areas {
