@@ -66,10 +66,7 @@ fn terminate(dir: &Path, args: &[&str], after: Duration, grace: Duration) -> Opt
 #[test]
 fn a_signal_while_a_scene_file_blocks_ends_the_process_at_once() {
     let dir = tempfile::tempdir().unwrap();
-    let fifo = dir.path().join("scene.toml");
-    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
-    // SAFETY: mkfifo on a path we own.
-    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    common::mkfifo(&dir.path().join("scene.toml"));
     let r = terminate(
         dir.path(),
         &["render", "scene.toml", "--out", "o"],

@@ -124,8 +124,7 @@ fn outputs_onto_a_device_a_fifo_or_a_symlink_are_refused_and_left_as_they_are() 
     use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("fifo");
-    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
-    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    common::mkfifo(&fifo);
     let r = render(dir.path(), "fountain", &["--out", "o", "--metrics", "fifo"]);
     assert_refused(&r, "--metrics fifo is a FIFO, not a regular file");
     assert!(

@@ -184,3 +184,10 @@ pub fn assert_refused(r: &Limited, names: &str) {
     assert!(lines[0].starts_with("splash: error: "), "{err}");
     assert!(lines[0].contains(names), "the error names `{names}`: {err}");
 }
+
+/// Make a FIFO at `path` (a scene that blocks its reader, an output that is not a file).
+pub fn mkfifo(path: &Path) {
+    let c = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo(3) on a path the test owns.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+}
