@@ -4,10 +4,13 @@
 // horizon at eye level, the far ground below with a short blend so the horizon is not a hard
 // line) and a glow round the sun. Cheap on purpose: it runs for every pixel of the frame.
 
+// A program specialised to one render (`Program::specialised`) has these as constants.
+#ifndef BAKED
 uniform vec3 u_zenith;
 uniform vec3 u_horizon;
 uniform vec3 u_ground;
 uniform vec3 u_sun;   // unit, towards the sun
+#endif
 
 vec3 sky(vec3 d) {
     float up = d.y;
@@ -24,9 +27,11 @@ vec3 sky(vec3 d) {
 // The pool's tiles at a point of a face, in metres along that face: tile colour with grout
 // lines between. Where a tile covers only a few pixels the lines would alias into moiré, so
 // they fade to the tiles' mean colour as the pixel footprint (fwidth) grows.
+#ifndef BAKED
 uniform vec3 u_tile_colour;
 uniform vec3 u_grout;
 uniform float u_tile;   // side of a tile, m
+#endif
 
 vec3 tiles(vec2 uv) {
     vec2 t = uv / u_tile;

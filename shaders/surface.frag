@@ -10,13 +10,21 @@
 // and a Blinn-Phong highlight of the sun. Written for llvmpipe's sake, where every per-pixel
 // operation shows in the frame time: no pow, no reflect(), no refract().
 
+//
+// Everything but the slopes is fixed for a render, so the program is compiled for each render
+// with these values as constants (`BAKED`; `surface.rs`): llvmpipe loads a uniform anew for
+// every 8 pixels, and this shader's ~30 uniform scalars took a third of its time (water draw,
+// surface-rain at 1280×720: 14–15 ms median with uniforms, 8.8–9.7 ms baked).
+
 uniform sampler2D u_slopes;   // per cell: ∂u/∂x, ∂u/∂z
+#ifndef BAKED
 uniform vec3 u_colour;        // deep water
 uniform float u_shininess;
 uniform float u_has_pool;     // 1 with a pool, 0 without
 uniform vec3 u_box_lo;        // pool inside: smallest x, bottom y, smallest z
 uniform vec3 u_box_hi;        // largest x, (unused), largest z
 uniform float u_clarity;
+#endif
 
 in vec2 v_uv;
 in vec3 v_world;

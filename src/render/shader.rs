@@ -51,9 +51,29 @@ impl Program {
         fragment: Source,
         attributes: &[&str],
     ) -> Result<Program, RenderError> {
+        Program::build(vertex, fragment, attributes, "")
+    }
+
+    /// A program whose fragment shader is compiled with `prelude` (`#define` lines) after its
+    /// `#version`: values fixed for a whole render baked in as constants, which llvmpipe then
+    /// folds instead of loading a uniform for every pixel (see `surface`).
+    pub fn specialised(
+        vertex: Source,
+        fragment: Source,
+        prelude: &str,
+    ) -> Result<Program, RenderError> {
+        Program::build(vertex, fragment, &[], prelude)
+    }
+
+    fn build(
+        vertex: Source,
+        fragment: Source,
+        attributes: &[&str],
+        prelude: &str,
+    ) -> Result<Program, RenderError> {
         unsafe {
-            let vs = compile(gl::VERTEX_SHADER, vertex)?;
-            let fs = match compile(gl::FRAGMENT_SHADER, fragment) {
+            let vs = compile(gl::VERTEX_SHADER, vertex, "")?;
+            let fs = match compile(gl::FRAGMENT_SHADER, fragment, prelude) {
                 Ok(fs) => fs,
                 Err(e) => {
                     gl::DeleteShader(vs);
@@ -115,14 +135,25 @@ impl Drop for Program {
     }
 }
 
-unsafe fn compile(kind: GLenum, src: Source) -> Result<GLuint, RenderError> {
+/// `text` with `prelude` after its first line (`#version`, which must come first), and a
+/// `#line` so the driver's messages count the file's lines as before.
+fn with_prelude(text: &str, prelude: &str) -> String {
+    if prelude.is_empty() {
+        return text.to_string();
+    }
+    let (version, rest) = text.split_once('\n').unwrap_or((text, ""));
+    format!("{version}\n{prelude}#line 2\n{rest}")
+}
+
+unsafe fn compile(kind: GLenum, src: Source, prelude: &str) -> Result<GLuint, RenderError> {
     unsafe {
         let id = gl::CreateShader(kind);
-        let text = CString::new(src.text).map_err(|_| RenderError::Shader {
-            file: src.file.to_string(),
-            stage: "compile",
-            log: "source contains a NUL byte".into(),
-        })?;
+        let text =
+            CString::new(with_prelude(src.text, prelude)).map_err(|_| RenderError::Shader {
+                file: src.file.to_string(),
+                stage: "compile",
+                log: "source contains a NUL byte".into(),
+            })?;
         gl::ShaderSource(id, 1, &text.as_ptr(), std::ptr::null());
         gl::CompileShader(id);
         let mut ok = 0;

@@ -18,7 +18,6 @@ use gl::types::{GLint, GLuint};
 use rayon::prelude::*;
 
 use super::RenderError;
-use super::scenery::{SkyUniforms, TileUniforms};
 use super::shader::Program;
 use super::texture::{self, Filter};
 use crate::camera::Camera;
@@ -30,7 +29,9 @@ use crate::shader_source;
 pub const MESH_QUADS_MAX: u32 = 16;
 
 pub struct Surface {
-    program: Program,
+    /// The program and its uniforms, compiled for the values baked into it (its prelude,
+    /// [`prelude`]): on the first draw, and again when they change.
+    program: Option<(String, Program, Uniforms)>,
     vao: GLuint,
     ebo: GLuint,
     /// Mean heights per mesh vertex (R32F) for the vertex shader, slopes per cell (RG16F) for
@@ -44,9 +45,9 @@ pub struct Surface {
     /// Grid the index buffer was built for, and its index count.
     grid: (u32, u32),
     indices: i32,
-    uniforms: Uniforms,
 }
 
+/// What changes from frame to frame (the camera, the heights), or belongs to the vertex shader.
 struct Uniforms {
     mvp: GLint,
     heights: GLint,
@@ -56,24 +57,12 @@ struct Uniforms {
     span: GLint,
     texel: GLint,
     eye: GLint,
-    colour: GLint,
-    shininess: GLint,
-    has_pool: GLint,
-    box_lo: GLint,
-    box_hi: GLint,
-    clarity: GLint,
-    sky: SkyUniforms,
-    tiles: TileUniforms,
 }
 
-impl Surface {
-    pub fn new() -> Result<Surface, RenderError> {
-        let program = Program::new(
-            shader_source!("surface.vert"),
-            shader_source!("surface.frag", "scenery.glsl"),
-        )?;
+impl Uniforms {
+    fn of(program: &Program) -> Result<Uniforms, RenderError> {
         let u = |n: &str| program.uniform(n);
-        let uniforms = Uniforms {
+        Ok(Uniforms {
             mvp: u("u_mvp")?,
             heights: u("u_heights")?,
             slopes: u("u_slopes")?,
@@ -82,15 +71,61 @@ impl Surface {
             span: u("u_span")?,
             texel: u("u_texel")?,
             eye: u("u_eye")?,
-            colour: u("u_colour")?,
-            shininess: u("u_shininess")?,
-            has_pool: u("u_has_pool")?,
-            box_lo: u("u_box_lo")?,
-            box_hi: u("u_box_hi")?,
-            clarity: u("u_clarity")?,
-            sky: SkyUniforms::new(&program, false)?,
-            tiles: TileUniforms::new(&program)?,
-        };
+        })
+    }
+}
+
+/// The `#define`s that bake a render's fixed values into the water's fragment shader: the
+/// water's colour and shininess, the sky it reflects, and the pool it shows (or none). Floats
+/// are written as Rust's shortest round-trip form, which GLSL reads back to the same `f32`.
+fn prelude(s: &SurfaceDraw, sky: &SkyDraw, pool: Option<&PoolDraw>) -> String {
+    let f = |x: f32| format!("{x:?}");
+    let v3 = |v: [f32; 3]| format!("vec3({:?}, {:?}, {:?})", v[0], v[1], v[2]);
+    let (has_pool, lo, hi, clarity, tile_colour, grout, tile) = match pool {
+        Some(p) => (
+            1.0,
+            [
+                p.centre[0] - p.half[0],
+                p.level - p.depth,
+                p.centre[1] - p.half[1],
+            ],
+            [
+                p.centre[0] + p.half[0],
+                p.level + p.rim,
+                p.centre[1] + p.half[1],
+            ],
+            p.clarity,
+            p.colour,
+            p.grout,
+            p.tile,
+        ),
+        // Not read without a pool (the branch folds away), but the code must compile.
+        None => (0.0, [0.0; 3], [0.0; 3], 1.0, [0.0; 3], [0.0; 3], 1.0),
+    };
+    [
+        ("u_colour", v3(s.colour)),
+        ("u_shininess", f(s.shininess)),
+        ("u_has_pool", f(has_pool)),
+        ("u_box_lo", v3(lo)),
+        ("u_box_hi", v3(hi)),
+        ("u_clarity", f(clarity)),
+        ("u_tile_colour", v3(tile_colour)),
+        ("u_grout", v3(grout)),
+        ("u_tile", f(tile)),
+        ("u_zenith", v3(sky.zenith)),
+        ("u_horizon", v3(sky.horizon)),
+        ("u_ground", v3(sky.ground)),
+        ("u_sun", v3(sky.sun)),
+    ]
+    .iter()
+    .fold("#define BAKED\n".to_string(), |mut out, (name, value)| {
+        out.push_str(&format!("#define {name} {value}\n"));
+        out
+    })
+}
+
+impl Surface {
+    pub fn new() -> Result<Surface, RenderError> {
         let (mut vao, mut ebo, mut textures) = (0, 0, [0; 2]);
         unsafe {
             gl::GenVertexArrays(1, &mut vao);
@@ -98,7 +133,7 @@ impl Surface {
             gl::GenTextures(2, textures.as_mut_ptr());
         }
         Ok(Surface {
-            program,
+            program: None,
             vao,
             ebo,
             textures,
@@ -107,7 +142,6 @@ impl Surface {
             vertex_heights: Vec::new(),
             grid: (0, 0),
             indices: 0,
-            uniforms,
         })
     }
 
@@ -170,7 +204,17 @@ impl Surface {
         }
         fill_slopes(&mut self.slopes, s);
         fill_vertex_heights(&mut self.vertex_heights, s, self.mesh);
-        let u = &self.uniforms;
+        let baked = prelude(s, sky, pool);
+        if self.program.as_ref().is_none_or(|(p, ..)| *p != baked) {
+            let program = Program::specialised(
+                shader_source!("surface.vert"),
+                shader_source!("surface.frag", "scenery.glsl"),
+                &baked,
+            )?;
+            let uniforms = Uniforms::of(&program)?;
+            self.program = Some((baked, program, uniforms));
+        }
+        let (_, program, u) = self.program.as_ref().expect("made just above");
         let h = s.cell_size;
         let (mx, mz) = self.mesh;
         unsafe {
@@ -204,7 +248,7 @@ impl Surface {
                     data,
                 );
             }
-            gl::UseProgram(self.program.id);
+            gl::UseProgram(program.id);
             gl::Uniform1i(u.heights, 0);
             gl::Uniform1i(u.slopes, 1);
             gl::UniformMatrix4fv(u.mvp, 1, gl::FALSE, camera.mvp().as_ref().as_ptr());
@@ -213,28 +257,6 @@ impl Surface {
             gl::Uniform2f(u.span, (s.cols - 1) as f32 * h, (s.rows - 1) as f32 * h);
             gl::Uniform2f(u.texel, 1.0 / s.cols as f32, 1.0 / s.rows as f32);
             gl::Uniform3fv(u.eye, 1, camera.eye.as_ptr());
-            gl::Uniform3fv(u.colour, 1, s.colour.as_ptr());
-            gl::Uniform1f(u.shininess, s.shininess);
-            u.sky.set(sky);
-            gl::Uniform1f(u.has_pool, if pool.is_some() { 1.0 } else { 0.0 });
-            if let Some(p) = pool {
-                let (lo, hi) = (
-                    [
-                        p.centre[0] - p.half[0],
-                        p.level - p.depth,
-                        p.centre[1] - p.half[1],
-                    ],
-                    [
-                        p.centre[0] + p.half[0],
-                        p.level + p.rim,
-                        p.centre[1] + p.half[1],
-                    ],
-                );
-                gl::Uniform3fv(u.box_lo, 1, lo.as_ptr());
-                gl::Uniform3fv(u.box_hi, 1, hi.as_ptr());
-                gl::Uniform1f(u.clarity, p.clarity);
-                u.tiles.set(p);
-            }
             gl::Enable(gl::DEPTH_TEST);
             gl::DepthMask(gl::TRUE);
             gl::BindVertexArray(self.vao);
