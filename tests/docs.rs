@@ -48,6 +48,10 @@ const NOT_RUN: &[(&str, &str)] = &[
         "every built-in scene for 100× its length: minutes",
     ),
     ("cargo bench --bench pipeline", "a benchmark, not a check"),
+    (
+        "bash benches/surface-floor.sh",
+        "a benchmark that builds splash three times, not a check",
+    ),
     ("cargo bench --bench surface", "a benchmark, not a check"),
     ("cargo bench --bench png", "a benchmark, not a check"),
     ("cargo bench --bench sprites", "a benchmark, not a check"),
