@@ -7,8 +7,8 @@
 # the kept sky and pool, readback, PNG encoding and fsyncs are unchanged. Then renders
 # `surface-rain --frames 150` at 1280×720 with each, alternating, ROUNDS times (default 3), and
 # prints each run's draw, encode and frames/s lines from `--stats`. The stand-in shaders read
-# every uniform the pipeline looks up (a uniform-only sum, scaled to nothing), so the Rust side
-# needs no change.
+# the slope sampler and every varying (scaled to nothing), so every uniform the pipeline looks
+# up stays in the program and the Rust side needs no change; the rest are baked constants.
 #
 #   bash benches/surface-floor.sh            # ~6 min on 2 cores, most of it building
 #
@@ -30,7 +30,7 @@ cp "$frag" "$scratch/surface.frag"
 
 # Keeps every uniform and varying alive (what any lit water reads), at the cost of a few
 # operations a pixel.
-keep='float keep = dot(u_box_lo + u_box_hi + u_zenith + u_horizon + u_ground + u_sun + u_tile_colour + u_grout, vec3(1.0)) + u_clarity + u_shininess + u_has_pool + u_tile + float(textureSize(u_slopes, 0).x) + v_uv.x + v_world.x + v_view.x;'
+keep='float keep = float(textureSize(u_slopes, 0).x) + v_uv.x + v_world.x + v_view.x;'
 declare -A body=(
     [constant]="void main() { $keep frag_colour = vec4(u_colour + vec3(1e-9 * keep), 1.0); }"
     [slopes]="void main() { $keep vec2 s = textureLod(u_slopes, v_uv, 0.0).rg; frag_colour = vec4(u_colour + vec3(s, 1e-9 * keep), 1.0); }"

@@ -16,15 +16,15 @@
 // every 8 pixels, and this shader's ~30 uniform scalars took a third of its time (water draw,
 // surface-rain at 1280×720: 14–15 ms median with uniforms, 8.8–9.7 ms baked).
 
+// Baked in, besides the sky's and the tiles' values (scenery.glsl):
+//   vec3 u_colour      deep water
+//   float u_shininess
+//   float u_has_pool   1 with a pool, 0 without
+//   vec3 u_box_lo      pool inside: smallest x, bottom y, smallest z
+//   vec3 u_box_hi      largest x, (unused), largest z
+//   float u_clarity
+
 uniform sampler2D u_slopes;   // per cell: ∂u/∂x, ∂u/∂z
-#ifndef BAKED
-uniform vec3 u_colour;        // deep water
-uniform float u_shininess;
-uniform float u_has_pool;     // 1 with a pool, 0 without
-uniform vec3 u_box_lo;        // pool inside: smallest x, bottom y, smallest z
-uniform vec3 u_box_hi;        // largest x, (unused), largest z
-uniform float u_clarity;
-#endif
 
 in vec2 v_uv;
 in vec3 v_world;

@@ -576,23 +576,14 @@ mod tests {
             "{e}"
         );
         // A file the user keeps is not one to delete; a bare name's folder is `.`, not empty.
-        let e = check_scene(
-            Path::new("good.splash"),
-            &c,
-            &fingerprint(&finer),
-            "--from-checkpoint",
-        )
-        .unwrap_err()
-        .to_string();
+        let bare = |flag| {
+            check_scene(Path::new("good.splash"), &c, &fingerprint(&finer), flag)
+                .unwrap_err()
+                .to_string()
+        };
+        let e = bare("--from-checkpoint");
         assert!(!e.contains("delete"), "{e}");
-        let e = check_scene(
-            Path::new("good.splash"),
-            &c,
-            &fingerprint(&finer),
-            "--resume",
-        )
-        .unwrap_err()
-        .to_string();
+        let e = bare("--resume");
         assert!(e.contains("or delete . to start over"), "{e}");
         // A crafted name cannot put escapes on the terminal.
         let crafted = c.scene.replace("\"surface-rain\"", "\"\\u001b[2J\"");

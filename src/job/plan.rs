@@ -103,25 +103,18 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(2, |n| n.get().min(MAX_JOBS)),
     };
-    let frame_bytes = jobs
+    // The largest frame of the call bounds the encoders.
+    let (width, height) = jobs
         .iter()
-        .map(|j| j.scene.output.width as usize * j.scene.output.height as usize * 4)
-        .max()
-        .unwrap_or(0)
-        .max(1);
+        .map(|j| (j.scene.output.width, j.scene.output.height))
+        .max_by_key(|&(w, h)| w as usize * h as usize)
+        .unwrap_or((1, 1));
+    let frame_bytes = width as usize * height as usize * 4;
     let fit = (ENCODER_BYTES / frame_bytes).max(1);
     let workers = match request.jobs {
         Some(n) if n > fit => {
-            let o = &jobs
-                .iter()
-                .max_by_key(|j| j.scene.output.width as usize * j.scene.output.height as usize)
-                .expect("a job")
-                .scene
-                .output;
             return Err(JobError::invalid(format!(
-                "--jobs {n} at {}×{} would hold {n} frames of {} MiB in the encoders, above their {} GiB; use --jobs {fit} or fewer",
-                o.width,
-                o.height,
+                "--jobs {n} at {width}×{height} would hold {n} frames of {} MiB in the encoders, above their {} GiB; use --jobs {fit} or fewer",
                 frame_bytes >> 20,
                 ENCODER_BYTES >> 30
             )));

@@ -436,12 +436,14 @@ fn draw_states(
             .simulation
             .load_state(&c.state)
             .map_err(|e| e.to_string())
-            .and_then(|()| match c.frame == index {
-                true => resume::consistent(&c, frames.simulation.time()),
-                false => Err(format!(
-                    "it holds frame {}, not frame {index} as its name says",
-                    c.frame
-                )),
+            .and_then(|()| {
+                if c.frame != index {
+                    return Err(format!(
+                        "it holds frame {}, not frame {index} as its name says",
+                        c.frame
+                    ));
+                }
+                resume::consistent(&c, frames.simulation.time())
             })
             .map_err(|problem| RunError::Resume {
                 path: path.clone(),
