@@ -444,6 +444,31 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
     s.sync();
 }
 
+/// Lower the calling thread to the lowest priority (nice 19): an encoder thread.
+///
+/// A frame waits for the render thread and the driver's rasteriser threads (the work each frame
+/// waits for), while an encoder has frames queued ahead of it and can take whatever time they
+/// leave. At one priority the kernel shared the cores evenly among all of them and the frame
+/// waited; below them the encoders fill the gaps (the render thread's own steps, the end of a
+/// draw) instead. `splash render --frames 150 --stats` at 1280×720 on 2 cores, llvmpipe,
+/// alternated three times in one session: surface-rain 69–76 → 84–95 frames/s, fountain
+/// 169–175 → 189–194, sph-dam-break (100 frames) 32–34 → 36–37; nice 10 was half-way. Only our
+/// own threads are outranked: other work at its default priority also comes first, so on a
+/// machine busy with other jobs in the same session or cgroup the encoders get what they leave
+/// (and the render waits at the bounded queue; see README). Linux gives each thread its own
+/// nice value; lowering it needs no privilege, so a refusal (a sandbox) is only a slower
+/// render and is ignored.
+fn yield_to_the_renderer() {
+    #[cfg(target_os = "linux")]
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, ENCODER_NICE);
+    }
+}
+
+/// The encoder threads' nice value: the lowest priority (see [`yield_to_the_renderer`]).
+const ENCODER_NICE: i32 = 19;
+
 pub struct PngSequence {
     queue: Option<SyncSender<Frame>>,
     results: Receiver<Result<Done, OutputError>>,
@@ -497,6 +522,7 @@ impl PngSequence {
                 std::thread::Builder::new()
                     .name(format!("png-{i}"))
                     .spawn(move || {
+                        yield_to_the_renderer();
                         loop {
                             let job = jobs.lock().map(|rx| rx.recv());
                             let Ok(Ok(frame)) = job else { break };
@@ -680,6 +706,57 @@ mod tests {
             .unwrap()
             .to_rgba8();
         assert_eq!(img.as_raw(), &frame(3).rgba);
+    }
+
+    /// The nice value of each of this process's threads named `png-N` (an encoder).
+    #[cfg(target_os = "linux")]
+    fn encoder_nice_values() -> Vec<i32> {
+        let mut out = Vec::new();
+        for task in fs::read_dir("/proc/self/task").unwrap() {
+            let dir = task.unwrap().path();
+            let (Ok(comm), Ok(stat)) = (
+                fs::read_to_string(dir.join("comm")),
+                fs::read_to_string(dir.join("stat")),
+            ) else {
+                continue; // the thread ended meanwhile
+            };
+            let name = comm.trim();
+            if name
+                .strip_prefix("png-")
+                .is_some_and(|n| n.parse::<u32>().is_ok())
+            {
+                // After the name in parentheses: state is field 3, nice field 19.
+                let fields: Vec<&str> = stat
+                    .rsplit_once(')')
+                    .unwrap()
+                    .1
+                    .split_whitespace()
+                    .collect();
+                out.push(fields[16].parse().unwrap());
+            }
+        }
+        out
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn encoders_run_below_the_render_thread() {
+        let dir = tempfile::tempdir().unwrap();
+        let sink = PngSequence::new(dir.path(), 2, 37 * 21 * 4).unwrap();
+        // Other tests' encoders may be starting too; ours are at least two of those at 19.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            let nice = encoder_nice_values();
+            if nice.iter().filter(|&&n| n == ENCODER_NICE).count() >= 2 {
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "encoder threads' nice values: {nice:?}"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        drop(sink);
     }
 
     const LEVELS: [Compression; 3] = [Compression::Fast, Compression::Default, Compression::Best];
