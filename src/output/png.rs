@@ -466,6 +466,18 @@ fn yield_to_the_renderer() {
     }
 }
 
+/// CPU time the calling thread has used. An encoder's wall time is no measure of its work: at
+/// the lowest priority it waits for the cores while the frames are drawn.
+fn thread_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // Cannot fail for this clock on Linux; a zero would only under-count the stat.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
 /// The encoder threads' nice value: the lowest priority (see [`yield_to_the_renderer`]).
 const ENCODER_NICE: i32 = 19;
 
@@ -526,10 +538,10 @@ impl PngSequence {
                         loop {
                             let job = jobs.lock().map(|rx| rx.recv());
                             let Ok(Ok(frame)) = job else { break };
-                            let t0 = Instant::now();
+                            let t0 = thread_cpu_time();
                             let path = dir.join(frame_name(frame.index));
                             let r = write_png_unsynced(&path, &frame, level).map(|bytes| Done {
-                                encode: t0.elapsed(),
+                                encode: thread_cpu_time().saturating_sub(t0),
                                 bytes,
                             });
                             // Before the result: a flush that has every result has queued
