@@ -365,6 +365,52 @@ fn a_job_array_part_starts_from_a_checkpoint() {
         .stderr(contains("--start 10 is not after frame 19"));
 }
 
+/// `--metrics` on a disk that fills part-way through a line: the run stops with one line, and
+/// the file holds whole lines only (the one that did not fit is cut off, not left half).
+#[test]
+fn a_metrics_file_on_a_full_disk_is_left_whole_lines() {
+    let probe = Std::new("unshare").args(["-rm", "true"]).status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("no mount namespaces here (unshare -rm): the disk-full test cannot run");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mnt = dir.path().join("mnt");
+    std::fs::create_dir(&mnt).unwrap();
+    // 64 pages of tmpfs, 63 taken: the lines fill the last page and one crosses its end.
+    let script = format!(
+        "mount -t tmpfs -o size=256k tmpfs {m} || exit 99; \
+         dd if=/dev/zero of={m}/fill bs=4096 count=63 2>/dev/null || exit 98; \
+         {bin} render fountain --frames 400 --width 16 --height 16 -q --out {d}/f \
+           --metrics {m}/metrics.jsonl 2> {d}/err; \
+         echo $? > {d}/rc; cp {m}/metrics.jsonl {d}/copy.jsonl",
+        m = mnt.display(),
+        d = dir.path().display(),
+        bin = cargo_bin("splash").display()
+    );
+    let s = Std::new("unshare")
+        .args(["-rm", "sh", "-c", &script])
+        .status()
+        .unwrap();
+    assert_ne!(s.code(), Some(99), "mounting the tmpfs failed");
+    assert_ne!(s.code(), Some(98), "filling the tmpfs failed");
+    let rc = std::fs::read_to_string(dir.path().join("rc")).unwrap();
+    let err = std::fs::read_to_string(dir.path().join("err")).unwrap();
+    assert_eq!(rc.trim(), "1", "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let text = std::fs::read_to_string(dir.path().join("copy.jsonl")).unwrap();
+    assert!(
+        text.len() > 1000 && text.ends_with('\n'),
+        "{} bytes",
+        text.len()
+    );
+    for (i, line) in text.lines().enumerate() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(v["frame"], i as u64, "{line}");
+    }
+}
+
 #[test]
 fn a_disk_that_fills_during_a_run_stops_it_with_the_frames_intact() {
     // A 1 MiB tmpfs in a private mount namespace (root or unprivileged user namespaces).

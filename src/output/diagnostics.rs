@@ -2,7 +2,7 @@
 //! frame) and `--export-particles DIR` (a CSV and/or VTK file of the particles per output frame).
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde_json::{Map, Value};
@@ -19,11 +19,14 @@ fn frame_of_line(line: &str) -> Option<u64> {
         .as_u64()
 }
 
-/// Writes one JSON line per frame; flushed per line, so a run stopped early leaves a valid
-/// (shorter) file.
+/// Writes one JSON line per frame, each with one write, so a run stopped early leaves a valid
+/// (shorter) file; a line that fails part-way (a full disk) is cut off again.
 pub struct MetricsWriter {
     path: PathBuf,
-    out: BufWriter<File>,
+    out: File,
+    /// Bytes of the file that are whole lines.
+    whole: u64,
+    line: Vec<u8>,
 }
 
 impl MetricsWriter {
@@ -66,7 +69,9 @@ impl MetricsWriter {
             })?;
         Ok(MetricsWriter {
             path: path.to_path_buf(),
-            out: BufWriter::new(file),
+            out: file,
+            whole: kept.len() as u64,
+            line: Vec::new(),
         })
     }
 
@@ -80,13 +85,21 @@ impl MetricsWriter {
         for &(k, v) in &metrics.values {
             m.insert(k.into(), number(v));
         }
-        let err = |cause| OutputError::Write {
-            path: self.path.clone(),
-            cause,
-        };
-        serde_json::to_writer(&mut self.out, &Value::Object(m)).map_err(|e| err(e.into()))?;
-        self.out.write_all(b"\n").map_err(err)?;
-        self.out.flush().map_err(err)
+        self.line.clear();
+        serde_json::to_writer(&mut self.line, &Value::Object(m))
+            .expect("a JSON value serialises into memory");
+        self.line.push(b'\n');
+        if let Err(cause) = self.out.write_all(&self.line) {
+            // Whatever part of the line got out is cut off (best effort: it fails only if the
+            // file is gone), so the file stays whole lines for a reader or a resume.
+            let _ = self.out.set_len(self.whole);
+            return Err(OutputError::Write {
+                path: self.path.clone(),
+                cause,
+            });
+        }
+        self.whole += self.line.len() as u64;
+        Ok(())
     }
 }
 
