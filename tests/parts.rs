@@ -470,3 +470,46 @@ fn assemble_takes_the_renders_png_level_by_default() {
     assert!(implied == assemble("best.png", Some("best")));
     assert!(implied != assemble("fast.png", Some("fast")));
 }
+
+/// An fps out of range is blamed on where it came from: `--fps`, or the render's render.json
+/// when no flag gave one (an edited record).
+#[test]
+fn assemble_names_where_an_out_of_range_fps_came_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let r = splash()
+        .current_dir(d)
+        .args(["render", "fountain", "--out", "f", "--frames", "3"])
+        .args(["--width", "32", "--height", "32", "-q"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{r:?}");
+    let assemble = |extra: &[&str]| {
+        splash()
+            .current_dir(d)
+            .args(["assemble", "f", "--apng", "a.png", "-q"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = assemble(&["--fps", "100000"]);
+    assert!(
+        one_line_error(&o).contains("--fps 100000 is outside"),
+        "{o:?}"
+    );
+    let manifest = d.join("f/render.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["fps"] = serde_json::json!(100000.0);
+    std::fs::write(&manifest, json.to_string()).unwrap();
+    let o = assemble(&[]);
+    let line = one_line_error(&o);
+    assert!(
+        line.contains("render.json's fps 100000 is outside") && line.contains("give --fps"),
+        "{line}"
+    );
+    assert!(!line.contains("--fps 100000"), "{line}");
+    // A flag in range overrides the record.
+    let o = assemble(&["--fps", "30"]);
+    assert!(o.status.success(), "{o:?}");
+}

@@ -50,8 +50,16 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
     check_outputs(a)?;
     let fps = a.fps.unwrap_or(m.fps);
     if !(crate::scene::MIN_FPS..=crate::scene::MAX_FPS).contains(&fps) {
+        // Name where the value came from: the flag, or the render's own record of it.
+        let (what, fix) = match a.fps {
+            Some(_) => ("--fps".to_string(), "give one in range"),
+            None => (
+                format!("{}'s fps", a.dir.join("render.json").display()),
+                "give --fps in range",
+            ),
+        };
         return Err(JobError::Invalid(format!(
-            "--fps {fps} is outside {}..={} frames/s",
+            "{what} {fps} is outside {}..={} frames/s: {fix}",
             crate::scene::MIN_FPS,
             crate::scene::MAX_FPS
         )));
