@@ -119,14 +119,16 @@ fn validate_name(v: &mut Validator, name: &str) {
 
 /// serde names what it expected by Rust type (`expected u32`, `expected struct Layer`, `a
 /// sequence`): a scene's writer reads TOML, so each is said in TOML's words, with the range of
-/// a whole number written out.
+/// a whole number written out. TOML's integers are 64-bit signed, so a 64-bit unsigned field
+/// takes what TOML can write: up to 2⁶³ − 1 (a larger number is not an integer to TOML, and
+/// `--set` reads it as a string).
 fn plain_words(message: &str) -> String {
     const WORDS: &[(&str, &str)] = &[
         ("u8", "a whole number from 0 to 255"),
         ("u16", "a whole number from 0 to 65535"),
         ("u32", "a whole number from 0 to 4294967295"),
-        ("u64", "a whole number from 0 to 18446744073709551615"),
-        ("usize", "a whole number from 0 to 18446744073709551615"),
+        ("u64", "a whole number from 0 to 9223372036854775807"),
+        ("usize", "a whole number from 0 to 9223372036854775807"),
         ("i32", "a whole number from -2147483648 to 2147483647"),
         (
             "i64",
@@ -754,10 +756,13 @@ mod tests {
         };
         let e = sets("fountain.seed=-5");
         assert!(
-            e.contains("from 0 to 18446744073709551615") && !e.contains("u64"),
+            e.contains("from 0 to 9223372036854775807") && !e.contains("u64"),
             "{e}"
         );
         assert!(e.contains("`fountain.seed`"), "{e}");
+        // Beyond TOML's integers: the message gives the limit it can take.
+        let e = sets("fountain.seed=18446744073709551615");
+        assert!(e.contains("from 0 to 9223372036854775807"), "{e}");
         let e = sets("fountain.layers=[1]");
         assert!(
             e.contains("expected a table") && !e.contains("struct"),
