@@ -450,9 +450,10 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
 /// waits for), while an encoder has frames queued ahead of it and can take whatever time they
 /// leave. At one priority the kernel shared the cores evenly among all of them and the frame
 /// waited; below them the encoders fill the gaps (the render thread's own steps, the end of a
-/// draw) instead. `splash render --frames 150 --stats` at 1280×720 on 2 cores, llvmpipe,
-/// alternated three times in one session: surface-rain 69–76 → 84–95 frames/s, fountain
-/// 169–175 → 189–194, sph-dam-break (100 frames) 32–34 → 36–37; nice 10 was half-way. Only our
+/// draw) instead. `splash render --stats` at 1280×720 on 2 cores, llvmpipe, old and new
+/// alternated in one session: surface-rain (150 frames, three times) 69–76 → 84–95 frames/s,
+/// with nice 10 half-way; fountain (twice) 169–175 → 189–194; sph-dam-break (100 frames,
+/// twice) 32–34 → 36–37. Only our
 /// own threads are outranked: other work at its default priority also comes first, so on a
 /// machine busy with other jobs in the same session or cgroup the encoders get what they leave
 /// (and the render waits at the bounded queue; see README). Linux gives each thread its own
