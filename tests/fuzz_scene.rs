@@ -722,6 +722,7 @@ fn generated_documents_reach_every_stage() {
         let text = document().new_tree(&mut runner).unwrap().current();
         *counts.entry(fuzz_path::document(&text)).or_insert(0u32) += 1;
     }
+    eprintln!("stages reached: {counts:?}");
     for stage in [
         Outcome::Refused,
         Outcome::Stepped("fountain"),

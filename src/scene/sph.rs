@@ -329,6 +329,35 @@ impl Sph {
         (self.viscosity + self.artificial_viscosity * scale).max(self.wall_friction * scale)
     }
 
+    /// The fewest substeps any step of `dt` takes, and the longest substep they can have: the
+    /// fixed one, or the limits that hold at any speed of the fluid (WCSPH's CFL with the fluid
+    /// at rest, `cfl·h/c0`; DFSPH's with its speed floored at the expected top speed, as the
+    /// solver floors it; the viscous limit). The force limit is left out: it follows the
+    /// accelerations the run meets (and a gravity ramp starts at none). So a run refused on this
+    /// would have failed at its first frame, after all the work of it.
+    pub fn fewest_substeps(&self) -> (f64, f64) {
+        let h = self.support * self.spacing;
+        let longest = match self.fixed_dt {
+            Some(fixed) => fixed,
+            None => {
+                let cfl = match self.solver {
+                    SolverKind::Wcsph => self.cfl * h / self.sound_speed(),
+                    SolverKind::Dfsph => {
+                        self.cfl * self.spacing / self.expected_max_speed().max(1e-9)
+                    }
+                };
+                let nu = self.max_viscosity();
+                if nu > 0.0 {
+                    cfl.min(0.125 * h * h / nu)
+                } else {
+                    cfl
+                }
+            }
+        };
+        // Rounding of an exact multiple is not a substep more.
+        ((self.dt / longest * (1.0 - 1e-9)).ceil(), longest)
+    }
+
     /// The substep limit at the expected maximum speed: CFL (WCSPH: `cfl·h/(c0 + v)`; DFSPH:
     /// `cfl·spacing/v`), viscous and force terms, s.
     pub fn dt_limit(&self) -> f64 {
@@ -351,6 +380,24 @@ impl Sph {
         cfl.min(viscous).min(force)
     }
 }
+
+/// Four significant digits, in powers of ten outside everyday sizes.
+fn short(x: f64) -> String {
+    match (1e-3..1e4).contains(&x.abs()) {
+        true => {
+            let decimals = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+            let s = format!("{x:.decimals$}");
+            match s.contains('.') {
+                true => s.trim_end_matches('0').trim_end_matches('.').to_string(),
+                false => s,
+            }
+        }
+        false => format!("{x:.3e}"),
+    }
+}
+
+/// Most substeps a step may be allowed (`sph.max_substeps`).
+const MAX_SUBSTEPS: u32 = 10_000_000;
 
 /// Non-fatal advice on an SPH table: settings that work but sit close to a limit.
 pub(super) fn sph_warnings(s: &Sph) -> Vec<String> {
@@ -574,7 +621,45 @@ fn validate_solver(v: &mut Validator, s: &Sph) {
             &format!("must be in (0, 1] (got {}); 0.4 is usual", s.cfl),
         );
     }
-    v.range_u32("sph.max_substeps", s.max_substeps, 1, 10_000_000);
+    v.range_u32("sph.max_substeps", s.max_substeps, 1, MAX_SUBSTEPS);
+    // Only on settings valid so far (the limits are made of them); a bad sph.fixed_dt is
+    // refused on its own below.
+    if !v.failed() {
+        let (needed, longest) = s.fewest_substeps();
+        if longest > 0.0 && needed > s.max_substeps as f64 {
+            let (bound, fix) = match (s.fixed_dt, s.solver) {
+                (Some(_), _) => ("sph.fixed_dt".to_string(), "raise sph.fixed_dt"),
+                (None, SolverKind::Wcsph) => (
+                    format!(
+                        "the CFL limit at the speed of sound {} m/s, and the viscous limit",
+                        short(s.sound_speed())
+                    ),
+                    "lower sph.sound_speed or raise sph.cfl",
+                ),
+                (None, SolverKind::Dfsph) => (
+                    format!(
+                        "the CFL limit at the expected top speed {} m/s, and the viscous limit",
+                        short(s.expected_max_speed())
+                    ),
+                    "raise sph.cfl, or lower the top speed (sph.gravity, the emitter's speed)",
+                ),
+            };
+            let raise = match needed <= MAX_SUBSTEPS as f64 {
+                true => format!("raise sph.max_substeps to at least {}, ", count(needed)),
+                false => format!("more than sph.max_substeps may be ({MAX_SUBSTEPS}): "),
+            };
+            v.fail(
+                "sph.max_substeps",
+                &format!(
+                    "is {}, but each step of sph.dt = {} s needs at least {} substeps of at most {} s ({bound}, whatever the fluid does): {raise}lower sph.dt, or {fix}",
+                    s.max_substeps,
+                    number(s.dt),
+                    count(needed),
+                    short(longest),
+                ),
+            );
+        }
+    }
     if let Some(r) = s.colour_range {
         v.finite("sph.colour_range[0]", r[0]);
         v.finite("sph.colour_range[1]", r[1]);
@@ -755,6 +840,52 @@ mod tests {
             .to_string();
         assert!(
             e.contains("3 is the default") && !e.contains("2 is usual"),
+            "{e}"
+        );
+    }
+
+    /// Steps that need more substeps than allowed whatever the fluid does are refused before
+    /// any work, with the count; the bound is the solver's own, so the count itself passes.
+    #[test]
+    fn steps_that_cannot_fit_in_max_substeps_are_refused_up_front() {
+        let base = "[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 0.2, 0.2]]\nspacing = 0.02\n";
+        let with = |extra: &str| parse(&format!("{base}{extra}"));
+        // A fixed substep: exactly dt / fixed_dt of them.
+        let e = with("fixed_dt = 1e-4\nmax_substeps = 99\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`sph.max_substeps` is 99")
+                && e.contains("at least 100 substeps")
+                && e.contains("raise sph.max_substeps to at least 100"),
+            "{e}"
+        );
+        with("fixed_dt = 1e-4\nmax_substeps = 100\n").unwrap();
+        // Adaptive: the CFL limit at the expected top speed (DFSPH), at the speed of sound
+        // (WCSPH).
+        for solver in ["dfsph", "wcsph"] {
+            let s = with(&format!("solver = \"{solver}\"\n")).unwrap();
+            let (needed, longest) = s.sph().unwrap().fewest_substeps();
+            // Never more than the substeps at the full limit (which adds the force term and,
+            // for WCSPH, the fluid's speed to the sound's).
+            assert!(
+                needed >= 2.0 && longest >= s.sph().unwrap().dt_limit(),
+                "{needed} {longest}"
+            );
+            let e = with(&format!(
+                "solver = \"{solver}\"\nmax_substeps = {}\n",
+                needed - 1.0
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("sph.max_substeps") && e.contains("CFL"), "{e}");
+            with(&format!("solver = \"{solver}\"\nmax_substeps = {needed}\n")).unwrap();
+        }
+        // Beyond what sph.max_substeps may be: the message does not ask for it.
+        let e = with("gravity = 1e30\n").unwrap_err().to_string();
+        assert!(
+            e.contains("more than sph.max_substeps may be (10000000)")
+                && !e.contains("raise sph.max_substeps"),
             "{e}"
         );
     }
