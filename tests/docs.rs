@@ -947,6 +947,9 @@ const EDGE_REFUSED_ELSEWHERE: &[(&str, f64, &str)] = &[
     // One iteration is under the default min_iterations (2), which the min_iterations row
     // bounds by max_iterations.
     ("sph.max_iterations", 1.0, "sph.min_iterations"),
+    // One substep cannot cover a step of the default dt at the base's CFL limit, which the row
+    // says is refused before any work.
+    ("sph.max_substeps", 1.0, "sph.max_substeps"),
 ];
 
 /// Values for vector keys whose default is not a value (it is derived), so that one element

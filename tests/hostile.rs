@@ -395,30 +395,45 @@ fn a_shape_switched_by_set_and_a_bare_shape_render() {
 }
 
 /// A frame that needs more substeps than `sph.max_substeps` is not a blow-up: the message
-/// names the key and about how many the step needed.
+/// names the key and about how many the step needed. Too few for any step of the scene is
+/// refused before any work; enough for the start but not for the fluid's later speed stops the
+/// run when it gets there.
 #[test]
 fn too_few_substeps_is_reported_as_such_not_as_a_blow_up() {
     let dir = tempfile::tempdir().unwrap();
-    let r = run_limited(
-        dir.path(),
-        &[
-            "render",
-            "sph-falling-square",
-            "--out",
-            "o",
-            "--width",
-            "32",
-            "--height",
-            "18",
-            "--frames",
-            "2",
-            "--set",
-            "sph.max_substeps=1",
-        ],
-        8192,
-        120,
+    let render = |max: &str, frames: &str| {
+        run_limited(
+            dir.path(),
+            &[
+                "render",
+                "sph-falling-square",
+                "--out",
+                "o",
+                "--width",
+                "32",
+                "--height",
+                "18",
+                "--frames",
+                frames,
+                "--set",
+                &format!("sph.max_substeps={max}"),
+            ],
+            8192,
+            120,
+        )
+    };
+    let r = render("1", "2");
+    assert_refused(&r, "`sph.max_substeps` is 1");
+    assert!(
+        r.stderr.contains("raise sph.max_substeps to at least 10")
+            && !r.stderr.contains("blew up")
+            && !dir.path().join("o").exists(),
+        "{}",
+        r.stderr
     );
-    assert_refused(&r, "sph.max_substeps = 1");
+    // 10 cover a step at the expected top speed; the falling square goes faster.
+    let r = render("10", "40");
+    assert_refused(&r, "sph.max_substeps = 10");
     assert!(
         r.stderr.contains("raise sph.max_substeps to at least") && !r.stderr.contains("blew up"),
         "{}",
