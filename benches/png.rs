@@ -14,7 +14,7 @@ use std::time::Duration;
 use image::ImageEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use splash::job::{self, RunOptions};
-use splash::output::png::{Compression, encode};
+use splash::output::png::{Compression, encode, thread_cpu_time};
 use splash::output::{Frame, MemorySink};
 use splash::scene::Scene;
 
@@ -25,17 +25,6 @@ const SCENES: [&str; 4] = [
     "sph-dam-break",
 ];
 const FRAMES: [u64; 2] = [60, 120];
-
-/// CPU time of the calling thread.
-fn thread_cpu() -> Duration {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
-}
 
 fn frames(name: &str) -> Vec<Frame> {
     let mut s = Scene::load(name).unwrap();
@@ -130,9 +119,9 @@ fn main() {
                     if rep >= *n {
                         continue;
                     }
-                    let t0 = thread_cpu();
+                    let t0 = thread_cpu_time();
                     let png = enc(frame);
-                    fastest[ri] = fastest[ri].min(thread_cpu() - t0);
+                    fastest[ri] = fastest[ri].min(thread_cpu_time() - t0);
                     size[ri] = png.len();
                     if rep == 0 {
                         // Every row writes the same pixels (checked, not timed).

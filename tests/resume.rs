@@ -365,35 +365,49 @@ fn a_job_array_part_starts_from_a_checkpoint() {
         .stderr(contains("--start 10 is not after frame 19"));
 }
 
-/// `--metrics` on a disk that fills part-way through a line: the run stops with one line, and
-/// the file holds whole lines only (the one that did not fit is cut off, not left half).
-#[test]
-fn a_metrics_file_on_a_full_disk_is_left_whole_lines() {
+/// Run the shell commands `body(mnt, dir)` gives with a tmpfs of `size` mounted at `mnt`, in a
+/// private mount namespace (root or unprivileged user namespaces), beside the folder `dir` it
+/// returns. `None` (said on stderr) where this machine has no such namespaces. Exit code 98
+/// from the commands means their own set-up failed.
+fn in_a_small_tmpfs(size: &str, body: impl Fn(&str, &str) -> String) -> Option<tempfile::TempDir> {
     let probe = Std::new("unshare").args(["-rm", "true"]).status();
     if !probe.is_ok_and(|s| s.success()) {
         eprintln!("no mount namespaces here (unshare -rm): the disk-full test cannot run");
-        return;
+        return None;
     }
     let dir = tempfile::tempdir().unwrap();
     let mnt = dir.path().join("mnt");
     std::fs::create_dir(&mnt).unwrap();
-    // 64 pages of tmpfs, 63 taken: the lines fill the last page and one crosses its end.
+    let (m, d) = (mnt.display().to_string(), dir.path().display().to_string());
     let script = format!(
-        "mount -t tmpfs -o size=256k tmpfs {m} || exit 99; \
-         dd if=/dev/zero of={m}/fill bs=4096 count=63 2>/dev/null || exit 98; \
-         {bin} render fountain --frames 400 --width 16 --height 16 -q --out {d}/f \
-           --metrics {m}/metrics.jsonl 2> {d}/err; \
-         echo $? > {d}/rc; cp {m}/metrics.jsonl {d}/copy.jsonl",
-        m = mnt.display(),
-        d = dir.path().display(),
-        bin = cargo_bin("splash").display()
+        "mount -t tmpfs -o size={size} tmpfs {m} || exit 99; {}",
+        body(&m, &d)
     );
     let s = Std::new("unshare")
         .args(["-rm", "sh", "-c", &script])
         .status()
         .unwrap();
     assert_ne!(s.code(), Some(99), "mounting the tmpfs failed");
-    assert_ne!(s.code(), Some(98), "filling the tmpfs failed");
+    assert_ne!(s.code(), Some(98), "setting up in the tmpfs failed");
+    Some(dir)
+}
+
+/// `--metrics` on a disk that fills part-way through a line: the run stops with one line, and
+/// the file holds whole lines only (the one that did not fit is cut off, not left half).
+#[test]
+fn a_metrics_file_on_a_full_disk_is_left_whole_lines() {
+    // 64 pages of tmpfs, 63 taken: the lines fill the last page and one crosses its end.
+    let Some(dir) = in_a_small_tmpfs("256k", |m, d| {
+        format!(
+            "dd if=/dev/zero of={m}/fill bs=4096 count=63 2>/dev/null || exit 98; \
+             {bin} render fountain --frames 400 --width 16 --height 16 -q --out {d}/f \
+               --metrics {m}/metrics.jsonl 2> {d}/err; \
+             echo $? > {d}/rc; cp {m}/metrics.jsonl {d}/copy.jsonl",
+            bin = cargo_bin("splash").display()
+        )
+    }) else {
+        return;
+    };
     let rc = std::fs::read_to_string(dir.path().join("rc")).unwrap();
     let err = std::fs::read_to_string(dir.path().join("err")).unwrap();
     assert_eq!(rc.trim(), "1", "{err}");
@@ -413,29 +427,16 @@ fn a_metrics_file_on_a_full_disk_is_left_whole_lines() {
 
 #[test]
 fn a_disk_that_fills_during_a_run_stops_it_with_the_frames_intact() {
-    // A 1 MiB tmpfs in a private mount namespace (root or unprivileged user namespaces).
-    let probe = Std::new("unshare").args(["-rm", "true"]).status();
-    if !probe.is_ok_and(|s| s.success()) {
-        eprintln!("no mount namespaces here (unshare -rm): the disk-full test cannot run");
+    let Some(dir) = in_a_small_tmpfs("1m", |m, d| {
+        format!(
+            "{bin} render fountain --frames 200 --width 320 --height 240 -q --out {m}/f 2> {d}/err; \
+             echo $? > {d}/rc; cp -r {m}/f {d}/copy",
+            bin = cargo_bin("splash").display()
+        )
+    }) else {
         return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let (mnt, copy) = (dir.path().join("mnt"), dir.path().join("copy"));
-    std::fs::create_dir(&mnt).unwrap();
-    let script = format!(
-        "mount -t tmpfs -o size=1m tmpfs {m} || exit 99; \
-         {bin} render fountain --frames 200 --width 320 --height 240 -q --out {m}/f 2> {d}/err; \
-         echo $? > {d}/rc; cp -r {m}/f {c}",
-        m = mnt.display(),
-        d = dir.path().display(),
-        c = copy.display(),
-        bin = cargo_bin("splash").display()
-    );
-    let s = Std::new("unshare")
-        .args(["-rm", "sh", "-c", &script])
-        .status()
-        .unwrap();
-    assert_ne!(s.code(), Some(99), "mounting the tmpfs failed");
+    };
+    let copy = dir.path().join("copy");
     let rc = std::fs::read_to_string(dir.path().join("rc")).unwrap();
     let err = std::fs::read_to_string(dir.path().join("err")).unwrap();
     assert_eq!(rc.trim(), "1", "{err}");

@@ -468,8 +468,9 @@ fn yield_to_the_renderer() {
 }
 
 /// CPU time the calling thread has used. An encoder's wall time is no measure of its work: at
-/// the lowest priority it waits for the cores while the frames are drawn.
-fn thread_cpu_time() -> Duration {
+/// the lowest priority it waits for the cores while the frames are drawn. (`benches/png.rs`
+/// times the encoders with it too.)
+pub fn thread_cpu_time() -> Duration {
     let mut t = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
