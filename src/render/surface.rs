@@ -1,4 +1,4 @@
-//! The height-field pipeline. Each frame the grid's central-difference slopes go into an RG16F
+//! The height-field pipeline. Each frame the grid's central-difference slopes go into an RG32F
 //! texture, one texel per cell, and the heights averaged over each vertex's share of the grid
 //! into a small R32F texture, one texel per vertex of a coarse mesh (its index buffer built
 //! once per grid) that the vertex shader displaces; the fragment shader lights every pixel with
@@ -10,9 +10,13 @@
 //! covered, so a mesh of small triangles shades the surface's edge blocks over again (a 32²
 //! mesh cost 35 % more CPU than a 16² one with a shader that discards every pixel; see
 //! `MESH_QUADS_MAX`). The slopes are computed once per cell here (0.1 ms) rather than from
-//! four height fetches per pixel; half floats (11-bit mantissa, ample for a normal) sample
-//! faster than f32 there. A wave a few cells long shows in the normals, not in the silhouette,
-//! so the coarse mesh loses nothing visible.
+//! four height fetches per pixel. They are uploaded as the f32 they are: half floats were
+//! chosen once as faster to sample, but with the encoders below the renderer (`output::png`)
+//! RG32F came out ahead end to end, surface-rain at 1280×720 73.8 against 71.2 frames/s (the
+//! means of 11 alternated runs in one session, 8 of them won), perhaps because the upload then
+//! needs no conversion on the render thread; frames within one level of the half floats'.
+//! A wave a few cells long shows in the normals, not in the silhouette, so the coarse mesh
+//! loses nothing visible.
 
 use gl::types::{GLint, GLuint};
 use rayon::prelude::*;
@@ -34,7 +38,7 @@ pub struct Surface {
     program: Option<(String, Program, Uniforms)>,
     vao: GLuint,
     ebo: GLuint,
-    /// Mean heights per mesh vertex (R32F) for the vertex shader, slopes per cell (RG16F) for
+    /// Mean heights per mesh vertex (R32F) for the vertex shader, slopes per cell (RG32F) for
     /// the fragment shader.
     textures: [GLuint; 2],
     mesh: (u32, u32),
@@ -171,7 +175,7 @@ impl Surface {
             gl::BindVertexArray(0);
             for (texture, format, layout, size) in [
                 (self.textures[0], gl::R32F, gl::RED, (mx + 1, mz + 1)),
-                (self.textures[1], gl::RG16F, gl::RG, (cols, rows)),
+                (self.textures[1], gl::RG32F, gl::RG, (cols, rows)),
             ] {
                 // Bilinear between cell centres; clamped at the edges like the simulation.
                 texture::allocate(texture, format, layout, gl::FLOAT, size, Filter::Linear);
