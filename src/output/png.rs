@@ -446,19 +446,20 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
 
 /// Lower the calling thread to the lowest priority (nice 19): an encoder thread.
 ///
-/// A frame waits for the render thread and the driver's rasteriser threads (the work each frame
-/// waits for), while an encoder has frames queued ahead of it and can take whatever time they
-/// leave. At one priority the kernel shared the cores evenly among all of them and the frame
-/// waited; below them the encoders fill the gaps (the render thread's own steps, the end of a
-/// draw) instead. `splash render --stats` at 1280×720 on 2 cores, llvmpipe, old and new
-/// alternated in one session: surface-rain (150 frames, three times) 69–76 → 84–95 frames/s,
-/// with nice 10 half-way; fountain (twice) 169–175 → 189–194; sph-dam-break (100 frames,
-/// twice) 32–34 → 36–37. Only our
-/// own threads are outranked: other work at its default priority also comes first, so on a
-/// machine busy with other jobs in the same session or cgroup the encoders get what they leave
-/// (and the render waits at the bounded queue; see README). Linux gives each thread its own
-/// nice value; lowering it needs no privilege, so a refusal (a sandbox) is only a slower
-/// render and is ignored.
+/// Each frame waits for the render thread and the driver's rasteriser threads, while an encoder
+/// has frames queued ahead of it and can take whatever time they leave. At one priority the
+/// kernel shared the cores evenly among all of them and every draw waited on the encoders;
+/// below them the encoders fill the gaps instead (the render thread's own steps, the end of a
+/// draw). `splash render --stats` at 1280×720 on 2 cores, llvmpipe, old and new alternated in
+/// one session: surface-rain (150 frames, three times) 69–76 → 84–95 frames/s, with nice 10
+/// half-way; fountain (twice) 169–175 → 189–194; sph-dam-break (100 frames, twice) 32–34 →
+/// 36–37.
+///
+/// The price: any other work at the default priority in the same session or cgroup comes
+/// first too, so on a machine busy with other jobs the encoders get what those leave and the
+/// render waits at the bounded queue (README says so). Linux gives each thread its own nice
+/// value, and lowering it needs no privilege; a refusal (a sandbox) would only mean a slower
+/// render, so it is ignored.
 fn yield_to_the_renderer() {
     #[cfg(target_os = "linux")]
     unsafe {
