@@ -444,22 +444,21 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
     s.sync();
 }
 
-/// Lower the calling thread to the lowest priority (nice 19): an encoder thread.
+/// Lower the calling thread's priority to nice 10: an encoder thread.
 ///
 /// Each frame waits for the render thread and the driver's rasteriser threads, while an encoder
 /// has frames queued ahead of it and can take whatever time they leave. At one priority the
-/// kernel shared the cores evenly among all of them and every draw waited on the encoders;
-/// below them the encoders fill the gaps instead (the render thread's own steps, the end of a
-/// draw). `splash render --stats` at 1280×720 on 2 cores, llvmpipe, old and new alternated in
-/// one session: surface-rain (150 frames, three times) 69–76 → 84–95 frames/s, with nice 10
-/// half-way; fountain (twice) 169–175 → 189–194; sph-dam-break (100 frames, twice) 32–34 →
-/// 36–37.
+/// kernel shared the cores evenly among all of them and every draw waited on the encoders.
+/// Below them the encoders fill the gaps instead (the render thread's own steps, the end of a
+/// draw). `splash render surface-rain --frames 150 --stats` at 1280×720 on 2 cores, llvmpipe,
+/// alternated in one session: nice 0 69–76 frames/s, nice 10 76–83, nice 19 84–95.
 ///
-/// The price: any other work at the default priority in the same session or cgroup comes
-/// first too, so on a machine busy with other jobs the encoders get what those leave and the
-/// render waits at the bounded queue (README says so). Linux gives each thread its own nice
-/// value, and lowering it needs no privilege; a refusal (a sandbox) would only mean a slower
-/// render, so it is ignored.
+/// Not nice 19: it outranks the encoders by everything else at the default priority too. With
+/// two busy loops at nice 0 in the same session, surface-rain ran at 4.8–5.4 frames/s with the
+/// encoders at nice 19 (starved: the render waits at the bounded queue), against 29.5–31.7 at
+/// nice 10 and 29.2–36.5 at nice 0. Linux gives each thread its own nice value, and raising it
+/// needs no privilege; a refusal (a sandbox) would only mean a slower render, so it is
+/// ignored.
 fn yield_to_the_renderer() {
     #[cfg(target_os = "linux")]
     unsafe {
@@ -469,7 +468,7 @@ fn yield_to_the_renderer() {
 }
 
 /// CPU time the calling thread has used. An encoder's wall time is no measure of its work: at
-/// the lowest priority it waits for the cores while the frames are drawn. (`benches/png.rs`
+/// its lower priority it waits for the cores while the frames are drawn. (`benches/png.rs`
 /// times the encoders with it too.)
 pub fn thread_cpu_time() -> Duration {
     let mut t = libc::timespec {
@@ -481,8 +480,8 @@ pub fn thread_cpu_time() -> Duration {
     Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
 }
 
-/// The encoder threads' nice value: the lowest priority (see [`yield_to_the_renderer`]).
-const ENCODER_NICE: i32 = 19;
+/// The encoder threads' nice value (see [`yield_to_the_renderer`]).
+const ENCODER_NICE: i32 = 10;
 
 pub struct PngSequence {
     queue: Option<SyncSender<Frame>>,
