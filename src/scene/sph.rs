@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::liquid::{Liquid, Look, validate_liquid};
-use super::validate::{Validator, count, number};
+use super::validate::{Validator, count, number, short};
 
 /// Most particles a scene may hold.
 pub const MAX_PARTICLES: u64 = 5_000_000;
@@ -336,63 +336,50 @@ impl Sph {
     /// accelerations the run meets (and a gravity ramp starts at none). So a run refused on this
     /// would have failed at its first frame, after all the work of it.
     pub fn fewest_substeps(&self) -> (f64, f64) {
-        let h = self.support * self.spacing;
         let longest = match self.fixed_dt {
             Some(fixed) => fixed,
             None => {
-                let cfl = match self.solver {
-                    SolverKind::Wcsph => self.cfl * h / self.sound_speed(),
-                    SolverKind::Dfsph => {
-                        self.cfl * self.spacing / self.expected_max_speed().max(1e-9)
-                    }
+                let fluid_speed = match self.solver {
+                    SolverKind::Wcsph => 0.0,
+                    SolverKind::Dfsph => self.expected_max_speed(),
                 };
-                let nu = self.max_viscosity();
-                if nu > 0.0 {
-                    cfl.min(0.125 * h * h / nu)
-                } else {
-                    cfl
-                }
+                self.cfl_dt(fluid_speed).min(self.viscous_dt())
             }
         };
         // Rounding of an exact multiple is not a substep more.
         ((self.dt / longest * (1.0 - 1e-9)).ceil(), longest)
     }
 
-    /// The substep limit at the expected maximum speed: CFL (WCSPH: `cfl·h/(c0 + v)`; DFSPH:
-    /// `cfl·spacing/v`), viscous and force terms, s.
+    /// The substep limit at the expected maximum speed: CFL, viscous and force terms, s.
     pub fn dt_limit(&self) -> f64 {
         let h = self.support * self.spacing;
-        let cfl = match self.solver {
-            SolverKind::Wcsph => self.cfl * h / (self.sound_speed() + self.expected_max_speed()),
-            SolverKind::Dfsph => self.cfl * self.spacing / self.expected_max_speed().max(1e-9),
-        };
-        let nu = self.max_viscosity();
-        let viscous = if nu > 0.0 {
-            0.125 * h * h / nu
-        } else {
-            f64::INFINITY
-        };
         let force = if self.gravity != 0.0 {
             0.25 * (h / self.gravity.abs()).sqrt()
         } else {
             f64::INFINITY
         };
-        cfl.min(viscous).min(force)
+        self.cfl_dt(self.expected_max_speed())
+            .min(self.viscous_dt())
+            .min(force)
     }
-}
 
-/// Four significant digits, in powers of ten outside everyday sizes.
-fn short(x: f64) -> String {
-    match (1e-3..1e4).contains(&x.abs()) {
-        true => {
-            let decimals = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-            let s = format!("{x:.decimals$}");
-            match s.contains('.') {
-                true => s.trim_end_matches('0').trim_end_matches('.').to_string(),
-                false => s,
-            }
+    /// The CFL limit with the fluid at speed `v`: WCSPH `cfl·h/(c0 + v)`, DFSPH `cfl·spacing/v`.
+    fn cfl_dt(&self, v: f64) -> f64 {
+        match self.solver {
+            SolverKind::Wcsph => self.cfl * self.support * self.spacing / (self.sound_speed() + v),
+            SolverKind::Dfsph => self.cfl * self.spacing / v.max(1e-9),
         }
-        false => format!("{x:.3e}"),
+    }
+
+    /// The viscous limit `0.125·h²/ν` for the largest viscosity any pair sees (none: no limit).
+    fn viscous_dt(&self) -> f64 {
+        let h = self.support * self.spacing;
+        let nu = self.max_viscosity();
+        if nu > 0.0 {
+            0.125 * h * h / nu
+        } else {
+            f64::INFINITY
+        }
     }
 }
 

@@ -122,6 +122,21 @@ pub(super) fn number(x: f64) -> String {
     }
 }
 
+/// Four significant digits, in powers of ten outside everyday sizes.
+pub(super) fn short(x: f64) -> String {
+    match (1e-3..1e4).contains(&x.abs()) {
+        true => {
+            let decimals = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+            let s = format!("{x:.decimals$}");
+            match s.contains('.') {
+                true => s.trim_end_matches('0').trim_end_matches('.').to_string(),
+                false => s,
+            }
+        }
+        false => format!("{x:.3e}"),
+    }
+}
+
 #[cfg(test)]
 pub(super) mod testing {
     use crate::scene::{Scene, SceneError};
