@@ -18,15 +18,13 @@
 //! A wave a few cells long shows in the normals, not in the silhouette, so the coarse mesh
 //! loses nothing visible.
 
-use gl::types::{GLint, GLuint};
-use rayon::prelude::*;
-
 use super::RenderError;
 use super::shader::Program;
 use super::texture::{self, Filter};
 use crate::camera::Camera;
 use crate::draw::{PoolDraw, SkyDraw, SurfaceDraw};
 use crate::shader_source;
+use gl::types::{GLint, GLuint};
 
 /// Most quads of the render mesh along each axis: 16 cells a quad on the default 256² grid,
 /// fine enough for the silhouette of a standing wave of the pool's third mode (53 cells long).
@@ -278,24 +276,30 @@ impl Surface {
 
 /// Central-difference slopes per cell, with clamped edges as in the simulation (`u[−1] = u[0]`,
 /// so the edge difference spans one cell, not two).
+///
+/// On the render thread, one pass, written so the interior of each row vectorises: 0.14–0.19 ms
+/// for a 256² grid at 1280×720. Spread over rayon's workers it took 0.5–1.0 ms (surface-rain,
+/// `--stats`, llvmpipe, 2 cores): the workers sleep while the frame rasterises and had to be
+/// woken, onto cores the PNG encoders were using, for a job shorter than the wake-up.
 fn fill_slopes(slopes: &mut Vec<[f32; 2]>, s: &SurfaceDraw) {
     let (cols, rows) = (s.cols as usize, s.rows as usize);
     slopes.resize(cols * rows, [0.0; 2]);
     let inv = 1.0 / (2.0 * s.cell_size);
     let u = &s.heights;
-    slopes
-        .par_chunks_mut(cols)
-        .enumerate()
-        .for_each(|(i, out)| {
-            let up = &u[i.saturating_sub(1) * cols..][..cols];
-            let row = &u[i * cols..][..cols];
-            let down = &u[(i + 1).min(rows - 1) * cols..][..cols];
-            for (j, t) in out.iter_mut().enumerate() {
-                let l = row[j.saturating_sub(1)];
-                let r = row[(j + 1).min(cols - 1)];
-                *t = [(r - l) * inv, (down[j] - up[j]) * inv];
-            }
-        });
+    for (i, out) in slopes.chunks_exact_mut(cols).enumerate() {
+        let up = &u[i.saturating_sub(1) * cols..][..cols];
+        let row = &u[i * cols..][..cols];
+        let down = &u[(i + 1).min(rows - 1) * cols..][..cols];
+        // Interior cells: both neighbours in the row exist.
+        for (j, t) in out[1..cols - 1].iter_mut().enumerate() {
+            *t = [(row[j + 2] - row[j]) * inv, (down[j + 1] - up[j + 1]) * inv];
+        }
+        // The two edge cells, each its own neighbour on the outer side.
+        for j in [0, cols - 1] {
+            let (l, r) = (row[j.saturating_sub(1)], row[(j + 1).min(cols - 1)]);
+            out[j] = [(r - l) * inv, (down[j] - up[j]) * inv];
+        }
+    }
 }
 
 /// The height of each mesh vertex: the mean of the grid's heights within half a quad of it,
@@ -334,6 +338,60 @@ impl Drop for Surface {
             gl::DeleteTextures(2, self.textures.as_ptr());
             gl::DeleteBuffers(1, &self.ebo);
             gl::DeleteVertexArrays(1, &self.vao);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(cols: u32, rows: u32) -> SurfaceDraw {
+        SurfaceDraw {
+            cols,
+            rows,
+            cell_size: 0.037,
+            origin: [0.0; 2],
+            heights: (0..cols * rows)
+                .map(|i| ((i * 2_654_435_761) % 1000) as f32 * 1e-4 - 0.05)
+                .collect(),
+            colour: [0.0; 3],
+            shininess: 1.0,
+        }
+    }
+
+    /// The slopes as the module defines them, cell by cell with clamped neighbours: the fast
+    /// fill must give the same bits.
+    fn by_definition(s: &SurfaceDraw) -> Vec<[f32; 2]> {
+        let (cols, rows) = (s.cols as usize, s.rows as usize);
+        let at = |r: usize, c: usize| s.heights[r * cols + c];
+        let inv = 1.0 / (2.0 * s.cell_size);
+        let mut out = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                let (l, rt) = (at(r, c.saturating_sub(1)), at(r, (c + 1).min(cols - 1)));
+                let (up, down) = (at(r.saturating_sub(1), c), at((r + 1).min(rows - 1), c));
+                out.push([(rt - l) * inv, (down - up) * inv]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn slopes_are_central_differences_with_clamped_edges() {
+        for (cols, rows) in [(2, 2), (2, 5), (3, 2), (7, 5), (256, 9)] {
+            let s = grid(cols, rows);
+            let mut got = vec![[9.0; 2]; 3]; // reused buffers of any size are refilled
+            fill_slopes(&mut got, &s);
+            let want = by_definition(&s);
+            assert_eq!(got.len(), want.len());
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(
+                    g.map(f32::to_bits),
+                    w.map(f32::to_bits),
+                    "{cols}×{rows} cell {i}"
+                );
+            }
         }
     }
 }
