@@ -115,6 +115,45 @@ fn up_in_the_world_is_up_in_the_image() {
     assert!((x - W as f64 / 2.0).abs() < 0.5);
 }
 
+/// The driver's inverted readback (`GL_MESA_pack_invert`, which llvmpipe has) and the flip on
+/// the CPU give the same bytes, top row first, for a frame drawn through GL.
+#[test]
+fn rows_inverted_by_the_driver_equal_rows_flipped_after() {
+    let _gl = common::gl_lock();
+    let (_, cam) = camera();
+    // Off-centre and of two colours, so a frame upside down or mirrored differs.
+    let mut red = white([-0.8, 0.6, 0.0], 0.3);
+    red.colour = [1.0, 0.0, 0.0, 1.0];
+    let data = DrawData {
+        points: vec![red, white([0.5, -0.4, 0.0], 0.2)],
+        ..DrawData::default()
+    };
+    let frame = |driver: bool| {
+        let mut r = Renderer::new(DeviceChoice::Auto, W, H, 1).unwrap();
+        r.set_sprite_path(splash::render::points::SpritePath::Gl);
+        r.set_driver_row_order(driver);
+        r.draw(&data, &cam, BG).unwrap();
+        let mut px = Vec::new();
+        r.read(&mut px).unwrap();
+        (r.driver_row_order(), r.info().gl_renderer.clone(), px)
+    };
+    let (inverted, renderer, by_driver) = frame(true);
+    let (flipped, _, by_cpu) = frame(false);
+    assert!(!flipped);
+    if renderer.contains("llvmpipe") {
+        assert!(inverted, "llvmpipe lists GL_MESA_pack_invert");
+    }
+    assert!(by_cpu.iter().any(|&b| b != 0));
+    assert!(by_driver == by_cpu, "the two readbacks differ");
+    // The red sprite is up and to the left: in the top half's left half.
+    let red_at = by_cpu
+        .chunks(4)
+        .position(|p| p[0] > 128 && p[1] < 64)
+        .expect("a red pixel");
+    let (x, y) = (red_at as u32 % W, red_at as u32 / W);
+    assert!(x < W / 2 && y < H / 2, "red at ({x}, {y})");
+}
+
 #[test]
 fn sprites_shrink_with_distance_as_perspective_predicts() {
     let (s, cam) = camera();

@@ -183,6 +183,17 @@ impl Renderer {
         };
     }
 
+    /// Whether read-back rows come top first from the driver (`GL_MESA_pack_invert`) rather
+    /// than being flipped afterwards; `set_driver_row_order(false)` makes them flipped, so tests
+    /// can hold the two against each other.
+    pub fn driver_row_order(&self) -> bool {
+        self.target.pack_invert
+    }
+
+    pub fn set_driver_row_order(&mut self, on: bool) {
+        self.target.pack_invert = on && self.target.pack_invert;
+    }
+
     /// MSAA samples per pixel in use.
     pub fn samples(&self) -> u32 {
         self.target.samples
