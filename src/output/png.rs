@@ -451,7 +451,9 @@ fn sync_files(rx: Receiver<ToSync>, failed: Failed) {
 /// kernel shared the cores evenly among all of them and every draw waited on the encoders.
 /// Below them the encoders fill the gaps instead (the render thread's own steps, the end of a
 /// draw). `splash render surface-rain --frames 150 --stats` at 1280×720 on 2 cores, llvmpipe,
-/// alternated in one session: nice 0 69–76 frames/s, nice 10 76–83, nice 19 84–95.
+/// alternated in one session: nice 0 69–76 frames/s, nice 10 76–83, nice 19 84–95. (That was
+/// while the water's slopes were still a rayon job on every frame, which encoders at the same
+/// priority delayed; with the slopes on the render thread nice 10 and 19 came out level.)
 ///
 /// Not nice 19: it outranks the encoders by everything else at the default priority too. With
 /// two busy loops at nice 0 in the same session, surface-rain ran at 4.8–5.4 frames/s with the
