@@ -177,7 +177,8 @@ fn encode_into(
 /// for free; files 0.66–0.99× the size. Exploring (same benchmark, other runs): RGB through
 /// the png crate (converted first) was no faster than RGBA; Paeth and adaptive filters were
 /// 1.2–2× the time for 10–15 % smaller files; flate2 level 1 was 4× the time for no smaller
-/// files on surface-rain.
+/// files on surface-rain. Since then `fast` does each row in one pass where the CPU has AVX2
+/// ([`up_rgb_avx2`]; README's PNG section has its figures).
 pub fn encode(
     out: &mut dyn Write,
     width: u32,
@@ -297,6 +298,20 @@ fn scanlines(
     filter: u8,
     emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
 ) -> std::io::Result<bool> {
+    let avx2 = up_rgb_avx2_available();
+    scanlines_on(width, rgba, channels, filter, avx2, emit)
+}
+
+/// [`scanlines`], with the AVX2 path for Up and RGB used or not (`avx2`, which the CPU must
+/// then have): the tests hold the two against each other.
+fn scanlines_on(
+    width: usize,
+    rgba: &[u8],
+    channels: usize,
+    filter: u8,
+    avx2: bool,
+    emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
+) -> std::io::Result<bool> {
     let stride = width * 4;
     let mut line = vec![0u8; 1 + stride];
     let mut diff = vec![0u8; stride];
@@ -305,6 +320,16 @@ fn scanlines(
     let mut above: &[u8] = &zeros;
     line[0] = filter;
     for row in rgba.chunks_exact(stride) {
+        if channels == 3 && filter == FILTER_UP && avx2 {
+            // SAFETY: the CPU has AVX2 (checked above); the lengths are the function's.
+            let opaque = unsafe { up_rgb_avx2(row, above, &mut line[1..]) };
+            if !opaque {
+                return Ok(false);
+            }
+            emit(&line[..1 + 3 * width])?;
+            above = row;
+            continue;
+        }
         if channels == 3 && !is_opaque(row) {
             return Ok(false);
         }
@@ -330,6 +355,75 @@ fn scanlines(
         above = row;
     }
     Ok(true)
+}
+
+fn up_rgb_avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// One row of the `fast` level's common case in one pass: each RGBA byte minus the one above
+/// (Up), alpha dropped, into `out` (which must hold 3 bytes a pixel and 4 more, or one pixel's
+/// worth: the 16-byte stores run 4 bytes past each 12 they keep); returns whether every alpha
+/// was 255. The same bytes as Up over the row followed by [`pack_rgb`] and [`is_opaque`], which
+/// took three passes over the row: `scanlines` took ~4 % of a surface-rain render's CPU time,
+/// one sixth of the encoders'.
+///
+/// # Safety
+/// The CPU must have AVX2, `row` and `above` must be as long as each other and a whole number of
+/// pixels, and `out` at least `3 × pixels + 4` bytes long, or `4 × pixels`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn up_rgb_avx2(row: &[u8], above: &[u8], out: &mut [u8]) -> bool {
+    use std::arch::x86_64::*;
+    let pixels = row.len() / 4;
+    assert!(above.len() == row.len() && out.len() >= (3 * pixels + 4).min(4 * pixels));
+    let (row_blocks, out_blocks) = (pixels / 8, pixels / 8 * 8);
+    // Within each 128-bit lane: R G B of its four pixels to the front, alpha bytes dropped.
+    let keep_rgb = _mm256_setr_epi8(
+        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, //
+        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
+    );
+    let mut all = _mm256_set1_epi8(-1);
+    // The last block stores 4 bytes past its pixels: only where `out` has them.
+    let safe_blocks = if out.len() >= 3 * out_blocks + 4 {
+        row_blocks
+    } else {
+        row_blocks.saturating_sub(1)
+    };
+    unsafe {
+        for b in 0..safe_blocks {
+            let c = _mm256_loadu_si256(row.as_ptr().add(32 * b) as *const __m256i);
+            let a = _mm256_loadu_si256(above.as_ptr().add(32 * b) as *const __m256i);
+            all = _mm256_and_si256(all, c);
+            let d = _mm256_shuffle_epi8(_mm256_sub_epi8(c, a), keep_rgb);
+            let o = out.as_mut_ptr().add(24 * b);
+            _mm_storeu_si128(o as *mut __m128i, _mm256_castsi256_si128(d));
+            _mm_storeu_si128(o.add(12) as *mut __m128i, _mm256_extracti128_si256(d, 1));
+        }
+    }
+    let mut lanes = [0u8; 32];
+    unsafe { _mm256_storeu_si256(lanes.as_mut_ptr() as *mut __m256i, all) };
+    let mut opaque = lanes.chunks_exact(4).all(|p| p[3] == 255);
+    for p in 8 * safe_blocks..pixels {
+        let (c, a) = (&row[4 * p..4 * p + 4], &above[4 * p..4 * p + 4]);
+        opaque &= c[3] == 255;
+        for k in 0..3 {
+            out[3 * p + k] = c[k].wrapping_sub(a[k]);
+        }
+    }
+    opaque
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn up_rgb_avx2(_: &[u8], _: &[u8], _: &mut [u8]) -> bool {
+    unreachable!("only called where up_rgb_avx2_available()")
 }
 
 /// Copy RGBA pixels into RGB, dropping alpha: four pixels as three 32-bit words at a time (a
@@ -701,6 +795,54 @@ mod tests {
             width: w,
             height: h,
             rgba,
+        }
+    }
+
+    /// The AVX2 row pass gives the scanlines of the three-pass one, byte for byte: every width
+    /// round the 8-pixel blocks and their 4-byte overrun, rows opaque and not (where packing
+    /// must stop at the same row).
+    #[test]
+    fn avx2_scanlines_equal_the_plain_ones() {
+        if !up_rgb_avx2_available() {
+            eprintln!("no AVX2 on this CPU: only the plain path runs");
+            return;
+        }
+        let collect = |w: usize, rgba: &[u8], avx2: bool| {
+            let mut lines = Vec::new();
+            let whole = scanlines_on(w, rgba, 3, FILTER_UP, avx2, &mut |l| {
+                lines.push(l.to_vec());
+                Ok(())
+            })
+            .unwrap();
+            (whole, lines)
+        };
+        for w in [1, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 64, 1280] {
+            let h = 5;
+            let mut rgba: Vec<u8> = (0..w * h * 4)
+                .map(|i| (i as u32).wrapping_mul(2_654_435_761).rotate_left(7) as u8)
+                .collect();
+            for p in rgba.chunks_exact_mut(4) {
+                p[3] = 255;
+            }
+            assert_eq!(
+                collect(w, &rgba, true),
+                collect(w, &rgba, false),
+                "width {w}"
+            );
+            let (whole, lines) = collect(w, &rgba, true);
+            assert!(whole && lines.len() == h && lines[0].len() == 1 + 3 * w);
+            // One translucent pixel on row 3, at the start, in a block or in the tail.
+            for x in [0, w / 2, w - 1] {
+                let mut t = rgba.clone();
+                t[(3 * w + x) * 4 + 3] = 254;
+                let (whole, lines) = collect(w, &t, true);
+                assert_eq!(
+                    (whole, &lines),
+                    (false, &collect(w, &t, false).1),
+                    "width {w}, x {x}"
+                );
+                assert_eq!(lines.len(), 3, "packing stops at the translucent row");
+            }
         }
     }
 
