@@ -178,7 +178,7 @@ fn encode_into(
 /// the png crate (converted first) was no faster than RGBA; Paeth and adaptive filters were
 /// 1.2–2× the time for 10–15 % smaller files; flate2 level 1 was 4× the time for no smaller
 /// files on surface-rain. Since then `fast` does each row in one pass where the CPU has AVX2
-/// ([`up_rgb_avx2`]; README's PNG section has its figures).
+/// (`up_rgb_avx2`; README's PNG section has its figures).
 pub fn encode(
     out: &mut dyn Write,
     width: u32,
