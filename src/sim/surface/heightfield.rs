@@ -438,7 +438,29 @@ impl HeightField {
 
 /// `Σ (a − b)·(c − d)` in f64, with `b` or `d` empty meaning zero. Eight independent partial
 /// sums in a fixed order: vectorisable, and the same result on every run and thread count.
+///
+/// Compiled a second time for AVX2, used where the CPU has it: four f64 lanes instead of SSE2's
+/// two, for the energy check that runs on the render thread every frame (0.1–0.17 ms on a 256²
+/// grid). The same operations lane by lane and no fused multiply-add, so the same bits.
 fn sum_of_products(a: &[f32], b: &[f32], c: &[f32], d: &[f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, the only requirement of the function.
+        return unsafe { sum_of_products_avx2(a, b, c, d) };
+    }
+    sum_of_products_any(a, b, c, d)
+}
+
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sum_of_products_avx2(a: &[f32], b: &[f32], c: &[f32], d: &[f32]) -> f64 {
+    sum_of_products_any(a, b, c, d)
+}
+
+#[inline(always)]
+fn sum_of_products_any(a: &[f32], b: &[f32], c: &[f32], d: &[f32]) -> f64 {
     let at = |x: &[f32], k: usize| x.get(k).copied().unwrap_or(0.0) as f64;
     let n = a.len();
     let mut acc = [0.0f64; 8];
@@ -539,6 +561,34 @@ fn update_row(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The AVX2 build of the energy's sums gives the plain build's bits, with and without the
+    /// differences, at lengths round the 8-wide blocks.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn energy_sums_are_the_same_bits_with_avx2() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: only the plain build runs");
+            return;
+        }
+        let noise = |seed: u32, n: usize| -> Vec<f32> {
+            (0..n as u32)
+                .map(|i| ((i ^ seed).wrapping_mul(2_654_435_761) >> 8) as f32 * 1e-7 - 0.8)
+                .collect()
+        };
+        for n in [0, 1, 7, 8, 9, 255, 256, 1000] {
+            let (a, b, c, d) = (noise(1, n), noise(2, n), noise(3, n), noise(4, n));
+            for (b, d) in [(&b[..], &d[..]), (&[][..], &[][..])] {
+                // SAFETY: AVX2 is present (checked above).
+                let fast = unsafe { sum_of_products_avx2(&a, b, &c, d) };
+                assert_eq!(
+                    fast.to_bits(),
+                    sum_of_products_any(&a, b, &c, d).to_bits(),
+                    "n {n}"
+                );
+            }
+        }
+    }
 
     const H: f64 = 0.01;
     const C: f64 = 0.5;
