@@ -8,6 +8,7 @@ pub mod bench;
 pub mod camera;
 pub mod checkpoint;
 pub mod compare;
+pub mod cpu;
 pub mod draw;
 pub mod font;
 pub mod job;

@@ -298,7 +298,7 @@ fn scanlines(
     filter: u8,
     emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
 ) -> std::io::Result<bool> {
-    let avx2 = up_rgb_avx2_available();
+    let avx2 = crate::cpu::has_avx2();
     scanlines_on(width, rgba, channels, filter, avx2, emit)
 }
 
@@ -321,7 +321,8 @@ fn scanlines_on(
     line[0] = filter;
     for row in rgba.chunks_exact(stride) {
         if channels == 3 && filter == FILTER_UP && avx2 {
-            // SAFETY: the CPU has AVX2 (checked above); the lengths are the function's.
+            // SAFETY: `avx2` is true only where the CPU has it; `row` and `above` are whole
+            // rows of `width` pixels and `line[1..]` holds 4 bytes a pixel.
             let opaque = unsafe { up_rgb_avx2(row, above, &mut line[1..]) };
             if !opaque {
                 return Ok(false);
@@ -357,17 +358,6 @@ fn scanlines_on(
     Ok(true)
 }
 
-fn up_rgb_avx2_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// One row of the `fast` level's common case in one pass: each RGBA byte minus the one above
 /// (Up), alpha dropped, into `out` (which must hold 3 bytes a pixel and 4 more, or one pixel's
 /// worth: the 16-byte stores run 4 bytes past each 12 they keep); returns whether every alpha
@@ -384,7 +374,7 @@ unsafe fn up_rgb_avx2(row: &[u8], above: &[u8], out: &mut [u8]) -> bool {
     use std::arch::x86_64::*;
     let pixels = row.len() / 4;
     assert!(above.len() == row.len() && out.len() >= (3 * pixels + 4).min(4 * pixels));
-    let (row_blocks, out_blocks) = (pixels / 8, pixels / 8 * 8);
+    let blocks = pixels / 8;
     // Within each 128-bit lane: R G B of its four pixels to the front, alpha bytes dropped.
     let keep_rgb = _mm256_setr_epi8(
         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, //
@@ -392,10 +382,10 @@ unsafe fn up_rgb_avx2(row: &[u8], above: &[u8], out: &mut [u8]) -> bool {
     );
     let mut all = _mm256_set1_epi8(-1);
     // The last block stores 4 bytes past its pixels: only where `out` has them.
-    let safe_blocks = if out.len() >= 3 * out_blocks + 4 {
-        row_blocks
+    let safe_blocks = if out.len() >= 24 * blocks + 4 {
+        blocks
     } else {
-        row_blocks.saturating_sub(1)
+        blocks.saturating_sub(1)
     };
     unsafe {
         for b in 0..safe_blocks {
@@ -423,7 +413,7 @@ unsafe fn up_rgb_avx2(row: &[u8], above: &[u8], out: &mut [u8]) -> bool {
 
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn up_rgb_avx2(_: &[u8], _: &[u8], _: &mut [u8]) -> bool {
-    unreachable!("only called where up_rgb_avx2_available()")
+    unreachable!("only called where cpu::has_avx2()")
 }
 
 /// Copy RGBA pixels into RGB, dropping alpha: four pixels as three 32-bit words at a time (a
@@ -803,7 +793,7 @@ mod tests {
     /// must stop at the same row).
     #[test]
     fn avx2_scanlines_equal_the_plain_ones() {
-        if !up_rgb_avx2_available() {
+        if !crate::cpu::has_avx2() {
             eprintln!("no AVX2 on this CPU: only the plain path runs");
             return;
         }

@@ -157,7 +157,7 @@ impl Layer {
         };
         let (width, height, discs, bands) = (self.width, self.height, &self.discs, &self.bands);
         let stride = self.stride;
-        let avx2 = has_avx2();
+        let avx2 = crate::cpu::has_avx2();
         self.acc
             .par_chunks_mut(BAND_ROWS * 4 * stride)
             .zip(self.rgba.par_chunks_mut(BAND_ROWS * width * 4))
@@ -170,7 +170,7 @@ impl Layer {
                     let d = &discs[i as usize];
                     #[cfg(target_arch = "x86_64")]
                     if avx2 {
-                        // SAFETY: has_avx2() found the CPU feature the function is built for.
+                        // SAFETY: cpu::has_avx2() found the CPU feature the function is built for.
                         unsafe { draw_disc_avx2(d, acc, stride, width, y0, y1) };
                         continue;
                     }
@@ -252,18 +252,6 @@ fn run(plane: &mut [f32], x: usize) -> &mut [f32; LANES] {
 #[target_feature(enable = "avx2")]
 fn draw_disc_avx2(d: &Disc, acc: &mut [f32], stride: usize, width: usize, y0: usize, y1: usize) {
     draw_disc(d, acc, stride, width, y0, y1)
-}
-
-/// Whether `draw_disc_avx2` may run here.
-fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 /// Blend one disc over the band of rows `y0..y1` (`acc` holds exactly those rows, `stride`

@@ -15,8 +15,8 @@ pub struct Target {
     resolve_fbo: GLuint,
     renderbuffers: Vec<GLuint>,
     /// Whether the driver returns rows top first itself (`GL_MESA_pack_invert`), so the
-    /// readback needs no flip of its own. Public so tests can turn it off and compare.
-    pub pack_invert: bool,
+    /// readback needs no flip of its own (`Renderer::set_driver_row_order` turns it off).
+    pub(super) pack_invert: bool,
 }
 
 /// `GL_PACK_INVERT_MESA` (GL_MESA_pack_invert): glReadPixels writes the rows top first.
@@ -144,10 +144,7 @@ impl Target {
     /// `GL_MESA_pack_invert`, llvmpipe included) it does; otherwise the rows are swapped here,
     /// a second pass over the frame on the render thread (0.17–0.23 ms at 1280×720).
     pub fn read(&self, out: &mut Vec<u8>) -> Result<(), RenderError> {
-        self.read_rows(out, self.pack_invert)
-    }
-
-    fn read_rows(&self, out: &mut Vec<u8>, invert_in_driver: bool) -> Result<(), RenderError> {
+        let invert_in_driver = self.pack_invert;
         let row = self.width as usize * 4;
         out.resize(row * self.height as usize, 0);
         unsafe {

@@ -444,7 +444,7 @@ impl HeightField {
 /// grid). The same operations lane by lane and no fused multiply-add, so the same bits.
 fn sum_of_products(a: &[f32], b: &[f32], c: &[f32], d: &[f32]) -> f64 {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if crate::cpu::has_avx2() {
         // SAFETY: the CPU has AVX2, the only requirement of the function.
         return unsafe { sum_of_products_avx2(a, b, c, d) };
     }
@@ -567,7 +567,7 @@ mod tests {
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn energy_sums_are_the_same_bits_with_avx2() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
+        if !crate::cpu::has_avx2() {
             eprintln!("no AVX2 on this CPU: only the plain build runs");
             return;
         }
