@@ -51,7 +51,7 @@ vec3 pool(vec3 p, vec3 t) {
 void main() {
     vec2 slope = textureLod(u_slopes, v_uv, 0.0).rg;
     vec3 n = normalize(vec3(-slope.x, 1.0, -slope.y));
-    vec3 v = v_view;
+    vec3 v = normalize(v_view);
     float nv = max(dot(n, v), 0.0);
     float m = 1.0 - nv;
     float m2 = m * m;

@@ -15,9 +15,9 @@ uniform vec3 u_eye;
 
 out vec2 v_uv;
 out vec3 v_world;
-// The unit view vector varies slowly over a mesh quad (about 1° across one at the default
-// scenes' distances), so interpolating it costs no visible accuracy and saves the fragment
-// shader a normalisation per pixel.
+// From the surface point to the eye, not normalised: linear over a triangle, so interpolated
+// exactly however large the triangle (the coarse meshes' are; `water_mesh`), and normalised per
+// pixel.
 out vec3 v_view;
 
 void main() {
@@ -31,6 +31,6 @@ void main() {
     // interpolating them is exact.
     v_uv = (0.5 + f * (1.0 / u_texel - 1.0)) * u_texel;
     v_world = world;
-    v_view = normalize(u_eye - world);
+    v_view = u_eye - world;
     gl_Position = u_mvp * vec4(world, 1.0);
 }

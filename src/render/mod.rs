@@ -13,6 +13,7 @@ pub mod surface;
 pub mod target;
 pub mod texture;
 pub mod vertex;
+pub mod water_mesh;
 
 use std::time::{Duration, Instant};
 
@@ -273,7 +274,8 @@ impl Renderer {
             let pipeline = Self::surface_pipeline(&mut self.surface)?;
             let sky = scenery.map_or(NO_SKY, |s| s.sky);
             let pool = scenery.and_then(|s| s.pool.as_ref());
-            self.stats.draw_calls += pipeline.draw(s, &sky, pool, camera)?;
+            let viewport = (self.target.width, self.target.height);
+            self.stats.draw_calls += pipeline.draw(s, &sky, pool, camera, viewport)?;
         }
         // Sprites hide behind a simulated surface's waves. The scenery needs no test: the
         // fountain's particles die at its basin's water, above it, and the sky and the ground
@@ -364,7 +366,8 @@ impl Renderer {
         }
         if let (true, Some(water)) = (basin, scenery.basin.as_ref()) {
             let pipeline = Self::surface_pipeline(&mut self.surface)?;
-            calls += pipeline.draw(water, &scenery.sky, pool, camera)?;
+            let viewport = (self.target.width, self.target.height);
+            calls += pipeline.draw(water, &scenery.sky, pool, camera, viewport)?;
         }
         Ok(calls)
     }

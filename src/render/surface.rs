@@ -2,7 +2,8 @@
 //! texture, one texel per cell, and the heights averaged over each vertex's share of the grid
 //! into a small R32F texture, one texel per vertex of a coarse mesh (its index buffer built
 //! once per grid) that the vertex shader displaces; the fragment shader lights every pixel with
-//! the normal from the bilinearly sampled slopes.
+//! the normal from the bilinearly sampled slopes. Where the water is calm at the scale of the
+//! mesh, a coarser mesh nested in it is drawn instead, down to one quad (`water_mesh`).
 //!
 //! Shaped by what llvmpipe pays (1280×720, 256² grid, measured): about 0.37 µs per triangle —
 //! the full grid as 130k triangles took 48 ms a frame — and, more than that, the 4×4-pixel
@@ -21,6 +22,7 @@
 use super::RenderError;
 use super::shader::Program;
 use super::texture::{self, Filter};
+use super::water_mesh::{self, HeightSums, Level, Placement};
 use crate::camera::Camera;
 use crate::draw::{PoolDraw, SkyDraw, SurfaceDraw};
 use crate::shader_source;
@@ -42,11 +44,14 @@ pub struct Surface {
     mesh: (u32, u32),
     /// (∂u/∂x, ∂u/∂z) per cell.
     slopes: Vec<[f32; 2]>,
-    /// Mean height per mesh vertex.
+    /// The grid's height sums, and the mean height per vertex of the full mesh and of the
+    /// coarse one drawn instead (`water_mesh`).
+    sums: HeightSums,
     vertex_heights: Vec<f32>,
-    /// Grid the index buffer was built for, and its index count.
+    coarse_heights: Vec<f32>,
+    /// Grid the index buffer was built for, and the nested meshes in it (`water_mesh`).
     grid: (u32, u32),
-    indices: i32,
+    levels: Vec<Level>,
 }
 
 /// What changes from frame to frame (the camera, the heights), or belongs to the vertex shader.
@@ -141,26 +146,22 @@ impl Surface {
             textures,
             mesh: (0, 0),
             slopes: Vec::new(),
+            sums: HeightSums::default(),
             vertex_heights: Vec::new(),
+            coarse_heights: Vec::new(),
             grid: (0, 0),
-            indices: 0,
+            levels: Vec::new(),
         })
     }
 
-    /// Two triangles per quad of the render mesh, and a height texture of the grid's size.
+    /// The render mesh and the coarser ones nested in it (`water_mesh`), and the textures of
+    /// the grid's size.
     fn build(&mut self, cols: u32, rows: u32) {
         let (mx, mz) = (
             (cols - 1).min(MESH_QUADS_MAX),
             (rows - 1).min(MESH_QUADS_MAX),
         );
-        let mut idx = Vec::with_capacity(6 * mx as usize * mz as usize);
-        for r in 0..mz {
-            for c in 0..mx {
-                let a = r * (mx + 1) + c;
-                let (b, d, e) = (a + 1, a + mx + 1, a + mx + 2);
-                idx.extend_from_slice(&[a, d, b, b, d, e]);
-            }
-        }
+        let (levels, idx) = water_mesh::build((mx, mz));
         unsafe {
             gl::BindVertexArray(self.vao);
             gl::BindBuffer(gl::ELEMENT_ARRAY_BUFFER, self.ebo);
@@ -181,17 +182,19 @@ impl Surface {
         }
         self.grid = (cols, rows);
         self.mesh = (mx, mz);
-        self.indices = idx.len() as i32;
+        self.levels = levels;
     }
 
     /// Draw the surface opaque, writing depth, so particles drawn after it are hidden behind
-    /// waves. It reflects `sky` and shows `pool` through itself.
+    /// waves. It reflects `sky` and shows `pool` through itself, on a frame of `viewport`
+    /// pixels.
     pub fn draw(
         &mut self,
         s: &SurfaceDraw,
         sky: &SkyDraw,
         pool: Option<&PoolDraw>,
         camera: &Camera,
+        viewport: (u32, u32),
     ) -> Result<u64, RenderError> {
         if s.cols < 2 || s.rows < 2 || s.heights.len() != (s.cols * s.rows) as usize {
             return Err(RenderError::Config(format!(
@@ -205,7 +208,15 @@ impl Surface {
             self.build(s.cols, s.rows);
         }
         fill_slopes(&mut self.slopes, s);
-        fill_vertex_heights(&mut self.vertex_heights, s, self.mesh);
+        self.sums.fill(&s.heights, s.cols as usize, s.rows as usize);
+        let grid = (s.cols, s.rows);
+        water_mesh::vertex_heights(
+            &mut self.vertex_heights,
+            &self.sums,
+            grid,
+            self.mesh,
+            (1, 1),
+        );
         let baked = prelude(s, sky, pool);
         if self.program.as_ref().is_none_or(|(p, ..)| *p != baked) {
             let program = Program::specialised(
@@ -219,6 +230,28 @@ impl Surface {
         let (_, program, u) = self.program.as_ref().expect("made just above");
         let h = s.cell_size;
         let (mx, mz) = self.mesh;
+        let first = [s.origin[0] + 0.5 * h, s.origin[1] + 0.5 * h];
+        let span = [(s.cols - 1) as f32 * h, (s.rows - 1) as f32 * h];
+        let place = Placement {
+            mesh: self.mesh,
+            first,
+            span,
+            grid,
+            cell: h,
+        };
+        let level = water_mesh::choose(
+            &self.levels,
+            &self.vertex_heights,
+            &mut self.coarse_heights,
+            &self.sums,
+            &place,
+            camera,
+            viewport,
+        );
+        let heights = match level.step {
+            (1, 1) => &self.vertex_heights,
+            _ => &self.coarse_heights,
+        };
         unsafe {
             gl::PixelStorei(gl::UNPACK_ALIGNMENT, 4);
             let uploads = [
@@ -226,7 +259,7 @@ impl Surface {
                     self.textures[0],
                     gl::RED,
                     (mx + 1, mz + 1),
-                    self.vertex_heights.as_ptr() as *const _,
+                    heights.as_ptr() as *const _,
                 ),
                 (
                     self.textures[1],
@@ -255,8 +288,8 @@ impl Surface {
             gl::Uniform1i(u.slopes, 1);
             gl::UniformMatrix4fv(u.mvp, 1, gl::FALSE, camera.mvp().as_ref().as_ptr());
             gl::Uniform2i(u.mesh, self.mesh.0 as i32, self.mesh.1 as i32);
-            gl::Uniform2f(u.first, s.origin[0] + 0.5 * h, s.origin[1] + 0.5 * h);
-            gl::Uniform2f(u.span, (s.cols - 1) as f32 * h, (s.rows - 1) as f32 * h);
+            gl::Uniform2f(u.first, first[0], first[1]);
+            gl::Uniform2f(u.span, span[0], span[1]);
             gl::Uniform2f(u.texel, 1.0 / s.cols as f32, 1.0 / s.rows as f32);
             gl::Uniform3fv(u.eye, 1, camera.eye.as_ptr());
             gl::Enable(gl::DEPTH_TEST);
@@ -264,9 +297,9 @@ impl Surface {
             gl::BindVertexArray(self.vao);
             gl::DrawElements(
                 gl::TRIANGLES,
-                self.indices,
+                level.count as i32,
                 gl::UNSIGNED_INT,
-                std::ptr::null(),
+                (level.first * size_of::<u32>()) as *const _,
             );
             gl::BindVertexArray(0);
         }
@@ -298,36 +331,6 @@ fn fill_slopes(slopes: &mut Vec<[f32; 2]>, s: &SurfaceDraw) {
         for j in [0, cols - 1] {
             let (l, r) = (row[j.saturating_sub(1)], row[(j + 1).min(cols - 1)]);
             out[j] = [(r - l) * inv, (down[j] - up[j]) * inv];
-        }
-    }
-}
-
-/// The height of each mesh vertex: the mean of the grid's heights within half a quad of it,
-/// a box filter as wide as a quad, so a ripple narrower than a quad averages out instead of
-/// lifting whichever vertex it happens to pass under.
-fn fill_vertex_heights(out: &mut Vec<f32>, s: &SurfaceDraw, (mx, mz): (u32, u32)) {
-    let (cols, rows) = (s.cols as usize, s.rows as usize);
-    let (mx, mz) = (mx as usize, mz as usize);
-    // The cell under vertex i of n along an axis of `cells`, and the window round it.
-    let window = |i: usize, n: usize, cells: usize| {
-        let step = (cells - 1) as f64 / n as f64;
-        let centre = (i as f64 * step).round() as usize;
-        let half = (0.5 * step).floor() as usize;
-        centre.saturating_sub(half)..(centre + half + 1).min(cells)
-    };
-    out.clear();
-    for r in 0..=mz {
-        let rs = window(r, mz, rows);
-        for c in 0..=mx {
-            let cs = window(c, mx, cols);
-            let mut sum = 0.0f64;
-            for row in rs.clone() {
-                sum += s.heights[row * cols..][cs.clone()]
-                    .iter()
-                    .map(|&h| h as f64)
-                    .sum::<f64>();
-            }
-            out.push((sum / (rs.len() * cs.len()) as f64) as f32);
         }
     }
 }
