@@ -7,9 +7,8 @@
 //! that touches it, and no 64×64 tile lies inside a triangle whole, where the rasteriser would
 //! skip its coverage tests. Mostly the surface is calm at the scale of a quad, and the view
 //! rays meet it where a flat quad would put them: there one quad (two triangles) shows the same
-//! water. surface-rain at 1280×720 on 2 cores ran at 105 frames/s against 86 with the full
-//! mesh (the means of 4 alternated runs of `splash render --stats`, both with the view vector
-//! normalised per pixel, which the large triangles need).
+//! water. surface-rain at 1280×720 on 2 cores ran at 103.3 frames/s against 89.9 with the full
+//! mesh always (the means of 6 alternated runs of `splash render --stats`).
 //!
 //! Each frame draws the coarsest of the nested meshes (one quad, 2², 4², 8² quads where they
 //! divide the full one, then the full mesh) that stays within both of:
@@ -20,6 +19,10 @@
 //!   drop, whose crater no mesh this coarse follows.
 //! - `SCREEN_MAX_PIXELS`: no vertex of the full mesh moves by more than this on screen (the
 //!   silhouette against the pool's walls).
+//!
+//! The parallax shift is taken to first order, height difference × horizontal distance / drop
+//! from the eye: a surface that faces the eye steeply would move the hit further, but a level
+//! is only taken where the two surfaces differ by a fraction of a cell's worth of height.
 //!
 //! Every mesh's vertex heights are the mean of the grid's heights within half of its quad, a
 //! box filter as wide as a quad, so a ripple narrower than a quad averages out instead of
@@ -64,7 +67,7 @@ pub struct Placement {
 }
 
 /// How far a coarse level moves the water: (cells in the water's plane, pixels on screen).
-pub type Shift = (f32, f32);
+type Shift = (f32, f32);
 
 impl Placement {
     fn world(&self, c: u32, r: u32, y: f32) -> Vec3 {
@@ -108,8 +111,8 @@ impl HeightSums {
     }
 }
 
-/// The height of each vertex of `level`: the mean of the grid's heights within half of its
-/// quad. Written at the vertex's place in the full mesh's numbering ((mesh.0 + 1) ×
+/// The height of each vertex of the mesh that takes every `step`-th vertex of the full one:
+/// the mean of the grid's heights within half of its quad. Written at the vertex's place in the full mesh's numbering ((mesh.0 + 1) ×
 /// (mesh.1 + 1) entries, row by row); the full mesh's other vertices are left as they are.
 pub fn vertex_heights(
     out: &mut Vec<f32>,
@@ -123,9 +126,9 @@ pub fn vertex_heights(
     let (sx, sz) = (step.0 as usize, step.1 as usize);
     // The cell under vertex i of n along an axis of `cells`, and the window round it.
     let window = |i: usize, n: usize, cells: usize| {
-        let step = (cells - 1) as f64 / n as f64;
-        let centre = (i as f64 * step).round() as usize;
-        let half = (0.5 * step).floor() as usize;
+        let per_quad = (cells - 1) as f64 / n as f64;
+        let centre = (i as f64 * per_quad).round() as usize;
+        let half = (0.5 * per_quad).floor() as usize;
         centre.saturating_sub(half)..(centre + half + 1).min(cells)
     };
     out.resize((mx + 1) * (mz + 1), 0.0);
@@ -144,6 +147,8 @@ pub fn vertex_heights(
 pub fn build(mesh: (u32, u32)) -> (Vec<Level>, Vec<u32>) {
     let (mx, mz) = mesh;
     let mut steps = Vec::new();
+    // Square steps only: a coarse quad's b–d diagonal then runs along the full mesh's
+    // diagonals, which the bound in `shift` relies on.
     if mx == mz && mx > 1 {
         steps.push((mx, mz));
     }
@@ -179,8 +184,8 @@ pub fn build(mesh: (u32, u32)) -> (Vec<Level>, Vec<u32>) {
 /// vertex heights `full` (both (mesh.0 + 1) × (mesh.1 + 1), row by row, as `vertex_heights`
 /// writes them) as seen from `camera`: the largest shift of a view ray's hit in cells and of a
 /// vertex on screen in pixels, over the full mesh's vertices. `None` where the eye is not
-/// above every vertex (the bound below needs rays going down).
-pub fn shift(
+/// above every vertex (the bound below needs rays going down), or where a figure is not finite.
+fn shift(
     level: &Level,
     full: &[f32],
     coarse: &[f32],
@@ -190,7 +195,12 @@ pub fn shift(
 ) -> Option<Shift> {
     let (mx, mz) = place.mesh;
     let (sx, sz) = level.step;
+    debug_assert_eq!(sx, sz, "square steps keep the levels nested");
     let at = |c: u32, r: u32| coarse[(r * (mx + 1) + c) as usize];
+    // The height difference is linear over each triangle of the full mesh, so the largest is at
+    // a vertex; the horizontal distance is not, but it grows by at most a quad's diagonal from
+    // any of a triangle's vertices, so adding that bounds it over the triangle.
+    let diagonal = Vec3::new(place.span[0] / mx as f32, 0.0, place.span[1] / mz as f32).length();
     let mvp = camera.mvp();
     let eye = Vec3::from(camera.eye);
     let half = Vec3::new(0.5 * viewport.0 as f32, 0.5 * viewport.1 as f32, 0.0);
@@ -205,23 +215,29 @@ pub fn shift(
             let (fx, fz) = ((c - c0) as f32 / sx as f32, (r - r0) as f32 / sz as f32);
             let (a, b) = (at(c0, r0), at(c0 + sx, r0));
             let (d, e) = (at(c0, r0 + sz), at(c0 + sx, r0 + sz));
-            let coarse = if fx + fz <= 1.0 {
+            let hc = if fx + fz <= 1.0 {
                 a + fx * (b - a) + fz * (d - a)
             } else {
                 e + (1.0 - fx) * (d - e) + (1.0 - fz) * (b - e)
             };
-            let full = full[(r * (mx + 1) + c) as usize];
-            let p = place.world(c, r, full);
-            let below = eye.y - full.max(coarse);
+            let hf = full[(r * (mx + 1) + c) as usize];
+            let p = place.world(c, r, hf);
+            let below = eye.y - hf.max(hc);
             if below <= 0.0 {
                 return None;
             }
             // A ray falling `below` over a horizontal distance `across` moves across/below per
             // unit of height.
-            let across = (p - eye).with_y(0.0).length();
-            cells = cells.max((full - coarse).abs() * across / below / place.cell);
-            let (s0, s1) = (mvp.project_point3(p), mvp.project_point3(p.with_y(coarse)));
-            pixels = pixels.max(((s1 - s0) * half).abs().max_element());
+            let across = (p - eye).with_y(0.0).length() + diagonal;
+            let moved = (hf - hc).abs() * across / below / place.cell;
+            let (s0, s1) = (mvp.project_point3(p), mvp.project_point3(p.with_y(hc)));
+            let on_screen = ((s1 - s0) * half).abs().max_element();
+            // `max` would pass over a NaN (a vertex on the eye's plane projects to one).
+            if !moved.is_finite() || !on_screen.is_finite() {
+                return None;
+            }
+            cells = cells.max(moved);
+            pixels = pixels.max(on_screen);
         }
     }
     Some((cells, pixels))
@@ -336,7 +352,36 @@ mod tests {
             assert!(indices[l.first..][..l.count].iter().all(|&i| i < 17 * 17));
         }
         assert_eq!(levels.last().unwrap().first + 6 * 256, indices.len());
-        // A mesh that no coarser one divides is drawn whole, and so is a non-square one.
+        for l in &levels {
+            let s = l.step.0;
+            let idx = &indices[l.first..][..l.count];
+            // Nested: only every s-th vertex of the full mesh along each axis.
+            assert!(
+                idx.iter().all(|&i| (i % 17) % s == 0 && (i / 17) % s == 0),
+                "{l:?}"
+            );
+            // Covering: the triangles' areas (in full-mesh quads) add up to the whole mesh.
+            let area: u32 = idx
+                .chunks_exact(3)
+                .map(|t| {
+                    let p: Vec<_> = t
+                        .iter()
+                        .map(|i| ((i % 17) as i64, (i / 17) as i64))
+                        .collect();
+                    let cross = (p[1].0 - p[0].0) * (p[2].1 - p[0].1)
+                        - (p[1].1 - p[0].1) * (p[2].0 - p[0].0);
+                    cross.unsigned_abs() as u32
+                })
+                .sum();
+            assert_eq!(area, 2 * 256, "{l:?}");
+            // Each quad splits along its b–d diagonal, as the full mesh's do: (a, d, b),
+            // (b, d, e) with a its top left corner.
+            let a = idx[0];
+            let (b, d) = (a + s, a + 17 * s);
+            assert_eq!(idx[..6], [a, d, b, b, d, d + s], "{l:?}");
+        }
+        // A mesh that no coarser one divides is drawn whole; a non-square one has only the
+        // square steps that divide both sides.
         let (levels, _) = build((7, 5));
         assert_eq!(levels.iter().map(|l| l.step).collect::<Vec<_>>(), [(1, 1)]);
         let (levels, _) = build((16, 12));
@@ -378,6 +423,37 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn vertex_heights_on_a_small_grid() {
+        // 9×9 cells, heights 10·row + col: a mesh of 8 quads, and its 2-quad level (step 4).
+        let cells: Vec<f32> = (0..81).map(|i| (10 * (i / 9) + i % 9) as f32).collect();
+        let mut sums = HeightSums::default();
+        sums.fill(&cells, 9, 9);
+        let mut full = Vec::new();
+        vertex_heights(&mut full, &sums, (9, 9), (8, 8), (1, 1));
+        // One cell a quad, no room for a window: each vertex is its own cell.
+        assert_eq!(full, cells);
+        let mut coarse = vec![-1.0; 81];
+        vertex_heights(&mut coarse, &sums, (9, 9), (8, 8), (4, 4));
+        // Four cells a quad, windows of two cells either side, cut at the grid's edges:
+        // columns 0..3, 2..7 and 6..9 round vertices 0, 4 and 8 (means 1, 4 and 7), and the
+        // same rows (10, 40, 70).
+        let mean = |r: f32, c: f32| 10.0 * r + c;
+        for (r, mr) in [(0, 1.0), (4, 4.0), (8, 7.0)] {
+            for (c, mc) in [(0, 1.0), (4, 4.0), (8, 7.0)] {
+                assert_eq!(coarse[r * 9 + c], mean(mr, mc), "({c}, {r})");
+            }
+        }
+        // The full mesh's other vertices are left as they were.
+        assert_eq!(coarse[1], -1.0);
+        // The fountain's basin: a 2×2 grid, one quad.
+        let mut sums = HeightSums::default();
+        sums.fill(&[0.5, 0.5, 0.5, 0.5], 2, 2);
+        let mut one = Vec::new();
+        vertex_heights(&mut one, &sums, (2, 2), (1, 1), (1, 1));
+        assert_eq!(one, [0.5; 4]);
     }
 
     #[test]
