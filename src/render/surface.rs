@@ -210,13 +210,7 @@ impl Surface {
         fill_slopes(&mut self.slopes, s);
         self.sums.fill(&s.heights, s.cols as usize, s.rows as usize);
         let grid = (s.cols, s.rows);
-        water_mesh::vertex_heights(
-            &mut self.vertex_heights,
-            &self.sums,
-            grid,
-            self.mesh,
-            (1, 1),
-        );
+        water_mesh::vertex_heights(&mut self.vertex_heights, &self.sums, grid, self.mesh, 1);
         let baked = prelude(s, sky, pool);
         if self.program.as_ref().is_none_or(|(p, ..)| *p != baked) {
             let program = Program::specialised(
@@ -249,7 +243,7 @@ impl Surface {
             viewport,
         );
         let heights = match level.step {
-            (1, 1) => &self.vertex_heights,
+            1 => &self.vertex_heights,
             _ => &self.coarse_heights,
         };
         unsafe {

@@ -44,10 +44,12 @@ pub const PARALLAX_MAX_CELLS: f32 = 0.5;
 pub const SCREEN_MAX_PIXELS: f32 = 0.5;
 
 /// One of the nested meshes: every `step`-th vertex of the full mesh along each axis (the one
-/// quad spans it whole), as a range of the shared index buffer.
+/// quad spans it whole), as a range of the shared index buffer. The same step along both axes:
+/// a coarse quad's b–d diagonal then runs along the full mesh's diagonals, which the bound in
+/// `shift` relies on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Level {
-    pub step: (u32, u32),
+    pub step: u32,
     /// Offset into the index buffer, in indices.
     pub first: usize,
     pub count: usize,
@@ -66,9 +68,6 @@ pub struct Placement {
     pub cell: f32,
 }
 
-/// How far a coarse level moves the water: (cells in the water's plane, pixels on screen).
-type Shift = (f32, f32);
-
 impl Placement {
     fn world(&self, c: u32, r: u32, y: f32) -> Vec3 {
         Vec3::new(
@@ -78,6 +77,9 @@ impl Placement {
         )
     }
 }
+
+/// How far a coarse level moves the water: (cells in the water's plane, pixels on screen).
+type Shift = (f32, f32);
 
 /// Sums of the grid's heights over every rectangle that starts at its first cell, so a box
 /// mean costs four reads however wide the box.
@@ -112,18 +114,19 @@ impl HeightSums {
 }
 
 /// The height of each vertex of the mesh that takes every `step`-th vertex of the full one:
-/// the mean of the grid's heights within half of its quad. Written at the vertex's place in the full mesh's numbering ((mesh.0 + 1) ×
-/// (mesh.1 + 1) entries, row by row); the full mesh's other vertices are left as they are.
+/// the mean of the grid's heights within half of its quad. Written at the vertex's place in the
+/// full mesh's numbering ((mesh.0 + 1) × (mesh.1 + 1) entries, row by row); the full mesh's
+/// other vertices are left as they are.
 pub fn vertex_heights(
     out: &mut Vec<f32>,
     sums: &HeightSums,
     grid: (u32, u32),
     mesh: (u32, u32),
-    step: (u32, u32),
+    step: u32,
 ) {
     let (cols, rows) = (grid.0 as usize, grid.1 as usize);
     let (mx, mz) = (mesh.0 as usize, mesh.1 as usize);
-    let (sx, sz) = (step.0 as usize, step.1 as usize);
+    let s = step as usize;
     // The cell under vertex i of n along an axis of `cells`, and the window round it.
     let window = |i: usize, n: usize, cells: usize| {
         let per_quad = (cells - 1) as f64 / n as f64;
@@ -132,11 +135,11 @@ pub fn vertex_heights(
         centre.saturating_sub(half)..(centre + half + 1).min(cells)
     };
     out.resize((mx + 1) * (mz + 1), 0.0);
-    for r in 0..=mz / sz {
-        let rs = window(r, mz / sz, rows);
-        for c in 0..=mx / sx {
-            let cs = window(c, mx / sx, cols);
-            out[r * sz * (mx + 1) + c * sx] = sums.mean(rs.clone(), cs);
+    for r in 0..=mz / s {
+        let rs = window(r, mz / s, rows);
+        for c in 0..=mx / s {
+            let cs = window(c, mx / s, cols);
+            out[r * s * (mx + 1) + c * s] = sums.mean(rs.clone(), cs);
         }
     }
 }
@@ -147,31 +150,30 @@ pub fn vertex_heights(
 pub fn build(mesh: (u32, u32)) -> (Vec<Level>, Vec<u32>) {
     let (mx, mz) = mesh;
     let mut steps = Vec::new();
-    // Square steps only: a coarse quad's b–d diagonal then runs along the full mesh's
-    // diagonals, which the bound in `shift` relies on.
+    // One quad only where the mesh is square (see `Level`).
     if mx == mz && mx > 1 {
-        steps.push((mx, mz));
+        steps.push(mx);
     }
     for s in [8, 4, 2] {
         if s < mx && s < mz && mx % s == 0 && mz % s == 0 {
-            steps.push((s, s));
+            steps.push(s);
         }
     }
-    steps.push((1, 1));
+    steps.push(1);
     let mut indices = Vec::new();
     let levels = steps
         .into_iter()
-        .map(|(sx, sz)| {
+        .map(|step| {
             let first = indices.len();
-            for r in (0..mz).step_by(sz as usize) {
-                for c in (0..mx).step_by(sx as usize) {
+            for r in (0..mz).step_by(step as usize) {
+                for c in (0..mx).step_by(step as usize) {
                     let a = r * (mx + 1) + c;
-                    let (b, d, e) = (a + sx, a + sz * (mx + 1), a + sz * (mx + 1) + sx);
-                    indices.extend_from_slice(&[a, d, b, b, d, e]);
+                    let (b, d) = (a + step, a + step * (mx + 1));
+                    indices.extend_from_slice(&[a, d, b, b, d, d + step]);
                 }
             }
             Level {
-                step: (sx, sz),
+                step,
                 first,
                 count: indices.len() - first,
             }
@@ -194,8 +196,7 @@ fn shift(
     viewport: (u32, u32),
 ) -> Option<Shift> {
     let (mx, mz) = place.mesh;
-    let (sx, sz) = level.step;
-    debug_assert_eq!(sx, sz, "square steps keep the levels nested");
+    let s = level.step;
     let at = |c: u32, r: u32| coarse[(r * (mx + 1) + c) as usize];
     // The height difference is linear over each triangle of the full mesh, so the largest is at
     // a vertex; the horizontal distance is not, but it grows by at most a quad's diagonal from
@@ -208,13 +209,10 @@ fn shift(
     for r in 0..=mz {
         for c in 0..=mx {
             // The coarse quad holding this vertex, and where in it (0..=1 along each axis).
-            let (c0, r0) = (
-                (c / sx).min(mx / sx - 1) * sx,
-                (r / sz).min(mz / sz - 1) * sz,
-            );
-            let (fx, fz) = ((c - c0) as f32 / sx as f32, (r - r0) as f32 / sz as f32);
-            let (a, b) = (at(c0, r0), at(c0 + sx, r0));
-            let (d, e) = (at(c0, r0 + sz), at(c0 + sx, r0 + sz));
+            let (c0, r0) = ((c / s).min(mx / s - 1) * s, (r / s).min(mz / s - 1) * s);
+            let (fx, fz) = ((c - c0) as f32 / s as f32, (r - r0) as f32 / s as f32);
+            let (a, b) = (at(c0, r0), at(c0 + s, r0));
+            let (d, e) = (at(c0, r0 + s), at(c0 + s, r0 + s));
             let hc = if fx + fz <= 1.0 {
                 a + fx * (b - a) + fz * (d - a)
             } else {
@@ -310,7 +308,7 @@ mod tests {
         let mut sums = HeightSums::default();
         sums.fill(&cells, GRID.0 as usize, GRID.1 as usize);
         let mut full = Vec::new();
-        vertex_heights(&mut full, &sums, GRID, PLACE.mesh, (1, 1));
+        vertex_heights(&mut full, &sums, GRID, PLACE.mesh, 1);
         (cells, sums, full)
     }
 
@@ -335,7 +333,7 @@ mod tests {
         };
         let coarser = levels
             .iter()
-            .filter(|l| l.step.0 > got.step.0)
+            .filter(|l| l.step > got.step)
             .map(|l| of(l).unwrap_or((f32::INFINITY, f32::INFINITY)))
             .collect();
         (got, of(&got), coarser)
@@ -345,15 +343,15 @@ mod tests {
     fn levels_nest_and_cover_the_full_mesh() {
         let (levels, indices) = build((16, 16));
         let steps: Vec<_> = levels.iter().map(|l| l.step).collect();
-        assert_eq!(steps, [(16, 16), (8, 8), (4, 4), (2, 2), (1, 1)]);
+        assert_eq!(steps, [16, 8, 4, 2, 1]);
         for l in &levels {
-            let quads = (16 / l.step.0) * (16 / l.step.1);
+            let quads = (16 / l.step) * (16 / l.step);
             assert_eq!(l.count, 6 * quads as usize, "{l:?}");
             assert!(indices[l.first..][..l.count].iter().all(|&i| i < 17 * 17));
         }
         assert_eq!(levels.last().unwrap().first + 6 * 256, indices.len());
         for l in &levels {
-            let s = l.step.0;
+            let s = l.step;
             let idx = &indices[l.first..][..l.count];
             // Nested: only every s-th vertex of the full mesh along each axis.
             assert!(
@@ -383,27 +381,24 @@ mod tests {
         // A mesh that no coarser one divides is drawn whole; a non-square one has only the
         // square steps that divide both sides.
         let (levels, _) = build((7, 5));
-        assert_eq!(levels.iter().map(|l| l.step).collect::<Vec<_>>(), [(1, 1)]);
+        assert_eq!(levels.iter().map(|l| l.step).collect::<Vec<_>>(), [1]);
         let (levels, _) = build((16, 12));
-        assert_eq!(
-            levels.iter().map(|l| l.step).collect::<Vec<_>>(),
-            [(4, 4), (2, 2), (1, 1)]
-        );
+        assert_eq!(levels.iter().map(|l| l.step).collect::<Vec<_>>(), [4, 2, 1]);
     }
 
     #[test]
     fn vertex_heights_are_box_means_of_the_grid() {
         let (cells, sums, _) = water(|x, z| 0.01 * (3.1 * x).sin() + 0.004 * (1.3 * z).cos());
-        for step in [(1, 1), (4, 4), (16, 16)] {
+        for step in [1, 4, 16] {
             let mut got = vec![f32::NAN; 17 * 17];
             vertex_heights(&mut got, &sums, GRID, PLACE.mesh, step);
-            for r in (0..=16).step_by(step.1 as usize) {
-                for c in (0..=16).step_by(step.0 as usize) {
+            for r in (0..=16).step_by(step as usize) {
+                for c in (0..=16).step_by(step as usize) {
                     // Vertex (c, r) of a mesh of 16 / step quads: its cell and half a quad round it.
-                    let n = 16 / step.0 as usize;
+                    let n = 16 / step as usize;
                     let per = 255.0 / n as f64;
                     let half = (0.5 * per).floor() as usize;
-                    let centre = |i: usize| ((i / step.0 as usize) as f64 * per).round() as usize;
+                    let centre = |i: usize| ((i / step as usize) as f64 * per).round() as usize;
                     let span =
                         |i: usize| centre(i).saturating_sub(half)..(centre(i) + half + 1).min(256);
                     let mut sum = 0.0f64;
@@ -432,11 +427,11 @@ mod tests {
         let mut sums = HeightSums::default();
         sums.fill(&cells, 9, 9);
         let mut full = Vec::new();
-        vertex_heights(&mut full, &sums, (9, 9), (8, 8), (1, 1));
+        vertex_heights(&mut full, &sums, (9, 9), (8, 8), 1);
         // One cell a quad, no room for a window: each vertex is its own cell.
         assert_eq!(full, cells);
         let mut coarse = vec![-1.0; 81];
-        vertex_heights(&mut coarse, &sums, (9, 9), (8, 8), (4, 4));
+        vertex_heights(&mut coarse, &sums, (9, 9), (8, 8), 4);
         // Four cells a quad, windows of two cells either side, cut at the grid's edges:
         // columns 0..3, 2..7 and 6..9 round vertices 0, 4 and 8 (means 1, 4 and 7), and the
         // same rows (10, 40, 70).
@@ -452,30 +447,30 @@ mod tests {
         let mut sums = HeightSums::default();
         sums.fill(&[0.5, 0.5, 0.5, 0.5], 2, 2);
         let mut one = Vec::new();
-        vertex_heights(&mut one, &sums, (2, 2), (1, 1), (1, 1));
+        vertex_heights(&mut one, &sums, (2, 2), (1, 1), 1);
         assert_eq!(one, [0.5; 4]);
     }
 
     #[test]
     fn calm_water_takes_one_quad_and_waves_the_full_mesh() {
         let (got, bound, _) = pick(|_, _| 0.01);
-        assert_eq!(got.step, (16, 16));
+        assert_eq!(got.step, 16);
         assert_eq!(bound, Some((0.0, 0.0)));
         // The pool's third standing mode, 5 cm high: only the full mesh follows it.
         let third = |x: f32, _| 0.05 * (3.0 * std::f32::consts::PI * x / (256.0 * CELL)).cos();
-        assert_eq!(pick(third).0.step, (1, 1));
+        assert_eq!(pick(third).0.step, 1);
         // A swell that a mesh of a few quads follows: the choice is the coarsest level within
         // both bounds, and every coarser one is outside them.
         let swell = |x: f32, _| 0.01 * (2.0 * std::f32::consts::PI * x / (256.0 * CELL)).cos();
         let (got, bound, coarser) = pick(swell);
-        assert!(got.step.0 > 1 && got.step.0 < 16, "{got:?}");
+        assert!(got.step > 1 && got.step < 16, "{got:?}");
         let (cells, pixels) = bound.unwrap();
         assert!(cells <= PARALLAX_MAX_CELLS && pixels <= SCREEN_MAX_PIXELS);
         for (cells, pixels) in coarser {
             assert!(cells > PARALLAX_MAX_CELLS || pixels > SCREEN_MAX_PIXELS);
         }
         // Seen from below the water, no bound holds: the full mesh.
-        assert_eq!(pick(|_, _| 5.0).0.step, (1, 1));
+        assert_eq!(pick(|_, _| 5.0).0.step, 1);
     }
 
     #[test]
@@ -501,7 +496,7 @@ mod tests {
             }
         };
         for level in &levels[..levels.len() - 1] {
-            let s = level.step.0;
+            let s = level.step;
             let mut coarse = full.clone();
             vertex_heights(&mut coarse, &sums, GRID, PLACE.mesh, level.step);
             let gap = |u: f32, v: f32| (surface(&full, 1, u, v) - surface(&coarse, s, u, v)).abs();
