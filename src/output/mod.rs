@@ -3,6 +3,7 @@
 
 pub mod apng;
 pub mod atomic;
+pub mod deflate;
 pub mod diagnostics;
 pub mod png;
 pub mod sheet;

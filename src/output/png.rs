@@ -95,8 +95,8 @@ pub fn stale_frames(dir: &Path, frames: u64) -> usize {
 /// as RGBA); only time and size differ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Compression {
-    /// Up-filtered rows packed to RGB in one pass, then fdeflate's PNG-tuned literal coder
-    /// (see [`encode_fast`]).
+    /// Up-filtered rows packed to RGB in one pass, then literals and runs of zeros under a
+    /// Huffman code made for the frame (see [`encode_fast`] and [`super::deflate`]).
     #[default]
     Fast,
     /// zlib level 6 with adaptive filters (the png crate's `Balanced`, its own default).
@@ -178,7 +178,8 @@ fn encode_into(
 /// the png crate (converted first) was no faster than RGBA; Paeth and adaptive filters were
 /// 1.2–2× the time for 10–15 % smaller files; flate2 level 1 was 4× the time for no smaller
 /// files on surface-rain. Since then `fast` does each row in one pass where the CPU has AVX2
-/// (`up_rgb_avx2`; README's PNG section has its figures).
+/// (`up_rgb_avx2`), and codes the rows itself instead of through fdeflate (`deflate`): 0.57×
+/// fdeflate's time on surface-rain (README's PNG section has the figures of both).
 pub fn encode(
     out: &mut dyn Write,
     width: u32,
@@ -222,14 +223,13 @@ const FILTER_UP: u8 = 2;
 /// Largest IDAT chunk written (any size up to 2³¹ − 1 is valid; a 720p frame takes one).
 const IDAT_MAX: usize = 1 << 24;
 
-/// The `fast` level. fdeflate codes every byte as a literal with a fixed Huffman table (runs of
-/// zeros as matches), so its time follows the bytes it is given: dropping the alpha of an opaque
-/// frame takes a quarter of them away. The png crate wants the RGB in a buffer of its own (a
-/// second pass over the frame, 1.2 ms at 720p, which ate the gain), so the rows are filtered,
-/// packed and handed to fdeflate here in one pass, and the few chunks written by hand. Up (each
-/// byte minus the one above) is plain SIMD subtraction and on the measured frames as small as
-/// Sub or smaller, except surface-rain (+13 %); it is also the png crate's choice for fdeflate
-/// (`Compression::Fastest`).
+/// The `fast` level: rows Up-filtered and packed to RGB in one pass, coded by
+/// [`super::deflate`] (literals and runs of zeros with a code made from a sample of the frame's
+/// own rows), and the few chunks written by hand. Its time follows the bytes it is given, so
+/// dropping the alpha of an opaque frame takes a quarter of it away; the png crate would want
+/// the RGB in a buffer of its own (a second pass over the frame, 1.2 ms at 720p). Up (each byte
+/// minus the one above) is plain SIMD subtraction and on the measured frames as small as Sub or
+/// smaller, except surface-rain (+13 %).
 fn encode_fast(
     out: &mut dyn Write,
     width: u32,
@@ -238,13 +238,23 @@ fn encode_fast(
 ) -> Result<(), EncodeError> {
     let w = width as usize;
     let deflate = |channels| -> std::io::Result<Option<Vec<u8>>> {
-        // Grown as written: reserving a quarter of the frame up front measured 0.4 ms slower.
-        let sink = std::io::Cursor::new(Vec::new());
-        let mut z = fdeflate::Compressor::new(sink)?;
-        if !scanlines(w, rgba, channels, FILTER_UP, &mut |line| z.write_data(line))? {
+        let mut histogram = super::deflate::Histogram::default();
+        let sample = super::deflate::SAMPLE_STEP;
+        if !scanlines(w, rgba, channels, FILTER_UP, sample, &mut |line| {
+            histogram.line(line);
+            Ok(())
+        })? {
             return Ok(None);
         }
-        Ok(Some(z.finish()?.into_inner()))
+        let raw = (1 + w * channels) * height as usize;
+        let mut z = super::deflate::Coder::new(&histogram, raw);
+        if !scanlines(w, rgba, channels, FILTER_UP, 1, &mut |line| {
+            z.line(line);
+            Ok(())
+        })? {
+            return Ok(None);
+        }
+        Ok(Some(z.finish()))
     };
     // RGB until a row shows an alpha below 255 (splash's frames are opaque: never, so far).
     let (channels, mut zlib) = match deflate(3)? {
@@ -255,7 +265,7 @@ fn encode_fast(
     let raw = (1 + w * channels) * height as usize;
     if zlib.len() > fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) {
         let mut z = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
-        scanlines(w, rgba, channels, FILTER_NONE, &mut |line| {
+        scanlines(w, rgba, channels, FILTER_NONE, 1, &mut |line| {
             z.write_data(line)
         })?;
         zlib = z.finish()?.into_inner();
@@ -287,19 +297,20 @@ fn chunk(out: &mut dyn Write, kind: &[u8; 4], data: &[u8]) -> std::io::Result<()
     out.write_all(&crc.finalize().to_be_bytes())
 }
 
-/// Hand `emit` each row of the `width`-pixel RGBA image `rgba` as a PNG scanline: the filter
-/// byte, then the row filtered (`FILTER_UP` or `FILTER_NONE`) with `channels` bytes a pixel (3
-/// drops alpha, 4 keeps it). Packing to RGB stops at the first row with an alpha below 255 and
-/// returns false.
+/// Hand `emit` every `step`th row (the first, then every `step` on) of the `width`-pixel RGBA
+/// image `rgba` as a PNG scanline: the filter byte, then the row filtered (`FILTER_UP` or
+/// `FILTER_NONE`) with `channels` bytes a pixel (3 drops alpha, 4 keeps it). Packing to RGB
+/// stops at the first such row with an alpha below 255 and returns false.
 fn scanlines(
     width: usize,
     rgba: &[u8],
     channels: usize,
     filter: u8,
+    step: usize,
     emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
 ) -> std::io::Result<bool> {
     let avx2 = crate::cpu::has_avx2();
-    scanlines_on(width, rgba, channels, filter, avx2, emit)
+    scanlines_on(width, rgba, channels, filter, step, avx2, emit)
 }
 
 /// [`scanlines`], with the AVX2 path for Up and RGB used or not (`avx2`, which the CPU must
@@ -309,6 +320,7 @@ fn scanlines_on(
     rgba: &[u8],
     channels: usize,
     filter: u8,
+    step: usize,
     avx2: bool,
     emit: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
 ) -> std::io::Result<bool> {
@@ -317,9 +329,10 @@ fn scanlines_on(
     let mut diff = vec![0u8; stride];
     // The row above the first is zeros (PNG's rule for Up).
     let zeros = vec![0u8; stride];
-    let mut above: &[u8] = &zeros;
     line[0] = filter;
-    for row in rgba.chunks_exact(stride) {
+    let rows: Vec<&[u8]> = rgba.chunks_exact(stride).collect();
+    for y in (0..rows.len()).step_by(step.max(1)) {
+        let (row, above) = (rows[y], if y == 0 { &zeros[..] } else { rows[y - 1] });
         if channels == 3 && filter == FILTER_UP && avx2 {
             // SAFETY: `avx2` is true only where the CPU has it; `row` and `above` are whole
             // rows of `width` pixels and `line[1..]` holds 4 bytes a pixel.
@@ -328,7 +341,6 @@ fn scanlines_on(
                 return Ok(false);
             }
             emit(&line[..1 + 3 * width])?;
-            above = row;
             continue;
         }
         if channels == 3 && !is_opaque(row) {
@@ -353,7 +365,6 @@ fn scanlines_on(
             stride
         };
         emit(&line[..1 + n])?;
-        above = row;
     }
     Ok(true)
 }
@@ -799,7 +810,7 @@ mod tests {
         }
         let collect = |w: usize, rgba: &[u8], avx2: bool| {
             let mut lines = Vec::new();
-            let whole = scanlines_on(w, rgba, 3, FILTER_UP, avx2, &mut |l| {
+            let whole = scanlines_on(w, rgba, 3, FILTER_UP, 1, avx2, &mut |l| {
                 lines.push(l.to_vec());
                 Ok(())
             })
@@ -993,8 +1004,8 @@ mod tests {
             .collect();
         let png = encoded(w, h, &rgba, Compression::Fast);
         assert_eq!(decoded(&png).0, rgba);
-        // fdeflate's literals of noise take more than 8 bits a byte; stored blocks cost 5
-        // bytes per 64 KiB. The chunks and signature are 57 bytes.
+        // Literals of noise take 8 bits a byte or more (every symbol has a code, so some take
+        // 9); stored blocks cost 5 bytes per 64 KiB. The chunks and signature are 57 bytes.
         let raw = ((1 + 3 * w) * h) as usize;
         assert!(
             png.len() <= raw + 5 + 6 + 57,
