@@ -47,7 +47,11 @@ fn length_symbol(len: u32) -> (usize, u32, u32) {
 /// Huffman's lengths (two queues over the sorted counts), clamped to `limit`; the clamp makes
 /// the sum too large by less than one unit of 2^-limit per clamped symbol, which lengthening the
 /// rarest codes below the limit takes back, and any room that leaves is filled by shortening.
-pub fn code_lengths(freqs: &[u32], limit: u32) -> Vec<u8> {
+pub(crate) fn code_lengths(freqs: &[u32], limit: u32) -> Vec<u8> {
+    assert!(
+        limit <= 15,
+        "deflate's codes are at most 15 bits, not {limit}"
+    );
     let mut lens = vec![0u8; freqs.len()];
     let mut used: Vec<usize> = (0..freqs.len()).filter(|&s| freqs[s] > 0).collect();
     if used.len() < 2 {
@@ -117,7 +121,7 @@ pub fn code_lengths(freqs: &[u32], limit: u32) -> Vec<u8> {
 
 /// The canonical codes for `lens` (RFC 1951, 3.2.2), bit-reversed: deflate sends a code's most
 /// significant bit first into a stream filled from each byte's least significant bit.
-pub fn canonical_codes(lens: &[u8]) -> Vec<u16> {
+pub(crate) fn canonical_codes(lens: &[u8]) -> Vec<u16> {
     let mut count = [0u16; 16];
     for &l in lens {
         count[usize::from(l)] += 1;
@@ -143,9 +147,10 @@ pub fn canonical_codes(lens: &[u8]) -> Vec<u16> {
 
 /// How often the coder will write each symbol, counted on scanlines as [`Coder::line`] codes
 /// them (runs of zeros are whole 8-byte words, as there).
+#[derive(Clone)]
 pub struct Histogram {
     counts: [u32; SYMBOLS],
-    run: u32,
+    run: u64,
 }
 
 impl Default for Histogram {
@@ -182,13 +187,14 @@ impl Histogram {
         }
         let mut left = self.run - 1;
         self.run = 0;
-        self.counts[0] += 1;
-        self.counts[LENGTH_258] += left / 258;
+        let count = |c: &mut u32, n: u64| *c = c.saturating_add(n.min(u64::from(u32::MAX)) as u32);
+        count(&mut self.counts[0], 1);
+        count(&mut self.counts[LENGTH_258], left / 258);
         left %= 258;
         if left >= 3 {
-            self.counts[length_symbol(left).0] += 1;
+            count(&mut self.counts[length_symbol(left as u32).0], 1);
         } else {
-            self.counts[0] += left;
+            count(&mut self.counts[0], left);
         }
     }
 }
@@ -205,12 +211,12 @@ struct BitWriter {
 impl BitWriter {
     /// Room for `n` more bytes, and for the 8 that the last store writes past its bytes.
     fn reserve(&mut self, n: usize) {
-        self.out.reserve(n + 8);
+        self.out.reserve(n.saturating_add(8));
     }
 
     #[inline(always)]
     fn put(&mut self, bits: u64, n: u32) {
-        debug_assert!(n <= 56 && self.count < 8 && (n == 64 || bits >> n == 0));
+        debug_assert!(n <= 56 && self.count < 8 && bits >> n == 0);
         self.bits |= bits << self.count;
         self.count += n;
         let len = self.out.len();
@@ -251,7 +257,7 @@ pub struct Coder {
     /// Entry `a | b << 8`: the codes of bytes a then b, and in bits 27..32 their length.
     pairs: Box<[u32; 1 << 16]>,
     /// Zero bytes seen and not yet written.
-    run: u32,
+    run: u64,
     adler: simd_adler32::Adler32,
 }
 
@@ -259,7 +265,10 @@ impl Coder {
     /// A stream whose code fits `histogram`; any byte and any run may still come (every
     /// symbol gets a code). `expect` bytes are expected in all, to size the output.
     pub fn new(histogram: &Histogram, expect: usize) -> Coder {
-        let mut freqs = histogram.counts;
+        // A run still open at the last line sampled counts too.
+        let mut sampled = histogram.clone();
+        sampled.end_run();
+        let mut freqs = sampled.counts;
         for f in &mut freqs {
             *f = f.saturating_add(1);
         }
@@ -333,7 +342,7 @@ impl Coder {
         }
         let mut left = self.run - 1;
         self.run = 0;
-        self.w.reserve(16 + left as usize / 258 * 2);
+        self.w.reserve(16 + (left / 258) as usize * 2);
         self.symbol(0);
         let (code, len) = (
             u64::from(self.codes[LENGTH_258]),
@@ -344,7 +353,7 @@ impl Coder {
         }
         left %= 258;
         if left >= 3 {
-            let (s, extra_bits, extra) = length_symbol(left);
+            let (s, extra_bits, extra) = length_symbol(left as u32);
             let (code, len) = (u64::from(self.codes[s]), u32::from(self.lens[s]));
             self.w
                 .put(code | u64::from(extra) << len, len + extra_bits + 1);
@@ -359,7 +368,7 @@ impl Coder {
     pub fn line(&mut self, line: &[u8]) {
         self.adler.write(line);
         // A literal takes at most 13 bits, under 2 bytes.
-        self.w.reserve(2 * line.len());
+        self.w.reserve(line.len().saturating_mul(2));
         let mut words = line.chunks_exact(8);
         const CODE: u32 = (1 << 27) - 1;
         for word in &mut words {
@@ -370,7 +379,7 @@ impl Coder {
             }
             if self.run > 0 {
                 self.end_run();
-                self.w.reserve(2 * line.len());
+                self.w.reserve(line.len().saturating_mul(2));
             }
             let p = &self.pairs;
             let e = [
