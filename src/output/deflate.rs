@@ -249,7 +249,9 @@ impl BitWriter {
 }
 
 /// One zlib stream: `new` writes the header and the code, `line` codes scanlines, `finish`
-/// closes the block and appends the Adler-32 of everything coded.
+/// closes the block and appends the Adler-32 of everything coded. A stream that grows past its
+/// cap is dropped on the spot (lines after it are ignored and `finish` says so): a frame of
+/// noise would otherwise take up to 13 bits a byte, in memory, before the caller stored it.
 pub struct Coder {
     w: BitWriter,
     codes: [u16; SYMBOLS],
@@ -259,12 +261,16 @@ pub struct Coder {
     /// Zero bytes seen and not yet written.
     run: u64,
     adler: simd_adler32::Adler32,
+    /// Most bytes the stream may take; past them it is given up.
+    cap: usize,
+    over: bool,
 }
 
 impl Coder {
     /// A stream whose code fits `histogram`; any byte and any run may still come (every
-    /// symbol gets a code). `expect` bytes are expected in all, to size the output.
-    pub fn new(histogram: &Histogram, expect: usize) -> Coder {
+    /// symbol gets a code). `expect` bytes are expected in all, to size the output; the stream
+    /// is given up once it takes more than `cap` bytes.
+    pub fn new(histogram: &Histogram, expect: usize, cap: usize) -> Coder {
         // A run still open at the last line sampled counts too.
         let mut sampled = histogram.clone();
         sampled.end_run();
@@ -293,7 +299,7 @@ impl Coder {
         }
         // Literals average well under 8 bits on a frame worth compressing.
         let mut w = BitWriter {
-            out: Vec::with_capacity(expect / 2 + 1024),
+            out: Vec::with_capacity((expect / 2).min(cap) + 1024),
             bits: 0,
             count: 0,
         };
@@ -325,6 +331,8 @@ impl Coder {
             pairs,
             run: 0,
             adler: simd_adler32::Adler32::new(),
+            cap,
+            over: false,
         }
     }
 
@@ -366,6 +374,17 @@ impl Coder {
 
     /// Code the bytes of one scanline (its filter byte included).
     pub fn line(&mut self, line: &[u8]) {
+        if self.over {
+            return;
+        }
+        self.code(line);
+        if self.w.out.len() > self.cap {
+            self.over = true;
+            self.w.out = Vec::new();
+        }
+    }
+
+    fn code(&mut self, line: &[u8]) {
         self.adler.write(line);
         // A literal takes at most 13 bits, under 2 bytes.
         self.w.reserve(line.len().saturating_mul(2));
@@ -400,15 +419,18 @@ impl Coder {
         }
     }
 
-    /// The whole zlib stream.
-    pub fn finish(mut self) -> Vec<u8> {
+    /// The whole zlib stream; `None` if it grew past its cap.
+    pub fn finish(mut self) -> Option<Vec<u8>> {
+        if self.over {
+            return None;
+        }
         self.end_run();
         self.w.reserve(8);
         self.symbol(END_OF_BLOCK);
         let adler = self.adler.finish();
         let mut out = self.w.finish();
         out.extend_from_slice(&adler.to_be_bytes());
-        out
+        (out.len() <= self.cap).then_some(out)
     }
 }
 
@@ -426,11 +448,11 @@ mod tests {
         for l in lines.iter().step_by(step) {
             h.line(l);
         }
-        let mut c = Coder::new(&h, lines.iter().map(Vec::len).sum());
+        let mut c = Coder::new(&h, lines.iter().map(Vec::len).sum(), usize::MAX);
         for l in lines {
             c.line(l);
         }
-        c.finish()
+        c.finish().expect("no cap")
     }
 
     fn noise(seed: u64, n: usize) -> Vec<u8> {
@@ -554,11 +576,36 @@ mod tests {
         );
         let mut h = Histogram::default();
         h.line(&lines[0]);
-        let mut c = Coder::new(&h, 12_000);
+        let mut c = Coder::new(&h, 12_000, usize::MAX);
         for l in &lines {
             c.line(l);
         }
-        assert_eq!(inflate(&c.finish()), lines.concat());
+        assert_eq!(inflate(&c.finish().expect("no cap")), lines.concat());
+    }
+
+    #[test]
+    fn a_stream_past_its_cap_is_given_up_at_once() {
+        // Noise under a code made for zeros: far more than 8 bits a byte.
+        let mut h = Histogram::default();
+        h.line(&[0; 4000]);
+        let lines: Vec<Vec<u8>> = (0..50).map(|i| noise(i, 4000)).collect();
+        let mut c = Coder::new(&h, 200_000, 100_000);
+        for (i, l) in lines.iter().enumerate() {
+            c.line(l);
+            assert!(
+                c.w.out.len() <= 100_000,
+                "line {i}: {} bytes held",
+                c.w.out.len()
+            );
+        }
+        assert!(c.over && c.w.out.capacity() == 0, "the buffer is freed");
+        assert!(c.finish().is_none());
+        // Under a cap it does not reach, the same stream is whole.
+        let mut c = Coder::new(&h, 200_000, 10_000_000);
+        for l in &lines {
+            c.line(l);
+        }
+        assert_eq!(inflate(&c.finish().expect("under the cap")), lines.concat());
     }
 
     #[test]

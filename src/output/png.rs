@@ -237,39 +237,51 @@ fn encode_fast(
     rgba: &[u8],
 ) -> Result<(), EncodeError> {
     let w = width as usize;
-    let deflate = |channels| -> std::io::Result<Option<Vec<u8>>> {
+    enum Coded {
+        /// A row has an alpha below 255: RGB would lose it.
+        Translucent,
+        /// The stream would be larger than the rows stored as they are (a frame of noise).
+        Store,
+        Zlib(Vec<u8>),
+    }
+    let raw = |channels: usize| (1 + w * channels) * height as usize;
+    let stored = |channels| fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw(channels));
+    let deflate = |channels| -> std::io::Result<Coded> {
         let mut histogram = super::deflate::Histogram::default();
         let sample = super::deflate::SAMPLE_STEP;
         if !scanlines(w, rgba, channels, FILTER_UP, sample, &mut |line| {
             histogram.line(line);
             Ok(())
         })? {
-            return Ok(None);
+            return Ok(Coded::Translucent);
         }
-        let raw = (1 + w * channels) * height as usize;
-        let mut z = super::deflate::Coder::new(&histogram, raw);
+        let mut z = super::deflate::Coder::new(&histogram, raw(channels), stored(channels));
         if !scanlines(w, rgba, channels, FILTER_UP, 1, &mut |line| {
             z.line(line);
             Ok(())
         })? {
-            return Ok(None);
+            return Ok(Coded::Translucent);
         }
-        Ok(Some(z.finish()))
+        Ok(z.finish().map_or(Coded::Store, Coded::Zlib))
     };
     // RGB until a row shows an alpha below 255 (splash's frames are opaque: never, so far).
-    let (channels, mut zlib) = match deflate(3)? {
-        Some(z) => (3, z),
-        None => (4, deflate(4)?.expect("RGBA keeps every row")),
+    let (channels, coded) = match deflate(3)? {
+        Coded::Translucent => (4, deflate(4)?),
+        coded => (3, coded),
     };
-    // Noise-like frames come out larger than stored: store them then, as the png crate does.
-    let raw = (1 + w * channels) * height as usize;
-    if zlib.len() > fdeflate::StoredOnlyCompressor::<()>::compressed_size(raw) {
-        let mut z = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
-        scanlines(w, rgba, channels, FILTER_NONE, 1, &mut |line| {
-            z.write_data(line)
-        })?;
-        zlib = z.finish()?.into_inner();
-    }
+    let zlib = match coded {
+        Coded::Zlib(z) => z,
+        Coded::Translucent => unreachable!("RGBA keeps every row"),
+        // Noise-like frames come out larger than stored: store them then, as the png crate
+        // does.
+        Coded::Store => {
+            let mut z = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
+            scanlines(w, rgba, channels, FILTER_NONE, 1, &mut |line| {
+                z.write_data(line)
+            })?;
+            z.finish()?.into_inner()
+        }
+    };
     out.write_all(&[0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1A, b'\n'])?;
     let mut ihdr = [0u8; 13];
     ihdr[0..4].copy_from_slice(&width.to_be_bytes());
