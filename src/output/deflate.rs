@@ -2,12 +2,13 @@
 //! block whose code is made for the frame.
 //!
 //! fdeflate (the png crate's fast coder) codes the same kind of stream with one fixed code for
-//! all PNGs, each byte looked up on its own and every 64 bits handed to a `Write`: it was a
-//! fifth of a surface-rain render's CPU time. Here the code comes from a histogram of every 16th
-//! scanline, a table gives the bits of each pair of bytes at once (65,536 entries, rebuilt per
-//! frame in ~0.07 ms), and four bytes' codes go into the stream as one store. On 1280×720
-//! surface-rain frames: 1.9–2.0 against 3.6–3.8 ms of thread CPU time for the whole `fast`
-//! encode, files within 3 % of fdeflate's size (README's PNG section has the runs).
+//! all PNGs, each byte looked up on its own and every 64 bits handed to a `Write`: it was 18 %
+//! of a surface-rain render's CPU time (`perf`). Here the code comes from a histogram of every
+//! 16th scanline, a table gives the bits of each pair of bytes at once (65,536 entries, rebuilt
+//! per frame in ~0.07 ms), and four bytes' codes go into the stream as one store. In
+//! `cargo bench --bench png` (1280×720, thread CPU time of the whole `fast` encode): surface-rain
+//! 2.07 against 3.64 ms, fountain 2.72 against 4.13, files 1–4 % larger; the dark SPH frames
+//! +0.1 ms (README's PNG section has the table).
 //!
 //! Like fdeflate: no matches except runs of zeros (a literal 0, then a match at distance 1),
 //! which is where Up-filtered frames repeat; the decoder is any zlib inflater.
