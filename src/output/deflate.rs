@@ -41,6 +41,14 @@ fn length_symbol(len: u32) -> (usize, u32, u32) {
     (257 + i, u32::from(EXTRA[i]), len - u32::from(BASE[i]))
 }
 
+/// How a run of `run` (≥ 1) zero bytes is written, by the coder and in the histogram alike: a
+/// literal 0, then this many matches of 258 bytes at distance 1, then the bytes left, as one
+/// more match if they are 3 or more (`length_symbol`), else as that many literal 0s.
+fn split_run(run: u64) -> (u64, u32) {
+    let left = run - 1;
+    (left / 258, (left % 258) as u32)
+}
+
 /// Huffman code lengths for `freqs`: every symbol with a count gets a code of at most `limit`
 /// bits, and with two or more such symbols the code is complete (Kraft's sum is exactly 1: zlib
 /// refuses an incomplete literal/length code).
@@ -186,16 +194,15 @@ impl Histogram {
         if self.run == 0 {
             return;
         }
-        let mut left = self.run - 1;
+        let (long, tail) = split_run(self.run);
         self.run = 0;
         let count = |c: &mut u32, n: u64| *c = c.saturating_add(n.min(u64::from(u32::MAX)) as u32);
         count(&mut self.counts[0], 1);
-        count(&mut self.counts[LENGTH_258], left / 258);
-        left %= 258;
-        if left >= 3 {
-            count(&mut self.counts[length_symbol(left as u32).0], 1);
+        count(&mut self.counts[LENGTH_258], long);
+        if tail >= 3 {
+            count(&mut self.counts[length_symbol(tail).0], 1);
         } else {
-            count(&mut self.counts[0], left);
+            count(&mut self.counts[0], u64::from(tail));
         }
     }
 }
@@ -343,31 +350,30 @@ impl Coder {
             .put(u64::from(self.codes[s]), u32::from(self.lens[s]));
     }
 
-    /// Write the zero bytes counted: a literal 0, then matches at distance 1 (the distance
-    /// code is one 0 bit) of up to 258 bytes, a tail under 3 as literals.
+    /// Write the zero bytes counted, as [`split_run`] says (a match's distance code is one 0
+    /// bit).
     fn end_run(&mut self) {
         if self.run == 0 {
             return;
         }
-        let mut left = self.run - 1;
+        let (long, tail) = split_run(self.run);
         self.run = 0;
-        self.w.reserve(16 + (left / 258) as usize * 2);
+        self.w.reserve(16 + long as usize * 2);
         self.symbol(0);
         let (code, len) = (
             u64::from(self.codes[LENGTH_258]),
             u32::from(self.lens[LENGTH_258]),
         );
-        for _ in 0..left / 258 {
+        for _ in 0..long {
             self.w.put(code, len + 1);
         }
-        left %= 258;
-        if left >= 3 {
-            let (s, extra_bits, extra) = length_symbol(left as u32);
+        if tail >= 3 {
+            let (s, extra_bits, extra) = length_symbol(tail);
             let (code, len) = (u64::from(self.codes[s]), u32::from(self.lens[s]));
             self.w
                 .put(code | u64::from(extra) << len, len + extra_bits + 1);
         } else {
-            for _ in 0..left {
+            for _ in 0..tail {
                 self.symbol(0);
             }
         }

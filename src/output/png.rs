@@ -342,9 +342,9 @@ fn scanlines_on(
     // The row above the first is zeros (PNG's rule for Up).
     let zeros = vec![0u8; stride];
     line[0] = filter;
-    let row = |y: usize| &rgba[y * stride..(y + 1) * stride];
+    let row_at = |y: usize| &rgba[y * stride..(y + 1) * stride];
     for y in (0..rgba.len() / stride).step_by(step.max(1)) {
-        let (row, above) = (row(y), if y == 0 { &zeros[..] } else { row(y - 1) });
+        let (row, above) = (row_at(y), if y == 0 { &zeros[..] } else { row_at(y - 1) });
         if channels == 3 && filter == FILTER_UP && avx2 {
             // SAFETY: `avx2` is true only where the CPU has it; `row` and `above` are whole
             // rows of `width` pixels and `line[1..]` holds 4 bytes a pixel.
