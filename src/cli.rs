@@ -7,8 +7,7 @@ use clap::{Parser, Subcommand};
 
 use splash::bench::Which;
 use splash::compare::Tolerance;
-use splash::job::sweep::VariantSpec;
-use splash::job::{Files, Overrides, PartSpec, Request, Show};
+use splash::job::{Files, Overrides, PartSpec, Request, Show, VariantSpec};
 use splash::output::diagnostics::ExportFormat;
 use splash::render::DeviceChoice;
 use splash::scene::PngCompression;

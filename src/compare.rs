@@ -145,13 +145,50 @@ pub fn save(img: &RgbaImage, path: &Path) -> Result<u64, OutputError> {
     atomic::write_bytes(path, &bytes)
 }
 
+/// The largest image `compare` decodes, a side: the largest frame splash renders
+/// ([`crate::scene::MAX_EDGE`], 16384², 1 GiB as RGBA). A file that declares more is refused
+/// from its header, before anything is allocated.
+pub const MAX_EDGE: u32 = crate::scene::MAX_EDGE;
+
+/// Image file `path` decoded to RGBA, its declared size judged against [`MAX_EDGE`] first. Only
+/// a regular file is opened (a FIFO is refused, not waited on).
 pub fn load(path: &Path) -> Result<RgbaImage, CompareError> {
-    crate::output::png::open_image(path, crate::scene::MAX_EDGE)
-        .map(|i| i.to_rgba8())
-        .map_err(|e| CompareError::Read {
+    let read = |message: String| CompareError::Read {
+        path: path.display().to_string(),
+        message,
+    };
+    let (h, rgba) =
+        crate::output::png::decode_rgba(path, |h| within_bound(h.width, h.height)).map_err(read)?;
+    RgbaImage::from_raw(h.width, h.height, rgba)
+        .ok_or_else(|| read("its pixels do not fill its declared size".into()))
+}
+
+/// Both images, their headers checked against each other (same size) and the bound before
+/// either is decoded: two files of different sizes cost two headers.
+pub fn load_pair(expected: &Path, actual: &Path) -> Result<(RgbaImage, RgbaImage), CompareError> {
+    let header = |path: &Path| {
+        let read = |message: String| CompareError::Read {
             path: path.display().to_string(),
-            message: e.to_string(),
-        })
+            message,
+        };
+        let h = crate::output::png::read_header(path).map_err(read)?;
+        within_bound(h.width, h.height).map_err(read)?;
+        Ok((h.width, h.height))
+    };
+    let ((w, h), (aw, ah)) = (header(expected)?, header(actual)?);
+    if (w, h) != (aw, ah) {
+        return Err(CompareError::Size(w, h, aw, ah));
+    }
+    Ok((load(expected)?, load(actual)?))
+}
+
+fn within_bound(width: u32, height: u32) -> Result<(), String> {
+    if width > MAX_EDGE || height > MAX_EDGE {
+        return Err(format!(
+            "it declares {width}×{height} pixels, above the limit of {MAX_EDGE}×{MAX_EDGE} (the largest frame splash renders)"
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -14,8 +14,21 @@ use clap::Parser;
 use cli::{Cli, Command, CompareArgs};
 use splash::compare::{self, Tolerance};
 use splash::job::{self, OnSignal, Outcome, Stop};
+use splash::output::stdout::one_line;
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::scene;
+
+/// Whether stdout was closed (`>&-`), asked before Rust's runtime hides it behind `/dev/null`
+/// (`output::stdout::probe_closed`): an `.init_array` entry runs before `main`'s runtime setup.
+#[cfg(target_os = "linux")]
+#[used]
+#[unsafe(link_section = ".init_array")]
+static PROBE_STDOUT: extern "C" fn() = {
+    extern "C" fn probe() {
+        splash::output::stdout::probe_closed();
+    }
+    probe
+};
 
 /// What SIGINT and SIGTERM do (`job::stop`): in the frame loop the first stops the render after
 /// the frame in flight and lets it finish its files; before the loop, or a second time, the
@@ -68,7 +81,7 @@ fn parse() -> Result<Cli, ExitCode> {
             .replace("invalid digit found in string", "not a whole number")
             .replace("number too large to fit in target type", "too large")
             .replace("invalid float literal", "not a number");
-        eprintln!("splash: error: {first}; see `splash --help`");
+        error(&format!("{first}; see `splash --help`"));
         ExitCode::from(2)
     })
 }
@@ -77,6 +90,11 @@ fn main() -> ExitCode {
     let cli = match parse() {
         Ok(cli) => cli,
         Err(code) => return code,
+    };
+    // A result that cannot be written is `compare`'s "cannot compare" (2), not "images differ".
+    let unwritten = match cli.command {
+        Command::Compare(_) => 2,
+        _ => 1,
     };
     let result = match cli.command {
         Command::Render(args) => match job::execute(&args.request(), &stop_on_signal()) {
@@ -114,13 +132,13 @@ fn main() -> ExitCode {
             Ok(true) => Ok(ExitCode::SUCCESS),
             Ok(false) => Ok(ExitCode::from(1)),
             Err(e) => {
-                eprintln!("splash: error: {e:#}");
+                error(&format!("{e:#}"));
                 return ExitCode::from(2);
             }
         },
     };
     let code = result.unwrap_or_else(|e| {
-        eprintln!("splash: error: {e:#}");
+        error(&format!("{e:#}"));
         ExitCode::from(1)
     });
     match splash::output::stdout::failure() {
@@ -129,12 +147,18 @@ fn main() -> ExitCode {
         // would give, without the noise.
         Some(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(141),
         Some(e) => {
-            eprintln!(
-                "splash: error: cannot write to standard output: {e}; send it to a file or a pipe that reads it"
-            );
-            ExitCode::from(1)
+            error(&format!(
+                "cannot write to standard output: {e}; send it to a file or a pipe that reads it"
+            ));
+            ExitCode::from(unwritten)
         }
     }
+}
+
+/// The one `splash: error:` line: every error passes here, so a value it echoes (a path with a
+/// newline, a 300-digit number) is escaped and shortened once, for all of them.
+fn error(message: &str) {
+    eprintln!("splash: error: {}", one_line(message));
 }
 
 fn info(device: Option<DeviceChoice>) -> Result<()> {
@@ -176,14 +200,14 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
             ("the expected image", args.expected.as_path()),
             ("the actual image", args.actual.as_path()),
         ];
-        job::paths::refuse_over_inputs(("--diff", diff), &inputs)?;
+        job::paths::check_files(&[("--diff", diff)], &inputs)?;
     }
     let tol = Tolerance {
         channel: args.threshold,
         max_fraction: args.max_fraction,
     };
-    let a = compare::load(&args.expected)?;
-    let b = compare::load(&args.actual)?;
+    // Both headers are judged (size bound, same size) before either image is decoded.
+    let (a, b) = compare::load_pair(&args.expected, &args.actual)?;
     let c = compare::compare(&a, &b, tol)?;
     splash::outln!("{c}");
     if let Some(path) = args.diff {

@@ -1,13 +1,13 @@
 # A splash render on Kubernetes, in three Jobs run one after the other (Kubernetes has no
 # dependencies between Jobs: apply each phase by its label and wait for it to complete, as
-# README's "Many machines" shows):
+# docs/parts.md shows):
 #   1. splash-simulate: the simulation once (no GL), the state at the start of each part;
 #   2. splash-render: an Indexed Job, one part per index ($JOB_COMPLETION_INDEX), all at once;
 #   3. splash-assemble: checks every frame and makes the video.
 # They share one volume (the claim `splash-data`, ReadWriteMany, mounted at /data). The image is
 # yours: any image with splash on PATH, Mesa's EGL (libegl1, libegl-mesa0, libgl1-mesa-dri) and
 # ffmpeg. The parts' count is written twice, as `completions` and in `--part auto/4`: keep them
-# equal. tests/kubernetes.rs parses this file and runs each command locally.
+# equal. tests/integration/kubernetes.rs parses this file and runs each command locally.
 apiVersion: batch/v1
 kind: Job
 metadata:

@@ -1,5 +1,6 @@
 //! libFuzzer target: arbitrary bytes through the scene loader, validation, and the simulation
-//! built and stepped once, by the very path `tests/fuzz_scene.rs` drives (`tests/fuzz_path`).
+//! built and stepped once, by the very path the proptest in `tests/integration/fuzz_scene.rs`
+//! drives (`tests/integration/fuzz_scene/path.rs`).
 //! The input is a scene document, lossily UTF-8; lines `%set key=value` are `--set`s and a
 //! line `%builtin NAME` loads a built-in scene instead (see `fuzz_path::input`). A panic or
 //! a failed check of the promise there is a crash.
@@ -10,7 +11,7 @@ use std::sync::LazyLock;
 
 use libfuzzer_sys::fuzz_target;
 
-#[path = "../../tests/fuzz_path/mod.rs"]
+#[path = "../../tests/integration/fuzz_scene/path.rs"]
 mod fuzz_path;
 
 /// Where an input with `--set`s is written to be loaded as a file: one per process, so that

@@ -8,6 +8,9 @@ use super::{Sample, Study, timed};
 use crate::sim::particles::{Integrator, Particle, ParticleSystem};
 use crate::sim::rng::SimRng;
 
+/// The study's name: its table, and its files in `bench --out`.
+pub const NAME: &str = "fountain";
+
 const GRAVITY: f64 = 9.81;
 /// Flight time of every particle, s.
 const FLIGHT: f64 = 2.0;
@@ -86,7 +89,7 @@ pub fn study(quick: bool) -> Study {
         euler[euler.len() - 1].setting,
     );
     Study {
-        name: "fountain",
+        name: NAME,
         title: format!("Fountain: {particles} particles, {FLIGHT} s flight, against the parabola"),
         error_label: "worst position error / distance flown".into(),
         error2_label: None,

@@ -63,13 +63,6 @@ pub struct Study {
 }
 
 impl Study {
-    /// The run of `method` at `setting`, if the sweep had it.
-    pub fn find(&self, method: &str, setting: &str) -> Option<&Sample> {
-        self.samples
-            .iter()
-            .find(|s| s.method == method && s.setting == setting)
-    }
-
     /// Mark the runs no other run beats on both wall time and error.
     pub fn mark_pareto(&mut self) {
         let valid: Vec<(f64, f64)> = self
@@ -165,6 +158,20 @@ impl Which {
         }
     }
 
+    /// The names of the studies or maps this writes, each as `<name>.csv` and `<name>.png`.
+    pub fn files(self) -> &'static [&'static str] {
+        match self {
+            Which::Fountain => &[fountain::NAME],
+            Which::Surface => &[surface::NAME, surface::RING],
+            Which::Sph => &[sph::DAM_BREAK, sph::HYDROSTATIC],
+            Which::Stability => &[
+                stability::SURFACE,
+                stability::SPH_STIFFNESS,
+                stability::SPH_MASS,
+            ],
+        }
+    }
+
     /// The run time against error studies (none for the stability maps).
     pub fn studies(self, quick: bool) -> Vec<Study> {
         let mut v = match self {
@@ -198,16 +205,21 @@ pub fn write_map(map: &stability::Map, dir: &Path) -> std::io::Result<Written> {
     write_pair(dir, map.name, &csv, map.render())
 }
 
+/// The files a study or map named `name` writes into `dir`.
+pub fn files_of(dir: &Path, name: &str) -> Written {
+    Written {
+        csv: dir.join(format!("{name}.csv")),
+        plot: dir.join(format!("{name}.png")),
+    }
+}
+
 fn write_pair(
     dir: &Path,
     name: &str,
     csv: &[u8],
     png: Result<Vec<u8>, String>,
 ) -> std::io::Result<Written> {
-    let written = Written {
-        csv: dir.join(format!("{name}.csv")),
-        plot: dir.join(format!("{name}.png")),
-    };
+    let written = files_of(dir, name);
     write_atomic(&written.csv, csv)?;
     write_atomic(&written.plot, &png.map_err(std::io::Error::other)?)?;
     Ok(written)

@@ -8,7 +8,6 @@ use super::Which;
 /// and plot into `out`. The folder is checked before minutes of work.
 pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
     use anyhow::Context;
-    crate::output::png::prepare_folder(out)?;
     let all = [
         Which::Fountain,
         Which::Surface,
@@ -16,6 +15,18 @@ pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
         Which::Stability,
     ];
     let which = if which.is_empty() { &all[..] } else { which };
+    // Every file it will write, judged as render judges its own, before minutes of work.
+    let written: Vec<_> = which
+        .iter()
+        .flat_map(|w| w.files())
+        .map(|name| super::files_of(out, name))
+        .collect();
+    let flags: Vec<(&str, &Path)> = written
+        .iter()
+        .flat_map(|w| [("--out", w.csv.as_path()), ("--out", w.plot.as_path())])
+        .collect();
+    crate::job::paths::check_files(&flags, &[])?;
+    crate::output::png::prepare_folder(out)?;
     for &w in which {
         eprintln!("splash bench: {} ...", w.name());
         if w == Which::Stability {

@@ -10,6 +10,11 @@ use crate::scene::{self, Initial, Scene, SimConfig};
 use crate::sim::sph::solver::Solver;
 use crate::sim::surface::HeightField;
 
+/// The maps' names: their tables, and their files in `bench --out`.
+pub const SURFACE: &str = "stability-surface";
+pub const SPH_STIFFNESS: &str = "stability-sph-stiffness";
+pub const SPH_MASS: &str = "stability-sph-mass";
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Cell {
     pub accepted: bool,
@@ -17,6 +22,10 @@ pub struct Cell {
 }
 
 impl Cell {
+    const fn new(accepted: bool, stable: bool) -> Cell {
+        Cell { accepted, stable }
+    }
+
     fn symbol(self) -> char {
         match (self.accepted, self.stable) {
             (true, true) => 'o',
@@ -25,7 +34,25 @@ impl Cell {
             (true, false) => '!',
         }
     }
+
+    /// Its colour on the plotted map.
+    fn colour(self) -> RGBColor {
+        match (self.accepted, self.stable) {
+            (true, true) => RGBColor(80, 170, 90),
+            (false, true) => RGBColor(235, 200, 80),
+            (false, false) => RGBColor(200, 70, 60),
+            (true, false) => RGBColor(0, 0, 0),
+        }
+    }
 }
+
+/// The plotted map's legend: each kind of cell and what it means.
+const LEGEND: [(&str, Cell); 4] = [
+    ("accepted, stable", Cell::new(true, true)),
+    ("refused, stable (margin)", Cell::new(false, true)),
+    ("refused, blew up", Cell::new(false, false)),
+    ("accepted, blew up (a bug)", Cell::new(true, false)),
+];
 
 #[derive(Debug, Clone)]
 pub struct Map {
@@ -123,16 +150,7 @@ impl Map {
     pub fn render(&self) -> Result<Vec<u8>, String> {
         crate::font::register();
         let (w, h) = (super::plot::WIDTH, super::plot::HEIGHT);
-        let edges = |v: &[f64]| -> Vec<f64> {
-            let n = v.len();
-            let mut e = vec![v[0] * (v[0] / v[1.min(n - 1)]).sqrt()];
-            for k in 1..n {
-                e.push((v[k - 1] * v[k]).sqrt());
-            }
-            e.push(v[n - 1] * (v[n - 1] / v[n.saturating_sub(2)]).sqrt());
-            e
-        };
-        let (ex, ey) = (edges(&self.xs), edges(&self.ys));
+        let (ex, ey) = (cell_edges(&self.xs), cell_edges(&self.ys));
         let mut rgb = vec![0u8; (w * h * 3) as usize];
         {
             let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
@@ -158,53 +176,18 @@ impl Map {
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(e)?;
-            let colour = |c: Cell| match (c.accepted, c.stable) {
-                (true, true) => RGBColor(80, 170, 90),
-                (false, true) => RGBColor(235, 200, 80),
-                (false, false) => RGBColor(200, 70, 60),
-                (true, false) => RGBColor(0, 0, 0),
-            };
             for (iy, row) in self.cells.iter().enumerate() {
                 for (ix, &c) in row.iter().enumerate() {
                     chart
                         .draw_series(std::iter::once(Rectangle::new(
                             [(ex[ix], ey[iy]), (ex[ix + 1], ey[iy + 1])],
-                            colour(c).filled(),
+                            c.colour().filled(),
                         )))
                         .map_err(e)?;
                 }
             }
-            for (label, c) in [
-                (
-                    "accepted, stable",
-                    Cell {
-                        accepted: true,
-                        stable: true,
-                    },
-                ),
-                (
-                    "refused, stable (margin)",
-                    Cell {
-                        accepted: false,
-                        stable: true,
-                    },
-                ),
-                (
-                    "refused, blew up",
-                    Cell {
-                        accepted: false,
-                        stable: false,
-                    },
-                ),
-                (
-                    "accepted, blew up (a bug)",
-                    Cell {
-                        accepted: true,
-                        stable: false,
-                    },
-                ),
-            ] {
-                let col = colour(c);
+            for (label, c) in LEGEND {
+                let col = c.colour();
                 chart
                     .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                     .map_err(e)?
@@ -225,6 +208,18 @@ impl Map {
         }
         super::plot::encode(w, h, rgb)
     }
+}
+
+/// The edges of cells centred on the log-spaced values `v`: the geometric midpoints between
+/// them, and as far again beyond the first and the last.
+fn cell_edges(v: &[f64]) -> Vec<f64> {
+    let n = v.len();
+    let mut e = vec![v[0] * (v[0] / v[1.min(n - 1)]).sqrt()];
+    for k in 1..n {
+        e.push((v[k - 1] * v[k]).sqrt());
+    }
+    e.push(v[n - 1] * (v[n - 1] / v[n.saturating_sub(2)]).sqrt());
+    e
 }
 
 fn csv_name(label: &str) -> String {
@@ -250,7 +245,7 @@ pub fn surface_map(quick: bool) -> Map {
     let courants = geometric(0.1, 1.0, n);
     let dampings = geometric(0.01, 20.0, if quick { 4 } else { 8 });
     Map::sweep(
-        "stability-surface",
+        SURFACE,
         "Height field: accepted and stable by Courant number and damping".into(),
         ("Courant number c·dt/h", courants),
         ("damping, 1/s", dampings),
@@ -333,7 +328,7 @@ pub fn sph_stiffness_map(quick: bool) -> Map {
     let c0s = geometric(2.0, 60.0, if quick { 4 } else { 7 });
     let dts = geometric(2e-5, 2e-2, if quick { 6 } else { 10 });
     Map::sweep(
-        "stability-sph-stiffness",
+        SPH_STIFFNESS,
         format!("SPH falling square: stiffness × time step ({seconds} s simulated)"),
         ("fixed time step, s", dts),
         ("speed of sound c0, m/s (k = c0²)", c0s),
@@ -353,7 +348,7 @@ pub fn sph_mass_map(quick: bool) -> Map {
     let spacings = geometric(0.01, 0.04, if quick { 3 } else { 5 });
     let supports = geometric(0.6, 6.0, if quick { 5 } else { 9 });
     Map::sweep(
-        "stability-sph-mass",
+        SPH_MASS,
         format!("SPH falling square: particle mass × smoothing length ({seconds} s simulated)"),
         (
             "particle mass ρ0·dx², kg/m",

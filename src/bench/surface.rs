@@ -9,6 +9,10 @@ use super::{Sample, Study};
 use crate::scene::Initial;
 use crate::sim::surface::{HeightField, standing_mode};
 
+/// The studies' names: their tables, and their files in `bench --out`.
+pub const NAME: &str = "surface";
+pub const RING: &str = "surface-ring";
+
 /// The basin, m, and the wave speed, m/s (the built-in wave scenes' speed).
 const LX: f64 = 1.0;
 const LZ: f64 = 0.75;
@@ -102,7 +106,7 @@ pub fn study(quick: bool) -> Study {
         at(0.7)
     );
     Study {
-        name: "surface",
+        name: NAME,
         title: format!(
             "Height field: ({M},{N}) standing wave in a {LX} m × {LZ} m basin, period vs 2π/(c·k)"
         ),
@@ -235,7 +239,7 @@ pub fn ring_study(quick: bool) -> Study {
         RING_T.1
     );
     Study {
-        name: "surface-ring",
+        name: RING,
         title: format!(
             "Height field: Gaussian ring (σ = {RING_SIGMA} m) speed vs the continuum solution"
         ),

@@ -6,13 +6,16 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use super::Outcome;
+use super::error::JobError;
+use super::files::{self, Files};
+use super::lock::{self, Claim};
 use super::manifest::{self, Manifest};
 use super::part::{self, Part};
-use super::paths::resolve;
-use super::request::Files;
-use super::sinks::WholeFiles;
+use super::paths;
+use super::run::progress_bar;
+use super::sinks::{self, WholeFiles};
 use super::stop::Stop;
-use super::{JobError, Outcome};
 use crate::output::png::Compression;
 use crate::output::video;
 use crate::output::{Frame, FrameSink, Tee, png};
@@ -46,15 +49,21 @@ pub struct AssembleReport {
 /// Check `a.dir`'s frames against its `render.json`, then build the files asked for.
 pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobError> {
     let start = Instant::now();
+    refuse_special_manifest(&a.dir)?;
+    manifest::read(&a.dir).map_err(JobError::Invalid)?;
+    // Held while the frames are read and the files written: a part that starts meanwhile is
+    // refused, and a folder a part is still rendering into is refused now.
+    let _lock = lock::acquire(&a.dir, &Claim::Whole).map_err(|e| still_rendering(&a.dir, e))?;
+    // Read again under the lock: a part may have rewritten it before the lock was taken.
     let m = manifest::read(&a.dir).map_err(JobError::Invalid)?;
-    check_outputs(a)?;
+    check_outputs(a, &m)?;
     let fps = a.fps.unwrap_or(m.fps);
     if !(crate::scene::MIN_FPS..=crate::scene::MAX_FPS).contains(&fps) {
         // Name where the value came from: the flag, or the render's own record of it.
         let (what, fix) = match a.fps {
             Some(_) => ("--fps".to_string(), "give one in range"),
             None => (
-                format!("{}'s fps", a.dir.join("render.json").display()),
+                format!("{}'s fps", manifest::path(&a.dir).display()),
                 "give --fps in range",
             ),
         };
@@ -71,6 +80,8 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
     for i in (0..selection.count()).map(|k| selection.nth(k)) {
         check_frame(&a.dir, &m, i)?;
     }
+    // Every frame is there: now whether this render's parts wrote them all.
+    refuse_foreign_frames(&a.dir, &m)?;
     let written = selection.frames();
     let whole = WholeFiles {
         files: &a.files,
@@ -78,9 +89,7 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         height: m.height,
         fps,
         sheet_frames: a.sheet_frames,
-        level: a
-            .level
-            .unwrap_or_else(|| super::sinks::level(m.png_compression)),
+        level: a.level.unwrap_or_else(|| sinks::level(m.png_compression)),
     };
     let mut tee = Tee {
         sinks: whole.open(&written)?,
@@ -92,44 +101,118 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         interrupted: false,
         manifest: m.clone(),
     };
-    if tee.sinks.is_empty() {
-        report.wall = start.elapsed();
-        return Ok(report);
-    }
-    let bar = super::run::progress_bar(!a.quiet, &m.scene, written.len() as u64, 0);
+    // Every frame is decoded and judged whole, files or not: a frame cut short, of another
+    // size or not decodable fails here as it would while building the files.
+    let bar = progress_bar(!a.quiet, &m.scene, written.len() as u64, 0);
     for &index in &written {
         if stop.requested() {
             // The files' temporaries go with the sinks: nothing half-made is left.
             report.interrupted = true;
             return Ok(report);
         }
+        let frame = read(&a.dir, &m, index)?;
+        report.decoded += 1;
         if tee.wants(index) {
-            tee.write(read(&a.dir, &m, index)?)?;
-            report.decoded += 1;
+            tee.write(frame)?;
         }
         bar.inc(1);
     }
-    tee.finish()?;
+    if !tee.sinks.is_empty() {
+        tee.finish()?;
+    }
     bar.finish_and_clear();
     report.wall = start.elapsed();
     Ok(report)
 }
 
-/// Frame `index` is in `dir` and whole (written by a render, it ends with PNG's end chunk).
-fn check_frame(dir: &Path, m: &Manifest, index: u64) -> Result<(), JobError> {
-    let path = dir.join(png::frame_name(index));
-    let problem = if !path.is_file() {
-        "is missing"
-    } else if !png::is_complete(dir, index) {
-        "is damaged (it does not end as a PNG does)"
-    } else {
+/// `render.json` is read only if it is a regular file (a FIFO there would block the read until
+/// a writer came; a link or a folder is no render's record).
+fn refuse_special_manifest(dir: &Path) -> Result<(), JobError> {
+    let p = manifest::path(dir);
+    let Ok(meta) = std::fs::symlink_metadata(&p) else {
+        // Missing: `manifest::read` says so, naming the folder.
         return Ok(());
     };
-    Err(JobError::Invalid(format!(
+    let kind = if meta.file_type().is_symlink() {
+        Some("a symbolic link")
+    } else {
+        crate::output::atomic::special_kind(&meta)
+    };
+    match kind {
+        None => Ok(()),
+        Some(kind) => Err(JobError::Invalid(format!(
+            "{} is {kind}, not the render's record splash writes: {} is not a folder splash rendered into",
+            p.display(),
+            dir.display()
+        ))),
+    }
+}
+
+/// The lock refused: a part (or a whole render) still writes into `dir`. Named by the pids in
+/// the parts' claims (`.splash.part.PID.N`) or the lock file, as the lock names them.
+fn still_rendering(dir: &Path, e: JobError) -> JobError {
+    let JobError::Invalid(_) = e else {
+        return e;
+    };
+    let mut pids: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let rest = name.strip_prefix(files::PART_PREFIX)?;
+            (!rest.ends_with(".tmp")).then(|| rest.split('.').next().unwrap_or("").to_string())
+        })
+        .filter(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+        .collect();
+    pids.sort();
+    pids.dedup();
+    if !pids.is_empty() {
+        let s = if pids.len() == 1 { "" } else { "s" };
+        return JobError::Invalid(format!(
+            "{} has a part still rendering into it (pid{s} {}): assemble it when the part{s} end{}",
+            dir.display(),
+            pids.join(", "),
+            if pids.len() == 1 { "s" } else { "" }
+        ));
+    }
+    let pid = std::fs::read_to_string(dir.join(files::LOCK))
+        .ok()
+        .and_then(|t| t.trim().parse::<u32>().ok())
+        .map_or("pid unknown".to_string(), |p| format!("pid {p}"));
+    JobError::Invalid(format!(
+        "{} is still being rendered by another splash ({pid}): assemble it when that render ends",
+        dir.display()
+    ))
+}
+
+/// Frame `index` is in `dir` as a file and ends whole (with PNG's end chunk): the quick pass
+/// over every frame before any is decoded, so a missing frame is named at once.
+fn check_frame(dir: &Path, m: &Manifest, index: u64) -> Result<(), JobError> {
+    let path = dir.join(png::frame_name(index));
+    let problem = match std::fs::symlink_metadata(&path) {
+        Err(_) => "is missing".to_string(),
+        Ok(meta) if meta.file_type().is_symlink() => {
+            "is a symbolic link, not a frame a render wrote".to_string()
+        }
+        Ok(meta) => match crate::output::atomic::special_kind(&meta) {
+            Some(kind) => format!("is {kind}, not a frame file"),
+            None if !png::is_complete(dir, index) => {
+                "is damaged (it does not end as a PNG does)".to_string()
+            }
+            None => return Ok(()),
+        },
+    };
+    Err(damaged(dir, m, index, &problem))
+}
+
+/// Frame `index`'s one-line refusal: what is wrong with it, whose it is, what to do.
+fn damaged(dir: &Path, m: &Manifest, index: u64, problem: &str) -> JobError {
+    JobError::Invalid(format!(
         "frame {index} ({}) {problem}: {}; render it again, then assemble",
-        path.display(),
+        dir.join(png::frame_name(index)).display(),
         whose(m, index)
-    )))
+    ))
 }
 
 /// Which run writes frame `index`, in words.
@@ -149,72 +232,78 @@ fn whose(m: &Manifest, index: u64) -> String {
         .unwrap_or_else(|| format!("the render of {} writes it", m.scene))
 }
 
-/// Frame `index`, decoded, checked against the render's size.
+/// Frame `index`, decoded once its header says it is the render's size and a colour type a
+/// render writes (8-bit RGB or RGBA): a frame of another size is refused before its pixels'
+/// buffer is allocated.
 fn read(dir: &Path, m: &Manifest, index: u64) -> Result<Frame, JobError> {
-    let (width, height, rgba) =
-        png::read_frame(dir, index, crate::scene::MAX_EDGE).map_err(|e| {
-            JobError::Invalid(format!(
-                "frame {index} cannot be decoded ({e}); render it again, then assemble"
-            ))
-        })?;
-    if (width, height) != (m.width, m.height) {
-        return Err(JobError::Invalid(format!(
-            "frame {index} is {width}×{height}, the render's frames are {}×{}: it is from another render; render it again",
-            m.width, m.height
-        )));
-    }
+    let path = dir.join(png::frame_name(index));
+    let (header, rgba) = png::decode_rgba(&path, |h| {
+        if (h.width, h.height) != (m.width, m.height) {
+            return Err(format!(
+                "declares {}×{} where the render's frames are {}×{}",
+                h.width, h.height, m.width, m.height
+            ));
+        }
+        if !h.is_frame_format() {
+            return Err(format!(
+                "is {} where a render writes 8-bit RGB or RGBA",
+                h.format()
+            ));
+        }
+        Ok(())
+    })
+    .map_err(|e| {
+        let problem = if e.starts_with("declares") || e.starts_with("is ") {
+            e
+        } else {
+            format!("is damaged ({e})")
+        };
+        damaged(dir, m, index, &problem)
+    })?;
     Ok(Frame {
         index,
         time: m.time(index),
-        width,
-        height,
+        width: header.width,
+        height: header.height,
         rgba,
     })
 }
 
-/// The files must not replace a frame, the manifest or each other.
-fn check_outputs(a: &Assemble) -> Result<(), JobError> {
+/// The files must not replace a frame, the manifest, each other or another render's files
+/// (the checks `render` makes, in `paths`); a video must be an MP4.
+fn check_outputs(a: &Assemble, m: &Manifest) -> Result<(), JobError> {
     if let Some(v) = &a.files.video
         && v.extension().is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
     {
         return Err(video::VideoError::Extension { path: v.clone() }.into());
     }
-    let named = [
-        ("--video", &a.files.video),
-        ("--apng", &a.files.apng),
-        ("--contact-sheet", &a.files.contact_sheet),
-    ];
-    let named: Vec<(&str, &Path)> = named
-        .iter()
-        .filter_map(|(f, p)| p.as_deref().map(|p| (*f, p)))
-        .collect();
-    let dir = resolve(&a.dir);
-    for (k, (flag, p)) in named.iter().enumerate() {
-        let real = resolve(p);
-        if let Some((other, _)) = named[..k].iter().find(|(_, q)| resolve(q) == real) {
-            return Err(JobError::Invalid(format!(
-                "{other} and {flag} are the same file {}: give each its own",
-                p.display()
-            )));
-        }
-        let name = real.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        let frame = name.starts_with("frame_") && name.ends_with(".png");
-        let own = name == manifest::FILE_NAME || name.starts_with(".splash");
-        if real.parent() == Some(dir.as_path()) && (frame || own) || real == dir {
-            return Err(JobError::Invalid(format!(
-                "{flag} {} would replace the render's own {}: write it elsewhere",
-                p.display(),
-                if frame { "frame" } else { "file" }
-            )));
-        }
-        if real.starts_with(crate::checkpoint::folder(&dir)) {
-            return Err(JobError::Invalid(format!(
-                "{flag} {} is in the render's checkpoint folder: write it elsewhere",
-                p.display()
-            )));
-        }
-    }
-    Ok(())
+    paths::check_assemble(&a.dir, m.selection(), &a.files)
+}
+
+/// Refuse a folder whose frames are not all vouched for by finished parts of `m`'s render
+/// (their `.splash.done.*` records): parts of two renders run one after the other into one
+/// folder would otherwise be assembled into one video. A folder with no record at all (one
+/// whole render's) has nothing to check.
+fn refuse_foreign_frames(dir: &Path, m: &Manifest) -> Result<(), JobError> {
+    let Some(foreign) = manifest::foreign_frames(dir, m) else {
+        return Ok(());
+    };
+    let (Some(&first), Some(&last)) = (foreign.first(), foreign.last()) else {
+        return Ok(());
+    };
+    // Who wrote the first of them, if a finished part of another render says so.
+    let writer = manifest::records(dir)
+        .into_iter()
+        .find(|r| r.render != m.render && (r.first..=r.last).contains(&first))
+        .map(|r| format!("part {} of render {}", r.part, r.render))
+        .unwrap_or_else(|| "no finished part of it".to_string());
+    Err(JobError::Invalid(format!(
+        "{} holds {} frame(s) ({first}..={last}) that {} did not write ({writer} did): render \
+         their parts again with this render's settings, then assemble",
+        dir.display(),
+        foreign.len(),
+        m.describe()
+    )))
 }
 
 /// `assemble` for the command line: the run, its summary, and how it ended.
@@ -226,17 +315,19 @@ pub fn execute(a: &Assemble, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
     }
     if !a.quiet {
         let m = &r.manifest;
-        let made: Vec<String> = [&a.files.video, &a.files.apng, &a.files.contact_sheet]
-            .into_iter()
-            .flatten()
-            .map(|p| p.display().to_string())
+        let made: Vec<String> = a
+            .files
+            .whole()
+            .map(|(_, p)| p.display().to_string())
             .collect();
         let made = if made.is_empty() {
             String::new()
         } else {
             format!(" → {}", made.join(", "))
         };
-        crate::outln!(
+        // On stderr, as `render`'s and `simulate`'s summaries are: stdout is for what a
+        // command is asked to print.
+        let line = format!(
             "{}: all {} frames ({}..={}, every {}) in {} are complete; {} decoded in {:.2} s{made}",
             m.scene,
             r.frames,
@@ -247,6 +338,7 @@ pub fn execute(a: &Assemble, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
             r.decoded,
             r.wall.as_secs_f64()
         );
+        eprintln!("{}", crate::output::stdout::one_line(&line));
     }
     Ok(Outcome::Done)
 }

@@ -3,7 +3,9 @@
 //! `OUT/.splash.lock` is held with a file lock (`File::try_lock`, `flock` on Unix) from the plan
 //! until the scene's render has finished. A whole render holds it exclusively: two renders into
 //! one folder would interleave their frames and checkpoints, and each would exit 0; the second is
-//! refused instead, naming the holder's pid. A part (`--part I/N`) holds it shared, so the parts
+//! refused instead, naming the holder's pid (the file holds it). A part (`--part I/N`) holds it
+//! shared and adds its pid on a line of its own (so the file lists the parts that took it, a
+//! finished one until the last leaves), so the parts
 //! of an array run at once while a whole render still refuses them and they it; each part also
 //! publishes a claim, `OUT/.splash.part.PID.N`, naming its render and frames, and two parts that
 //! are of different renders or would write a common frame refuse each other.
@@ -13,23 +15,23 @@
 //! holder that ends normally removes its files while still holding them, so a finished folder
 //! holds only the render's outputs.
 
-use std::fs::{self, File, OpenOptions, TryLockError};
+use std::fs::{self, File, Metadata, OpenOptions, TryLockError};
 use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use super::JobError;
-use super::paths::file_id;
+use super::error::JobError;
+use super::files;
 use crate::output::OutputError;
 
-/// Hidden, so frame globs and `ls` pass over it, and named like no frame, checkpoint or
-/// temporary, so no cleaning step removes it and no listing counts it.
-pub const FILE_NAME: &str = ".splash.lock";
+/// The lock file, named in the list of a run's files ([`files::LOCK`]).
+pub const FILE_NAME: &str = files::LOCK;
 
-/// The claims of parts: `.splash.part.PID.N`, published whole (written and locked under a
-/// temporary name first), so a claim seen unlocked is one whose holder has died.
-pub const PART_PREFIX: &str = ".splash.part.";
+/// The claims of parts: `.splash.part.PID.N` ([`files::PART_PREFIX`]), published whole
+/// (written and locked under a temporary name first), so a claim seen unlocked is one whose
+/// holder has died.
+pub const PART_PREFIX: &str = files::PART_PREFIX;
 
 /// What a run claims of its folder.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -70,9 +72,19 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
     fs::create_dir_all(dir).map_err(failed)?;
     for _ in 0..TRIES {
         let mut file = open_lock(&path).map_err(failed)?;
+        // A part that finds the file free takes it alone for a moment, to replace what a dead
+        // holder left with its own pid, then shares it; the next parts add theirs.
+        let mut alone = false;
         let locked = match claim {
             Claim::Whole => file.try_lock(),
-            Claim::Part { .. } => file.try_lock_shared(),
+            Claim::Part { .. } => match file.try_lock() {
+                Ok(()) => {
+                    alone = true;
+                    Ok(())
+                }
+                Err(TryLockError::WouldBlock) => file.try_lock_shared(),
+                Err(e) => Err(e),
+            },
         };
         match locked {
             Ok(()) => {}
@@ -92,22 +104,32 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
         if still_at(&file, &path) == Some(false) {
             continue;
         }
+        match claim {
+            Claim::Whole => write_pid(&file).map_err(failed)?,
+            Claim::Part { .. } if alone => {
+                write_pid(&file).map_err(failed)?;
+                // flock converts in place; should another take the file in between, start over.
+                if file.try_lock_shared().is_err() {
+                    continue;
+                }
+            }
+            Claim::Part { .. } => add_pid(&file, &path).map_err(failed)?,
+        }
         let mut lock = FolderLock {
             file,
             path,
             claim: None,
         };
-        match claim {
-            // A part leaves the pid out: parts share the file, and a whole render that is
-            // refused names them from their claims.
-            Claim::Whole => write_pid(&lock.file).map_err(failed)?,
-            Claim::Part { .. } => {
-                let (file, own) = publish(dir, claim).map_err(failed)?;
-                lock.claim = Some((file, own.clone()));
-                refuse_overlaps(dir, claim, &own)?;
-            }
+        if let Claim::Part { .. } = claim {
+            let (file, own) = publish(dir, claim).map_err(failed)?;
+            lock.claim = Some((file, own.clone()));
+            // Known to the signal handler before the check reads the other claims, so a
+            // signal meanwhile removes the lock and the claim too.
+            remember(&lock);
+            refuse_overlaps(dir, claim, &own)?;
+        } else {
+            remember(&lock);
         }
-        remember(&lock);
         return Ok(lock);
     }
     Err(failed(io::Error::other(format!(
@@ -190,10 +212,40 @@ struct Seen {
     last: u64,
 }
 
+/// Open a claim without blocking (a FIFO named like one cannot hold a part) and never through a
+/// symbolic link: `None` if it is gone, refused if it is not a regular file.
+fn open_claim(path: &Path) -> Result<Option<File>, JobError> {
+    let mut options = OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let foreign = || {
+        JobError::invalid(format!(
+            "{} is named like a part's claim but is not a regular file: remove it and run again",
+            path.display()
+        ))
+    };
+    let file = match options.open(path) {
+        Ok(f) => f,
+        #[cfg(unix)]
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => return Err(foreign()),
+        Err(_) => return Ok(None),
+    };
+    match file.metadata() {
+        Ok(m) if m.is_file() => Ok(Some(file)),
+        Ok(_) => Err(foreign()),
+        Err(_) => Ok(None),
+    }
+}
+
 /// The claims of the live parts in `dir` but `own`; those of dead parts are removed on the way.
-fn live_claims(dir: &Path, own: Option<&Path>) -> Vec<Seen> {
+/// A file named like a claim that is not one (a FIFO, a link, a folder) is refused.
+fn live_claims(dir: &Path, own: Option<&Path>) -> Result<Vec<Seen>, JobError> {
     let Ok(entries) = fs::read_dir(dir) else {
-        return Vec::new();
+        return Ok(Vec::new());
     };
     let mut seen = Vec::new();
     for e in entries.filter_map(|e| e.ok()) {
@@ -204,8 +256,10 @@ fn live_claims(dir: &Path, own: Option<&Path>) -> Vec<Seen> {
         {
             continue;
         }
-        let Ok(mut file) = File::open(e.path()) else {
-            continue;
+        let mut file = match open_claim(&e.path()) {
+            Ok(Some(f)) => f,
+            Ok(None) => continue,
+            Err(e) => return Err(e),
         };
         if file.try_lock_shared().is_ok() {
             // Its holder is gone (a published claim is locked while it lives).
@@ -230,7 +284,7 @@ fn live_claims(dir: &Path, own: Option<&Path>) -> Vec<Seen> {
         }
     }
     seen.sort_by_key(|s| s.first);
-    seen
+    Ok(seen)
 }
 
 /// Refuse when another live part is of another render or shares a frame with this one. Two
@@ -245,7 +299,7 @@ fn refuse_overlaps(dir: &Path, claim: &Claim, own: &Path) -> Result<(), JobError
     else {
         return Ok(());
     };
-    for s in live_claims(dir, Some(own)) {
+    for s in live_claims(dir, Some(own))? {
         if s.render != *render {
             return Err(JobError::invalid(format!(
                 "{} is being rendered by another splash (pid {}, part {} of another scene or other settings); wait for it or choose another --out",
@@ -334,7 +388,10 @@ pub fn release_held() {
 /// The refusal, naming the holder: the parts rendering into `dir`, or the whole render's pid
 /// as it wrote it into the file.
 fn held(dir: &Path, file: &mut File) -> JobError {
-    let parts = live_claims(dir, None);
+    let parts = match live_claims(dir, None) {
+        Ok(parts) => parts,
+        Err(e) => return e,
+    };
     if !parts.is_empty() {
         let pids: Vec<&str> = parts.iter().map(|s| s.pid.as_str()).collect();
         return JobError::invalid(format!(
@@ -358,12 +415,31 @@ fn holder(file: &mut File) -> Option<u32> {
         let read = file
             .seek(SeekFrom::Start(0))
             .and_then(|_| file.read_to_string(&mut text));
-        if let Some(pid) = read.ok().and_then(|_| text.trim().parse().ok()) {
+        let first = text.lines().next().unwrap_or("").trim().to_string();
+        if let Some(pid) = read.ok().and_then(|_| first.parse().ok()) {
             return Some(pid);
         }
         std::thread::sleep(Duration::from_millis(10));
     }
     None
+}
+
+/// Add this part's pid to the lock file the other parts share, on a line of its own: written
+/// through a handle that appends, so parts adding theirs at once do not overwrite each other.
+fn add_pid(file: &File, path: &Path) -> io::Result<()> {
+    let mut options = OpenOptions::new();
+    options.append(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let mut append = options.open(path)?;
+    // Only into the file we hold (not one that replaced it since).
+    if file_id(&append.metadata()?) != file_id(&file.metadata()?) {
+        return Ok(());
+    }
+    append.write_all(format!("{}\n", std::process::id()).as_bytes())
 }
 
 fn write_pid(mut file: &File) -> io::Result<()> {
@@ -379,6 +455,21 @@ fn still_at(file: &File, path: &Path) -> Option<bool> {
     let open = file_id(&file.metadata().ok()?)?;
     let named = fs::metadata(path).ok().and_then(|m| file_id(&m));
     Some(named == Some(open))
+}
+
+/// Device and inode, where the platform has them: what tells whether an open file is still the
+/// one at a path (and, for `paths`, whether two paths are one file).
+pub(crate) fn file_id(m: &Metadata) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some((m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        None
+    }
 }
 
 #[cfg(test)]
@@ -477,6 +568,36 @@ mod tests {
             .to_string();
         assert!(e.contains("by another splash (pid"), "{e}");
         drop(whole);
+    }
+
+    #[test]
+    fn parts_write_their_pids_and_a_claim_that_is_a_fifo_is_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::write(dir.path().join(FILE_NAME), "999999\n").unwrap();
+        let a = acquire(dir.path(), &part("r1", "0/2", 0, 49)).unwrap();
+        let b = acquire(dir.path(), &part("r1", "1/2", 50, 99)).unwrap();
+        let pid = std::process::id().to_string();
+        let text = fs::read_to_string(dir.path().join(FILE_NAME)).unwrap();
+        assert_eq!(
+            text,
+            format!("{pid}\n{pid}\n"),
+            "the dead holder's pid replaced"
+        );
+        drop((a, b));
+        let fifo = dir.path().join(format!("{PART_PREFIX}4242.0"));
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        // SAFETY: mkfifo(3) on a path the test owns.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = acquire(dir.path(), &part("r1", "0/2", 0, 49))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(".splash.part.4242.0") && e.contains("not a regular file"),
+            "{e}"
+        );
+        // The refused part removed its lock and claim; the FIFO is left.
+        let left: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(left.len(), 1, "{left:?}");
     }
 
     #[test]

@@ -9,11 +9,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::files;
+use super::part::MAX_PARTS;
 use super::selection::Selection;
 use crate::output::{OutputError, atomic};
-use crate::scene::{PngCompression, Scene};
+use crate::scene::{Initial, PngCompression, Scene, SimConfig};
 
-pub const FILE_NAME: &str = "render.json";
+/// Named in the list of a run's files ([`files::MANIFEST`]).
+pub const FILE_NAME: &str = files::MANIFEST;
 
 /// Far above any manifest (a few hundred bytes plus the `--set`s, each bounded by the shell),
 /// read with this cap so a foreign file named like one is not read whole.
@@ -47,6 +50,17 @@ pub struct Manifest {
     /// (absent from an older render.json: the default).
     #[serde(default)]
     pub png_compression: PngCompression,
+    /// The seed of the scene's random generators (`--seed`, or the scene's own); `None` for a
+    /// scene that draws no random numbers (absent from an older render.json: `None`).
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// MSAA samples per pixel (absent from an older render.json: 0, unknown).
+    #[serde(default)]
+    pub samples: u32,
+    /// The scene file's bytes as `crc32:HEX:LEN` (a built-in's embedded text), before the
+    /// `--set`s; empty where unknown (an older render.json, a scene that is not a regular file).
+    #[serde(default)]
+    pub scene_digest: String,
 }
 
 impl Manifest {
@@ -75,7 +89,86 @@ impl Manifest {
             dt: step_dt(scene),
             sets: sets.to_vec(),
             png_compression: o.png_compression,
+            seed: seed(scene),
+            samples: o.samples,
+            scene_digest: String::new(),
         }
+    }
+
+    /// Whether `other` is of the same render: the same pixels (`render`, the fingerprint's
+    /// hash, covers the scene, its `--set`s, seed, size and samples) of the same frames at the
+    /// same rate. The number of parts and the PNG level may differ: they change no frame.
+    pub fn same_render(&self, other: &Manifest) -> bool {
+        self.render == other.render
+            && (self.frames, self.first, self.last, self.every)
+                == (other.frames, other.first, other.last, other.every)
+            && self.fps == other.fps
+    }
+
+    /// This render in a few words, for a message: `scene `x`, seed 3, 64×48, …`.
+    pub fn describe(&self) -> String {
+        let mut s = format!("scene `{}`", printable(&self.scene));
+        if let Some(seed) = self.seed {
+            s += &format!(", seed {seed}");
+        }
+        if !self.sets.is_empty() {
+            s += &format!(", --set {}", printable(&self.sets.join(" --set ")));
+        }
+        s + &format!(
+            ", {}×{}, frames {}..={} every {} of {}, render {}",
+            self.width, self.height, self.first, self.last, self.every, self.frames, self.render
+        )
+    }
+
+    /// What differs between `self` and `other`, as `what: self's vs other's`, in the order a
+    /// reader looks for it; "other settings" when only the render's hash tells them apart.
+    pub fn differences(&self, other: &Manifest) -> Vec<String> {
+        let mut d = Vec::new();
+        let mut diff = |what: &str, a: String, b: String| {
+            if a != b {
+                d.push(format!("{what} {} vs {}", printable(&a), printable(&b)));
+            }
+        };
+        diff("scene", self.scene.clone(), other.scene.clone());
+        if !self.scene_digest.is_empty() && !other.scene_digest.is_empty() {
+            diff(
+                "scene file",
+                self.scene_digest.clone(),
+                other.scene_digest.clone(),
+            );
+        }
+        let none = || "none".to_string();
+        let sets = |m: &Manifest| {
+            if m.sets.is_empty() {
+                none()
+            } else {
+                m.sets.join(" ")
+            }
+        };
+        diff("--set", sets(self), sets(other));
+        let seed = |m: &Manifest| m.seed.map_or_else(none, |s| s.to_string());
+        diff("seed", seed(self), seed(other));
+        let size = |m: &Manifest| format!("{}×{}", m.width, m.height);
+        diff("size", size(self), size(other));
+        if self.samples != 0 && other.samples != 0 {
+            diff(
+                "samples",
+                self.samples.to_string(),
+                other.samples.to_string(),
+            );
+        }
+        let frames =
+            |m: &Manifest| format!("{}..={} every {} of {}", m.first, m.last, m.every, m.frames);
+        diff("frames", frames(self), frames(other));
+        diff("fps", self.fps.to_string(), other.fps.to_string());
+        diff("splash", self.splash.clone(), other.splash.clone());
+        if d.is_empty() && self.render != other.render {
+            d.push(format!(
+                "other settings (render {} vs {})",
+                self.render, other.render
+            ));
+        }
+        d
     }
 
     pub fn selection(&self) -> Selection {
@@ -88,17 +181,178 @@ impl Manifest {
     }
 }
 
-/// The time step of one physics step of `scene`.
-fn step_dt(scene: &Scene) -> f64 {
-    if let Some(f) = scene.fountain() {
-        f.dt
-    } else if let Some(s) = scene.surface() {
-        s.dt
-    } else if let Some(s) = scene.sph() {
-        s.dt
-    } else {
-        0.0
+/// A control character echoed as `\u{..}`, so a message stays one line.
+fn printable(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+/// The seed of the scene's random generators, as `Scene::set_seed` gives it: `None` where the
+/// scene draws no random numbers (its seed changes nothing).
+fn seed(scene: &Scene) -> Option<u64> {
+    if !scene.is_random() {
+        return None;
     }
+    match &scene.sim {
+        SimConfig::Fountain(f) => Some(f.seed),
+        SimConfig::Surface { surface, rain } => {
+            rain.as_ref().map(|r| r.seed).or(match &surface.initial {
+                Initial::Drops { seed, .. } => Some(*seed),
+                _ => None,
+            })
+        }
+        SimConfig::Sph(_) => None,
+    }
+}
+
+/// The digest of the scene `spec` names, for [`Manifest::scene_digest`]: a built-in's embedded
+/// text, or the file's bytes, read without blocking and only from a regular file within the
+/// scene files' size (a FIFO the scene was read from once is not read again); empty otherwise.
+pub fn scene_digest(spec: &str) -> String {
+    use crate::scene::{BUILTIN, MAX_SCENE_BYTES, RENAMED};
+    let builtin = RENAMED
+        .iter()
+        .find(|(old, _)| *old == spec)
+        .map_or(spec, |(_, new)| new);
+    if let Some((_, _, text)) = BUILTIN.iter().find(|(n, _, _)| *n == builtin) {
+        return digest(text.as_bytes());
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let Ok(file) = options.open(spec) else {
+        return String::new();
+    };
+    if !file.metadata().is_ok_and(|m| m.is_file()) {
+        return String::new();
+    }
+    let mut bytes = Vec::new();
+    match file.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes) {
+        Ok(n) if (n as u64) <= MAX_SCENE_BYTES => digest(&bytes),
+        _ => String::new(),
+    }
+}
+
+fn digest(bytes: &[u8]) -> String {
+    format!("crc32:{:08x}:{}", crc32fast::hash(bytes), bytes.len())
+}
+
+/// The time step of one physics step of `scene` (a match, so a new simulation must say its own).
+fn step_dt(scene: &Scene) -> f64 {
+    match &scene.sim {
+        SimConfig::Fountain(f) => f.dt,
+        SimConfig::Surface { surface, .. } => surface.dt,
+        SimConfig::Sph(s) => s.dt,
+    }
+}
+
+/// Which render wrote frames `first..=last` (every `every`-th) of a folder: written by a part
+/// when it has written them all, so `splash assemble` can tell a folder's frames of its
+/// render.json's render from those another render's part left ([`foreign_frames`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartRecord {
+    /// [`Manifest::render`] of the render that wrote them.
+    pub render: String,
+    /// `I/N`.
+    pub part: String,
+    pub first: u64,
+    pub last: u64,
+    pub every: u64,
+}
+
+/// Named in the list of a run's files ([`files::PART_RECORD_PREFIX`]).
+pub const RECORD_PREFIX: &str = files::PART_RECORD_PREFIX;
+
+fn record_path(out: &Path, first: u64, last: u64) -> PathBuf {
+    out.join(format!("{RECORD_PREFIX}{first}-{last}.json"))
+}
+
+/// The frames `first..=last` a record's file name says, or `None` for another file.
+fn record_range(name: &str) -> Option<(u64, u64)> {
+    let range = name.strip_prefix(RECORD_PREFIX)?.strip_suffix(".json")?;
+    let (a, b) = range.split_once('-')?;
+    Some((a.parse().ok()?, b.parse().ok()?))
+}
+
+/// Record that `record`'s frames are all written, in place atomically.
+pub fn write_record(out: &Path, record: &PartRecord) -> Result<(), OutputError> {
+    let mut text = serde_json::to_string_pretty(record).expect("a record serialises");
+    text.push('\n');
+    atomic::write_bytes(
+        &record_path(out, record.first, record.last),
+        text.as_bytes(),
+    )
+    .map(|_| ())
+}
+
+/// Remove the records of frames that share one with `first..=last` (a run is about to write
+/// them), or every record with `None` (a whole render owns the folder).
+pub fn forget_records(out: &Path, frames: Option<(u64, u64)>) {
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return;
+    };
+    for e in entries.filter_map(|e| e.ok()) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some((a, b)) = record_range(&name) else {
+            continue;
+        };
+        if frames.is_none_or(|(first, last)| a <= last && first <= b) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The parts' records in `dir`, in frame order; a file named like one that is not one is
+/// skipped (read without blocking, only regular files).
+pub fn records(dir: &Path) -> Vec<PartRecord> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut all: Vec<PartRecord> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| record_range(&e.file_name().to_string_lossy()).is_some())
+        .filter_map(|e| {
+            let mut text = String::new();
+            open_regular(&e.path())
+                .and_then(|f| f.take(MAX_BYTES).read_to_string(&mut text))
+                .ok()?;
+            serde_json::from_str(&text).ok()
+        })
+        .collect();
+    all.sort_by_key(|r| (r.first, r.last));
+    all
+}
+
+/// The frames of `m`'s selection that no finished part of `m`'s render vouches for: written by
+/// another render's part, or by a part that has not finished. `None` where the folder holds no
+/// record at all (a whole render's folder, or one from before the records): nothing to check.
+pub fn foreign_frames(dir: &Path, m: &Manifest) -> Option<Vec<u64>> {
+    let all = records(dir);
+    if all.is_empty() {
+        return None;
+    }
+    let mine: Vec<&PartRecord> = all
+        .iter()
+        .filter(|r| r.render == m.render && r.every == m.every)
+        .collect();
+    Some(
+        m.selection()
+            .frames()
+            .into_iter()
+            .filter(|&f| !mine.iter().any(|r| (r.first..=r.last).contains(&f)))
+            .collect(),
+    )
 }
 
 pub fn path(out: &Path) -> PathBuf {
@@ -116,11 +370,31 @@ pub fn write(out: &Path, m: &Manifest) -> Result<(), OutputError> {
     atomic::write_bytes_shared(&path(out), text.as_bytes()).map(|_| ())
 }
 
+/// Open `path` for reading without blocking (a FIFO named like the manifest holds no open)
+/// and only if it is a regular file.
+fn open_regular(path: &Path) -> std::io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path)?;
+    if !file.metadata()?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    Ok(file)
+}
+
 /// The manifest in `dir`, or one line saying why there is none.
 pub fn read(dir: &Path) -> Result<Manifest, String> {
     let p = path(dir);
     let mut text = String::new();
-    File::open(&p)
+    open_regular(&p)
         .and_then(|f| f.take(MAX_BYTES).read_to_string(&mut text))
         .map_err(|e| {
             format!(
@@ -132,7 +406,7 @@ pub fn read(dir: &Path) -> Result<Manifest, String> {
     let m: Manifest = serde_json::from_str(&text)
         .map_err(|e| format!("{} is not a render manifest ({e})", p.display()))?;
     let limits = m.every >= 1
-        && (1..=super::part::MAX_PARTS).contains(&m.parts)
+        && (1..=MAX_PARTS).contains(&m.parts)
         && m.first <= m.last
         && m.last < m.frames
         && m.frames <= 10_000_000 // output.frames' limit
@@ -158,6 +432,36 @@ pub fn read(dir: &Path) -> Result<Manifest, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn records_say_which_frames_a_render_wrote() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = Scene::load("fountain").unwrap();
+        let m = Manifest::new(&scene, Selection::new(None, 1, 10), 2, "aaaa".into(), &[]);
+        assert_eq!(
+            foreign_frames(dir.path(), &m),
+            None,
+            "no record: nothing to check"
+        );
+        let rec = |render: &str, part: &str, first, last| PartRecord {
+            render: render.into(),
+            part: part.into(),
+            first,
+            last,
+            every: 1,
+        };
+        write_record(dir.path(), &rec("aaaa", "0/2", 0, 4)).unwrap();
+        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![5, 6, 7, 8, 9]));
+        write_record(dir.path(), &rec("bbbb", "1/2", 5, 9)).unwrap();
+        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![5, 6, 7, 8, 9]));
+        // A run about to write 5..=9 forgets what was there; then its own record vouches.
+        forget_records(dir.path(), Some((5, 9)));
+        assert_eq!(records(dir.path()).len(), 1);
+        write_record(dir.path(), &rec("aaaa", "1/2", 5, 9)).unwrap();
+        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![]));
+        forget_records(dir.path(), None);
+        assert!(records(dir.path()).is_empty());
+    }
 
     #[test]
     fn a_manifest_round_trips_and_a_foreign_one_is_refused() {

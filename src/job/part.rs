@@ -88,30 +88,59 @@ impl PartSpec {
     pub fn resolve(self, env: impl Fn(&str) -> Option<String>) -> Result<Part, String> {
         match self {
             PartSpec::Fixed { index, count } => Ok(Part { index, count }),
-            PartSpec::Auto { count } => from_engine(count, env),
+            PartSpec::Auto { count } => from_engine("--part", count, env),
         }
     }
 }
 
-fn number(env: &impl Fn(&str) -> Option<String>, key: &str) -> Result<Option<u64>, String> {
+/// `--variant auto`: the index of this task among `count` variants, from the engine as
+/// `--part auto/N` reads it, its messages naming `--variant`.
+pub fn variant_from_engine(
+    count: u64,
+    env: impl Fn(&str) -> Option<String>,
+) -> Result<u64, String> {
+    from_engine("--variant", Some(count), env).map(|p| p.index)
+}
+
+fn number(
+    flag: &str,
+    env: &impl Fn(&str) -> Option<String>,
+    key: &str,
+) -> Result<Option<u64>, String> {
     match env(key) {
         None => Ok(None),
-        Some(v) => v
-            .trim()
-            .parse()
-            .map(Some)
-            .map_err(|_| format!("--part auto: ${key} is `{v}`, not a whole number")),
+        Some(v) => v.trim().parse().map(Some).map_err(|_| {
+            format!(
+                "{flag} auto: ${key} is `{}`, not a whole number",
+                v.escape_debug()
+            )
+        }),
     }
 }
 
 /// Slurm first (an array task also inherits nothing from Kubernetes), then Kubernetes.
-fn from_engine(count: Option<u64>, env: impl Fn(&str) -> Option<String>) -> Result<Part, String> {
-    let (index, count, source) = if let Some(id) = number(&env, "SLURM_ARRAY_TASK_ID")? {
+fn from_engine(
+    flag: &str,
+    count: Option<u64>,
+    env: impl Fn(&str) -> Option<String>,
+) -> Result<Part, String> {
+    let number = |key: &str| number(flag, &env, key);
+    let fixed = match flag {
+        "--part" => "--part I/N",
+        _ => "--variant I",
+    };
+    let (index, count, source) = if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
         // Relative to the array's first index and its step: `--array=1-8` and `--array=0-14:2`
         // are both parts 0..8.
-        let min = number(&env, "SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-        let step = number(&env, "SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
-        let slurm_count = number(&env, "SLURM_ARRAY_TASK_COUNT")?;
+        let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        // Slurm never sets a step of 0: one there was not set by Slurm, and no index fits it.
+        let step = number("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+        if step == 0 {
+            return Err(format!(
+                "{flag} auto: $SLURM_ARRAY_TASK_STEP is 0, which no Slurm array has (its step is 1 or more): unset it or give {fixed}"
+            ));
+        }
+        let slurm_count = number("SLURM_ARRAY_TASK_COUNT")?;
         let Some(count) = count.or(slurm_count) else {
             return Err(
                 "--part auto: $SLURM_ARRAY_TASK_COUNT is not set; give the count as --part auto/N"
@@ -120,7 +149,7 @@ fn from_engine(count: Option<u64>, env: impl Fn(&str) -> Option<String>) -> Resu
         };
         if id < min || !(id - min).is_multiple_of(step) {
             return Err(format!(
-                "--part auto: $SLURM_ARRAY_TASK_ID {id} is not in the array starting at {min} with step {step}"
+                "{flag} auto: $SLURM_ARRAY_TASK_ID {id} is not in the array starting at {min} with step {step}"
             ));
         }
         (
@@ -128,7 +157,7 @@ fn from_engine(count: Option<u64>, env: impl Fn(&str) -> Option<String>) -> Resu
             count,
             format!("$SLURM_ARRAY_TASK_ID {id} (array from {min}, step {step})"),
         )
-    } else if let Some(i) = number(&env, "JOB_COMPLETION_INDEX")? {
+    } else if let Some(i) = number("JOB_COMPLETION_INDEX")? {
         let Some(count) = count else {
             return Err(
                 "--part auto: a Kubernetes Indexed Job does not say how many parts there are; give them as --part auto/N (N = the Job's completions)"
@@ -137,20 +166,25 @@ fn from_engine(count: Option<u64>, env: impl Fn(&str) -> Option<String>) -> Resu
         };
         (i, count, format!("$JOB_COMPLETION_INDEX {i}"))
     } else {
-        return Err(
-            "--part auto needs $SLURM_ARRAY_TASK_ID (a Slurm job array) or $JOB_COMPLETION_INDEX (a Kubernetes Indexed Job); neither is set: give --part I/N"
-                .into(),
-        );
+        return Err(format!(
+            "{flag} auto needs $SLURM_ARRAY_TASK_ID (a Slurm job array) or $JOB_COMPLETION_INDEX (a Kubernetes Indexed Job); neither is set: give {fixed}"
+        ));
     };
-    if count == 0 || count > MAX_PARTS {
+    if flag == "--part" && (count == 0 || count > MAX_PARTS) {
         return Err(format!(
             "--part auto: {count} parts; a render is split into 1 to {MAX_PARTS}"
         ));
     }
     if index >= count {
+        let what = if flag == "--part" {
+            "parts"
+        } else {
+            "variants"
+        };
         return Err(format!(
-            "--part auto: {source} is part {index}, but there are {count} parts (0 to {})",
-            count - 1
+            "{flag} auto: {source} is {} {index}, but there are {count} {what} (0 to {})",
+            &what[..what.len() - 1],
+            count.saturating_sub(1)
         ));
     }
     Ok(Part { index, count })
@@ -270,5 +304,22 @@ mod tests {
             let e = spec.resolve(env(vars)).unwrap_err();
             assert!(e.contains(says), "{vars:?}: {e}");
         }
+        let zero = [
+            ("SLURM_ARRAY_TASK_ID", "0"),
+            ("SLURM_ARRAY_TASK_STEP", "0"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        let e = auto.resolve(env(&zero)).unwrap_err();
+        assert!(e.contains("$SLURM_ARRAY_TASK_STEP is 0"), "{e}");
+        let e = variant_from_engine(3, env(&[])).unwrap_err();
+        assert!(
+            e.contains("give --variant I") && !e.contains("--part"),
+            "{e}"
+        );
+        let e = variant_from_engine(3, env(&[("JOB_COMPLETION_INDEX", "3")])).unwrap_err();
+        assert!(
+            e.starts_with("--variant auto") && e.contains("3 variants"),
+            "{e}"
+        );
     }
 }

@@ -3,57 +3,65 @@
 //! nearest existing folder), then an output is refused when it is an input (a scene file,
 //! `--from-checkpoint`), another output, or a file a render writes itself (its frames, its
 //! checkpoint folder, its particle files, its lock); and an input is refused when a render would
-//! write over it. All scenes of a call are checked together, before any work.
+//! write over it. All scenes of a call are checked together, before any work. `splash
+//! assemble`'s files ([`check_assemble`]), `compare --diff` and `bench --out`'s files
+//! ([`check_files`]) go through the same refusals: each ends in one decision, `refuse_write`.
 
-use std::fs::Metadata;
 use std::path::{Component, Path, PathBuf};
 
-use super::JobError;
-use super::lock;
-use super::manifest;
-use super::plan::Job;
-use super::request::{Files, Request};
+use super::error::JobError;
+use super::files::{self, Files, Folders, Kind, Owned};
+use super::lock::file_id;
+use super::request::Request;
 use super::selection::Selection;
 use crate::checkpoint;
 use crate::output::diagnostics::ExportFormat;
-use crate::output::png;
 use crate::scene;
 
 /// Symlinks followed in a row before a path is taken as it stands (a loop, or a chain longer
 /// than the kernel would follow).
 const MAX_LINKS: usize = 40;
 
+/// What one scene of a call writes: its folder, the frames it writes there, and its files (as
+/// the plan names them for the scene).
+#[derive(Debug, Clone, Copy)]
+pub struct Target<'a> {
+    pub out: &'a Path,
+    pub selection: Selection,
+    pub files: &'a Files,
+}
+
+/// Two outputs of one call that are one file.
+fn same_file(first: &Named, second: &Named) -> JobError {
+    JobError::invalid(format!(
+        "{} {} and {} {} are the same file: one would replace the other; give each its own file",
+        first.what,
+        first.given.display(),
+        second.what,
+        second.given.display()
+    ))
+}
+
 /// Refuse a request whose files clobber one another; see the module documentation.
-pub fn check(request: &Request, jobs: &[Job]) -> Result<(), JobError> {
-    let outputs: Vec<Named> = jobs.iter().flat_map(|j| outputs(&j.files)).collect();
+pub fn check(request: &Request, targets: &[Target]) -> Result<(), JobError> {
+    let outputs: Vec<Named> = targets.iter().flat_map(|t| outputs(t.files)).collect();
     let inputs = inputs(request);
-    let areas: Vec<Area> = jobs.iter().map(|j| Area::of(j, request)).collect();
+    let areas: Vec<Area> = targets.iter().map(|t| Area::of(t, request)).collect();
+    let ours: Vec<&Path> = areas.iter().map(|a| a.out.as_path()).collect();
     for (i, o) in outputs.iter().enumerate() {
         if let Some(other) = outputs[..i].iter().find(|p| p.is(o)) {
-            return Err(JobError::invalid(format!(
-                "{} {} and {} {} are the same file: one would replace the other; give each its own file",
-                other.what,
-                other.given.display(),
-                o.what,
-                o.given.display()
-            )));
+            return Err(same_file(other, o));
         }
-        if let Some(input) = inputs.iter().find(|p| p.is(o)) {
-            return Err(over_input(o, input));
-        }
-        if let Some(claim) = areas.iter().find_map(|a| a.claims(&o.real)) {
+        if let Some((area, owned)) = areas.iter().find_map(|a| Some((a, a.claims(&o.real)?))) {
             return Err(JobError::invalid(format!(
-                "{} {} is {claim}, which the render writes: choose another {} file",
+                "{} {} is {}, which the render writes: choose another {} file",
                 o.what,
                 o.given.display(),
+                area.describe(owned, &o.real),
                 o.what
             )));
         }
-    }
-    let ours: Vec<&Path> = areas.iter().map(|a| a.out.as_path()).collect();
-    for o in &outputs {
-        refuse_unwritable_kind(o)?;
-        refuse_in_another_render(&o.what, &o.given, &o.real, &ours)?;
+        refuse_write(o, &inputs, &ours)?;
     }
     for a in &areas {
         refuse_in_another_render("--out", &a.given, &a.out, &ours)?;
@@ -72,6 +80,101 @@ pub fn check(request: &Request, jobs: &[Job]) -> Result<(), JobError> {
         }
     }
     Ok(())
+}
+
+/// Refuse the files `splash assemble DIR` would write (`--video`, `--apng`,
+/// `--contact-sheet`) where `render` would refuse them: one over another, over a file of
+/// `dir`'s render (any frame name, its `render.json`, its lock or claims, its checkpoints: the
+/// inputs it reads, a hard link to a frame included), a symbolic link or a special file, and a
+/// file inside a folder another render holds or of another finished render.
+pub fn check_assemble(dir: &Path, selection: Selection, files: &Files) -> Result<(), JobError> {
+    let outputs: Vec<Named> = files
+        .whole()
+        .map(|(kind, p)| Named::new(kind.flag(), p))
+        .collect();
+    let out = resolve(dir);
+    let checkpoints = resolve(&checkpoint::folder(dir));
+    let folders = Folders {
+        out: &out,
+        checkpoints: &checkpoints,
+        selection,
+        particles: None,
+    };
+    for (i, o) in outputs.iter().enumerate() {
+        if let Some(other) = outputs[..i].iter().find(|p| p.is(o)) {
+            return Err(same_file(other, o));
+        }
+        let name = o.real.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        // Any frame name in the folder, not only the selection's: a frame left there is no
+        // file to write over either.
+        let reserved = (o.real.parent() == Some(out.as_path()))
+            .then(|| files::reserved(name))
+            .flatten();
+        let owned = folders.owns(&o.real).map(|owned| owned.kind()).or(reserved);
+        if let Some(kind) = owned {
+            let what = match kind {
+                Kind::Frame => "frame".to_string(),
+                Kind::Checkpoints => "checkpoint folder".to_string(),
+                Kind::Manifest => files::MANIFEST.to_string(),
+                _ if o.real == out => "folder".to_string(),
+                _ => "file".to_string(),
+            };
+            return Err(JobError::invalid(format!(
+                "{} {} would replace the render's own {what} in {}: write it elsewhere",
+                o.what,
+                o.given.display(),
+                dir.display()
+            )));
+        }
+        if let Some(index) = o.id.and_then(|id| frame_with_id(dir, selection, id)) {
+            return Err(JobError::invalid(format!(
+                "{} {} is frame {index} of {} (a hard link to it), which assemble reads: writing it would replace that frame; choose another {} file",
+                o.what,
+                o.given.display(),
+                dir.display(),
+                o.what
+            )));
+        }
+        refuse_write(o, &[], &[out.as_path()])?;
+    }
+    Ok(())
+}
+
+/// Refuse the files a command other than `render` and `assemble` writes where it was told to
+/// (`compare --diff`, `bench --out`'s tables and plots), as `render` refuses its own: one over
+/// another, over one of `inputs` (each a flag or words, and a path), a symbolic link or a
+/// special file, and a file inside a folder another render holds or of a finished render.
+pub fn check_files(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<(), JobError> {
+    let outputs: Vec<Named> = outputs.iter().map(|(w, p)| Named::new(w, p)).collect();
+    let inputs: Vec<Named> = inputs.iter().map(|(w, p)| Named::new(w, p)).collect();
+    for (i, o) in outputs.iter().enumerate() {
+        if let Some(other) = outputs[..i].iter().find(|p| p.is(o)) {
+            return Err(same_file(other, o));
+        }
+        refuse_write(o, &inputs, &[])?;
+    }
+    Ok(())
+}
+
+/// The one decision every command makes for a file it writes where it was told to, after its
+/// own folders' rules: not one of `inputs`, not a link or a special file, and not inside a
+/// render's folder other than `ours`.
+fn refuse_write(o: &Named, inputs: &[Named], ours: &[&Path]) -> Result<(), JobError> {
+    if let Some(input) = inputs.iter().find(|p| p.is(o)) {
+        return Err(over_input(o, input));
+    }
+    refuse_unwritable_kind(o)?;
+    refuse_in_another_render(&o.what, &o.given, &o.real, ours)
+}
+
+/// The frame of `selection` in `dir` that is the file `id` (device and inode), if one is.
+fn frame_with_id(dir: &Path, selection: Selection, id: (u64, u64)) -> Option<u64> {
+    (0..selection.count()).map(|k| selection.nth(k)).find(|&i| {
+        std::fs::symlink_metadata(dir.join(crate::output::png::frame_name(i)))
+            .ok()
+            .and_then(|m| file_id(&m))
+            == Some(id)
+    })
 }
 
 /// An output is put in place by a rename (`atomic`), which replaces whatever is at its name: a
@@ -113,12 +216,12 @@ fn refuse_in_another_render(
         if ours.contains(&dir) {
             return Ok(());
         }
-        if std::fs::symlink_metadata(dir.join(lock::FILE_NAME)).is_ok() {
+        if std::fs::symlink_metadata(dir.join(files::LOCK)).is_ok() {
             return Err(JobError::invalid(format!(
                 "{what} {} is inside {}, the output folder of another render (it holds {}): one render owns its folder; choose a path outside it",
                 given.display(),
                 dir.display(),
-                lock::FILE_NAME
+                files::LOCK
             )));
         }
     }
@@ -126,9 +229,9 @@ fn refuse_in_another_render(
         return Ok(());
     };
     let name = real.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let own = |dir: &Path| dir.join(manifest::FILE_NAME).is_file();
+    let own = |dir: &Path| dir.join(files::MANIFEST).is_file();
     let replaces =
-        if own(parent) && (name == manifest::FILE_NAME || frame_index(name, "png").is_some()) {
+        if own(parent) && (name == files::MANIFEST || files::frame_index(name, "png").is_some()) {
             Some(parent)
         } else {
             // Anything in (or being) a render's checkpoint folder, which resuming reads whole.
@@ -142,22 +245,8 @@ fn refuse_in_another_render(
             "{what} {} would replace a file of the render in {} (its {}, frames and checkpoints are its own): choose another file",
             given.display(),
             dir.display(),
-            manifest::FILE_NAME
+            files::MANIFEST
         ))),
-        None => Ok(()),
-    }
-}
-
-/// Refuse writing `output` (a flag and its path) over one of `inputs` (each named in words),
-/// as `compare --diff` must not replace the images it compares.
-pub fn refuse_over_inputs(output: (&str, &Path), inputs: &[(&str, &Path)]) -> Result<(), JobError> {
-    let o = Named::new(output.0, output.1);
-    match inputs
-        .iter()
-        .map(|(w, p)| Named::new(w, p))
-        .find(|i| i.is(&o))
-    {
-        Some(input) => Err(over_input(&o, &input)),
         None => Ok(()),
     }
 }
@@ -176,10 +265,11 @@ fn over_input(o: &Named, input: &Named) -> JobError {
 /// An input in a render's way. `--from-checkpoint` may sit in the render's own checkpoint
 /// folder (a resumed job array part) unless this run prunes it away.
 fn check_input(input: &Named, area: &Area, request: &Request) -> Result<(), JobError> {
-    let Some(claim) = area.claims(&input.real) else {
+    let Some(owned) = area.claims(&input.real) else {
         return Ok(());
     };
-    if input.what == FROM_CHECKPOINT && matches!(claim, Claim::Checkpoints(_)) {
+    let claim = area.describe(owned, &input.real);
+    if input.what == FROM_CHECKPOINT && owned.kind() == Kind::Checkpoints {
         if !area.prunes {
             return Ok(());
         }
@@ -193,7 +283,7 @@ fn check_input(input: &Named, area: &Area, request: &Request) -> Result<(), JobE
         "{} {} is {claim}, which the render writes: move it or choose another {}",
         input.what,
         input.given.display(),
-        claim.flag()
+        owned.kind().flag()
     )))
 }
 
@@ -225,17 +315,13 @@ impl Named {
     }
 }
 
-/// A scene's named output files (the particle folder is an [`Area`]).
+/// A scene's named output files, in the list's order (the particle folder is an [`Area`]).
 fn outputs(files: &Files) -> Vec<Named> {
-    [
-        ("--video", &files.video),
-        ("--apng", &files.apng),
-        ("--contact-sheet", &files.contact_sheet),
-        ("--metrics", &files.metrics),
-    ]
-    .into_iter()
-    .filter_map(|(what, p)| p.as_deref().map(|p| Named::new(what, p)))
-    .collect()
+    files
+        .named()
+        .filter(|(kind, _)| *kind != Kind::Particles)
+        .map(|(kind, p)| Named::new(kind.flag(), p))
+        .collect()
 }
 
 /// The scene files (not built-in names) and `--from-checkpoint`.
@@ -269,60 +355,15 @@ struct Area {
     format: ExportFormat,
 }
 
-/// Which of a render's own files a path is.
-#[derive(Debug)]
-enum Claim {
-    Folder(&'static str, PathBuf),
-    Frame(u64, PathBuf),
-    Particles(String, PathBuf),
-    Lock(PathBuf),
-    Manifest(PathBuf),
-    Checkpoints(PathBuf),
-}
-
-impl Claim {
-    /// The flag that moves the render's file elsewhere.
-    fn flag(&self) -> &'static str {
-        match self {
-            Claim::Folder(flag, _) => flag,
-            Claim::Particles(..) => "--export-particles",
-            _ => "--out",
-        }
-    }
-}
-
-impl std::fmt::Display for Claim {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Claim::Folder(flag, dir) => write!(f, "the {flag} folder {}", dir.display()),
-            Claim::Frame(i, out) => write!(f, "frame {i} of --out {}", out.display()),
-            Claim::Particles(name, dir) => {
-                write!(
-                    f,
-                    "particle file {name} of --export-particles {}",
-                    dir.display()
-                )
-            }
-            Claim::Lock(out) => write!(f, "the lock file of --out {}", out.display()),
-            Claim::Manifest(out) => {
-                write!(f, "the {} of --out {}", manifest::FILE_NAME, out.display())
-            }
-            Claim::Checkpoints(out) => {
-                write!(f, "in the checkpoint folder of --out {}", out.display())
-            }
-        }
-    }
-}
-
 impl Area {
-    fn of(job: &Job, request: &Request) -> Area {
+    fn of(target: &Target, request: &Request) -> Area {
         Area {
-            out: resolve(&job.out),
-            given: job.out.clone(),
-            checkpoints: resolve(&checkpoint::folder(&job.out)),
+            out: resolve(target.out),
+            given: target.out.to_path_buf(),
+            checkpoints: resolve(&checkpoint::folder(target.out)),
             prunes: request.checkpoint_every.is_some() && request.keep_checkpoints > 0,
-            selection: job.selection,
-            particles: job
+            selection: target.selection,
+            particles: target
                 .files
                 .export_particles
                 .as_ref()
@@ -331,53 +372,47 @@ impl Area {
         }
     }
 
-    /// Which of this render's files `real` (resolved) is, if any.
-    fn claims(&self, real: &Path) -> Option<Claim> {
-        let out = || self.given.clone();
-        if real == self.out {
-            return Some(Claim::Folder("--out", out()));
+    /// Which of this render's own files `real` (resolved) is, if any.
+    fn claims(&self, real: &Path) -> Option<Owned> {
+        Folders {
+            out: &self.out,
+            checkpoints: &self.checkpoints,
+            selection: self.selection,
+            particles: self
+                .particles
+                .as_ref()
+                .map(|(d, _)| (d.as_path(), self.format)),
         }
-        if real.starts_with(&self.checkpoints) {
-            return Some(Claim::Checkpoints(out()));
-        }
-        let (dir, name) = (real.parent()?, real.file_name()?.to_str()?);
-        if dir == self.out && (name == lock::FILE_NAME || name.starts_with(lock::PART_PREFIX)) {
-            return Some(Claim::Lock(out()));
-        }
-        if dir == self.out && name == manifest::FILE_NAME {
-            return Some(Claim::Manifest(out()));
-        }
-        if let Some(i) = frame_index(name, "png").filter(|_| dir == self.out)
-            && self.selection.contains(i)
-        {
-            return Some(Claim::Frame(i, out()));
-        }
-        let (real_dir, given_dir) = self.particles.as_ref()?;
-        if real == real_dir {
-            return Some(Claim::Folder("--export-particles", given_dir.clone()));
-        }
-        let exts: &[&str] = match self.format {
-            ExportFormat::Csv => &["csv"],
-            ExportFormat::Vtk => &["vtk"],
-            ExportFormat::Both => &["csv", "vtk"],
-        };
-        exts.iter()
-            .filter_map(|ext| frame_index(name, ext))
-            .find(|&i| dir == real_dir && self.selection.contains(i))
-            .map(|_| Claim::Particles(name.into(), given_dir.clone()))
+        .owns(real)
     }
-}
 
-/// `N` of a file named exactly as frame `N`'s with this extension (`frame_00001.png`), the
-/// names `png::frame_name` and the particle export give.
-fn frame_index(name: &str, ext: &str) -> Option<u64> {
-    let digits = name
-        .strip_prefix("frame_")?
-        .strip_suffix(ext)?
-        .strip_suffix('.')?;
-    let i: u64 = digits.parse().ok()?;
-    let canonical = png::frame_name(i).replace(".png", &format!(".{ext}"));
-    (canonical == name).then_some(i)
+    /// `owned`, the file `real` is, in words, with the paths as given.
+    fn describe(&self, owned: Owned, real: &Path) -> String {
+        let out = self.given.display();
+        let particles = || {
+            self.particles
+                .as_ref()
+                .map_or(PathBuf::new(), |p| p.1.clone())
+        };
+        match owned {
+            Owned::Folder(Kind::Particles) => {
+                format!("the --export-particles folder {}", particles().display())
+            }
+            Owned::Folder(_) => format!("the --out folder {out}"),
+            Owned::File(Kind::Frame, Some(i)) => format!("frame {i} of --out {out}"),
+            Owned::File(Kind::Particles, _) => format!(
+                "particle file {} of --export-particles {}",
+                real.file_name().unwrap_or_default().to_string_lossy(),
+                particles().display()
+            ),
+            Owned::File(Kind::Lock | Kind::PartClaim, _) => {
+                format!("the lock file of --out {out}")
+            }
+            Owned::File(Kind::Manifest, _) => format!("the {} of --out {out}", files::MANIFEST),
+            // The checkpoint folder and everything in it: `owns` names no other file.
+            Owned::File(..) => format!("in the checkpoint folder of --out {out}"),
+        }
+    }
 }
 
 /// `path` as the file system will take it when a file is written there: absolute, every
@@ -414,20 +449,6 @@ fn resolve_from(path: &Path, links: usize) -> PathBuf {
     real
 }
 
-/// Device and inode, where the platform has them.
-pub(crate) fn file_id(m: &Metadata) -> Option<(u64, u64)> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        Some((m.dev(), m.ino()))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = m;
-        None
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -453,22 +474,12 @@ mod tests {
     }
 
     #[test]
-    fn only_exact_frame_names_are_frames() {
-        assert_eq!(frame_index("frame_00001.png", "png"), Some(1));
-        assert_eq!(frame_index("frame_123456.csv", "csv"), Some(123456));
-        assert_eq!(frame_index("frame_1.png", "png"), None);
-        assert_eq!(frame_index("frame_00001.png", "csv"), None);
-        assert_eq!(frame_index("frame_00001png", "png"), None);
-        assert_eq!(png::frame_name(7), "frame_00007.png");
-    }
-
-    #[test]
     fn an_output_over_an_input_names_both() {
         let dir = tempfile::tempdir().unwrap();
         let a = dir.path().join("a.png");
         std::fs::write(&a, b"x").unwrap();
         let via_dots = dir.path().join("sub/../a.png");
-        let e = refuse_over_inputs(("--diff", &via_dots), &[("the expected image", &a)])
+        let e = check_files(&[("--diff", &via_dots)], &[("the expected image", &a)])
             .unwrap_err()
             .to_string();
         assert!(
@@ -476,6 +487,6 @@ mod tests {
             "{e}"
         );
         let other = dir.path().join("d.png");
-        assert!(refuse_over_inputs(("--diff", &other), &[("the expected image", &a)]).is_ok());
+        assert!(check_files(&[("--diff", &other)], &[("the expected image", &a)]).is_ok());
     }
 }

@@ -6,12 +6,13 @@
 
 use std::path::{Path, PathBuf};
 
-use super::JobError;
+use super::error::JobError;
+use super::files::Files;
 use super::lock::{self, Claim, FolderLock};
-use super::manifest::Manifest;
+use super::manifest::{self, Manifest};
 use super::part::{self, Part};
-use super::paths;
-use super::request::{Files, Overrides, Request};
+use super::paths::{self, Target};
+use super::request::{Overrides, Request};
 use super::resume::{self, Resume};
 use super::selection::Selection;
 use crate::checkpoint;
@@ -64,6 +65,14 @@ pub struct Plan {
 /// Check `request` and plan each of its scenes; nothing is written but, once every check has
 /// passed, each scene's folder and its lock file.
 pub fn plan(request: &Request) -> Result<Plan, JobError> {
+    let mut plan = prepare(request)?;
+    take_folders(&mut plan, request)?;
+    Ok(plan)
+}
+
+/// Every check of [`plan`], with nothing written: no folder is made and none locked, so a call
+/// of several requests (a sweep's variants) checks them all before it makes any folder.
+pub fn prepare(request: &Request) -> Result<Plan, JobError> {
     check_flags(request)?;
     let several = request.scenes.len() > 1;
     let mut jobs: Vec<Job> = Vec::new();
@@ -88,7 +97,15 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
             "--fps is the frame rate of --video and --apng: give one of them (the PNG frames have no rate)",
         ));
     }
-    paths::check(request, &jobs)?;
+    let targets: Vec<Target> = jobs
+        .iter()
+        .map(|j| Target {
+            out: &j.out,
+            selection: j.selection,
+            files: &j.files,
+        })
+        .collect();
+    paths::check(request, &targets)?;
     if request.files.video.is_some() {
         video::check_ffmpeg(&video::ffmpeg_program())?;
     }
@@ -123,14 +140,19 @@ pub fn plan(request: &Request) -> Result<Plan, JobError> {
         None => workers.min(fit),
         Some(_) => workers,
     };
-    for job in &mut jobs {
-        claim(job, request)?;
-    }
     Ok(Plan {
         jobs,
         device,
         workers,
     })
+}
+
+/// Create and lock each scene's folder of a [`prepare`]d plan (then read it for `--resume`).
+pub fn take_folders(plan: &mut Plan, request: &Request) -> Result<(), JobError> {
+    for job in &mut plan.jobs {
+        claim(job, request)?;
+    }
+    Ok(())
 }
 
 /// The checks of flags alone, before any scene is read.
@@ -141,12 +163,7 @@ fn check_flags(request: &Request) -> Result<(), JobError> {
         ));
     }
     if request.part.is_some() {
-        let whole = [
-            ("--video", request.files.video.is_some()),
-            ("--apng", request.files.apng.is_some()),
-            ("--contact-sheet", request.files.contact_sheet.is_some()),
-        ];
-        if let Some((flag, _)) = whole.iter().find(|(_, given)| *given) {
+        if let Some(flag) = request.files.whole().map(|(kind, _)| kind.flag()).next() {
             return Err(JobError::invalid(format!(
                 "{flag} needs every frame, and --part writes a share of them: when all parts are done, run `splash assemble OUT {flag} FILE`"
             )));
@@ -189,6 +206,9 @@ fn claim(job: &mut Job, request: &Request) -> Result<(), JobError> {
         },
     };
     job.lock = Some(lock::acquire(&job.out, &claim)?);
+    if let Some(part) = job.part {
+        same_render(job, part)?;
+    }
     if request.resume {
         job.resume = resume::find(
             &job.out,
@@ -200,6 +220,32 @@ fn claim(job: &mut Job, request: &Request) -> Result<(), JobError> {
         )?;
     }
     Ok(())
+}
+
+/// A part joins only a folder whose `render.json` is of its own render (or that has none yet):
+/// otherwise its frames would sit among another render's and `render.json` would be replaced,
+/// whether or not that render's parts still run. Checked under the lock, before anything in
+/// the folder changes. A whole render owns the folder and replaces what is there.
+fn same_render(job: &Job, part: Part) -> Result<(), JobError> {
+    let path = manifest::path(&job.out);
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Ok(());
+    }
+    let there = manifest::read(&job.out).map_err(|e| {
+        JobError::invalid(format!(
+            "--part {part}: {e}; a part joins only a folder of its own render: choose another --out"
+        ))
+    })?;
+    if there.same_render(&job.manifest) {
+        return Ok(());
+    }
+    Err(JobError::invalid(format!(
+        "--part {part}: {} holds another render ({}) than this one ({}): they differ in {}; render the parts into another --out, or the whole render there",
+        job.out.display(),
+        there.describe(),
+        job.manifest.describe(),
+        there.differences(&job.manifest).join(", ")
+    )))
 }
 
 /// Load a scene with the flags, name its outputs, and find its frames and where it starts.
@@ -218,7 +264,7 @@ pub(crate) fn plan_scene(spec: &str, request: &Request, several: bool) -> Result
         )));
     }
     let (out, files) = if several {
-        (request.out.join(&name), files_for(&request.files, &name))
+        (request.out.join(&name), request.files.for_scene(&name))
     } else {
         (request.out.clone(), request.files.clone())
     };
@@ -240,13 +286,14 @@ pub(crate) fn plan_scene(spec: &str, request: &Request, several: bool) -> Result
         )));
     }
     let parts = part.map_or(1, |p| p.count);
-    let manifest = Manifest::new(
+    let mut manifest = Manifest::new(
         &scene,
         selection,
         parts,
         render_id(&fingerprint),
         &request.sets,
     );
+    manifest.scene_digest = manifest::scene_digest(spec);
     let mut from = from;
     let mut files = files;
     let mut states = None;
@@ -254,7 +301,7 @@ pub(crate) fn plan_scene(spec: &str, request: &Request, several: bool) -> Result
         let share = part::range(selection, part).map_err(JobError::Invalid)?;
         range = Some(share);
         selection = Selection::new(range, request.every, frames);
-        files.metrics = files.metrics.map(|m| per_scene(&m, &part_name(part)));
+        files = files.for_part(part);
         if let Some(dir) = &request.checkpoints {
             let folder = checkpoint::folder(dir);
             // Every frame's state there (`simulate --all-frames`): the part only draws.
@@ -365,11 +412,6 @@ fn range(
     Ok(Some((start, end)))
 }
 
-/// `part-1-of-4`: what a part's own files are marked with.
-fn part_name(part: Part) -> String {
-    format!("part-{}-of-{}", part.index, part.count)
-}
-
 /// A short, stable name of a render (scene and every setting that decides its frames), so
 /// parts can tell whether they belong together without comparing whole fingerprints.
 pub fn render_id(fingerprint: &str) -> String {
@@ -404,31 +446,6 @@ fn part_start(
     )?))
 }
 
-/// The request's files for scene `name` of a several-scene call: `v.mp4` → `v-name.mp4`, the
-/// particle folder `DIR` → `DIR/name`.
-pub(crate) fn files_for(files: &Files, name: &str) -> Files {
-    let file = |p: &Option<PathBuf>| p.as_deref().map(|p| per_scene(p, name));
-    Files {
-        video: file(&files.video),
-        apng: file(&files.apng),
-        contact_sheet: file(&files.contact_sheet),
-        metrics: file(&files.metrics),
-        export_particles: files.export_particles.as_ref().map(|d| d.join(name)),
-    }
-}
-
-/// `report/video.mp4` → `report/video-<name>.mp4`: one file per scene of a several-scene call.
-fn per_scene(path: &Path, name: &str) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map_or("out".into(), |s| s.to_string_lossy());
-    let file = match path.extension() {
-        Some(ext) => format!("{stem}-{name}.{}", ext.to_string_lossy()),
-        None => format!("{stem}-{name}"),
-    };
-    path.with_file_name(file)
-}
-
 /// A scene name as one path component.
 fn folder_name(name: &str) -> String {
     name.chars()
@@ -456,20 +473,7 @@ mod tests {
     }
 
     #[test]
-    fn several_scenes_get_a_folder_and_file_names_each() {
-        let mut r = request(&["fountain", "surface-drop"]);
-        r.files.video = Some(PathBuf::from("report/v.mp4"));
-        r.files.export_particles = Some(PathBuf::from("parts"));
-        let files = files_for(&r.files, "surface-drop");
-        assert_eq!(
-            files.video,
-            Some(PathBuf::from("report/v-surface-drop.mp4"))
-        );
-        assert_eq!(
-            files.export_particles,
-            Some(PathBuf::from("parts/surface-drop"))
-        );
-        assert_eq!(per_scene(Path::new("m"), "x"), PathBuf::from("m-x"));
+    fn a_scene_name_is_one_path_component() {
         assert_eq!(folder_name("a b/c"), "a_b_c");
     }
 

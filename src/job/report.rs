@@ -162,7 +162,9 @@ impl RunReport {
             eprintln!("{}", self.stage_table());
         }
         if !show.quiet {
-            eprintln!("{} → {}", self.summary(), out.display());
+            // One line even when --out holds a newline.
+            let line = format!("{} → {}", self.summary(), out.display());
+            eprintln!("{}", crate::output::stdout::one_line(&line));
         }
         if show.json {
             crate::outln!("{}", self.to_json(out));

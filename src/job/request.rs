@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
+pub use super::files::Files;
 use super::part::PartSpec;
-use super::sweep::VariantSpec;
 use crate::output::diagnostics::ExportFormat;
 use crate::render::DeviceChoice;
 use crate::scene::PngCompression;
@@ -65,17 +65,6 @@ pub struct Overrides {
     pub png_compression: Option<PngCompression>,
 }
 
-/// Files beside the frames, as the request names them (with several scenes each gets its own
-/// name: see [`super::plan`]).
-#[derive(Debug, Clone, Default)]
-pub struct Files {
-    pub video: Option<PathBuf>,
-    pub apng: Option<PathBuf>,
-    pub contact_sheet: Option<PathBuf>,
-    pub metrics: Option<PathBuf>,
-    pub export_particles: Option<PathBuf>,
-}
-
 /// What the run prints.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Show {
@@ -85,4 +74,26 @@ pub struct Show {
     pub json: bool,
     /// No progress bar and no summary line.
     pub quiet: bool,
+}
+
+/// `--variant`: which of the sweep's variants this run renders.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VariantSpec {
+    Index(usize),
+    /// From `$SLURM_ARRAY_TASK_ID` or `$JOB_COMPLETION_INDEX`, as `--part auto` reads them.
+    Auto,
+}
+
+impl std::str::FromStr for VariantSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<VariantSpec, String> {
+        if s.trim().eq_ignore_ascii_case("auto") {
+            return Ok(VariantSpec::Auto);
+        }
+        s.trim()
+            .parse()
+            .map(VariantSpec::Index)
+            .map_err(|_| format!("`{s}` is not a variant: give its index (0, 1, …) or auto"))
+    }
 }

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::run::RunError;
+use super::error::RunError;
 use super::selection::Selection;
 use crate::checkpoint::{self, Checkpoint, CheckpointError};
 use crate::output::diagnostics::MetricsWriter;

@@ -6,33 +6,18 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+pub use super::error::RunError;
 use super::report::RunReport;
 use super::resume::{self, Resume};
 use super::selection::Selection;
 use super::stop::Stop;
-use crate::checkpoint::{self, Checkpoint, CheckpointError};
+use crate::checkpoint::{self, Checkpoint};
 use crate::draw::DrawData;
 use crate::output::diagnostics::{ExportFormat, MetricsWriter, ParticleExport};
 use crate::output::{Frame, FrameSink, OutputError, SinkStats};
-use crate::render::{Camera, DeviceChoice, RenderError, Renderer};
+use crate::render::{Camera, DeviceChoice, Renderer};
 use crate::scene::{Scene, SceneError};
 use crate::sim::{self, SimError, Simulation};
-
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    #[error(transparent)]
-    Render(#[from] RenderError),
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    #[error(transparent)]
-    Scene(#[from] SceneError),
-    #[error(transparent)]
-    Checkpoint(#[from] CheckpointError),
-    #[error("cannot resume from {path}: {problem}; delete {path} (or its folder) to start over")]
-    Resume { path: PathBuf, problem: String },
-}
 
 /// `--checkpoint-every K`: the state every K frames into `dir`, the newest `keep` kept (0: all).
 #[derive(Debug, Clone)]

@@ -6,14 +6,17 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use super::Outcome;
+use super::error::{JobError, RunError};
 use super::lock::{self, Claim};
 use super::part::{self, MAX_PARTS, Part};
-use super::plan;
 use super::request::Request;
-use super::run::advance;
+use super::run::{InLoop, advance, progress_bar};
+use super::selection::Selection;
 use super::stop::Stop;
-use super::{JobError, Outcome};
+use super::{paths, plan};
 use crate::checkpoint::{self, Checkpoint};
+use crate::output::stdout::one_line;
 use crate::sim::{self, SimError};
 
 /// What a `simulate` run did.
@@ -31,7 +34,7 @@ pub struct SimulateReport {
 
 /// The frames whose state starts a part: the frame before each part's first (none for a part
 /// that starts at frame 0).
-pub fn starts(selection: super::Selection, parts: u64) -> Result<Vec<u64>, JobError> {
+pub fn starts(selection: Selection, parts: u64) -> Result<Vec<u64>, JobError> {
     let mut frames = Vec::new();
     for index in 0..parts {
         let (first, _) = part::range(
@@ -83,19 +86,28 @@ pub fn simulate(
         wanted.sort_unstable();
         wanted.dedup();
     }
+    // Its folder and checkpoints judged as a render's are: not an input's place, not inside
+    // another render's folder.
+    let target = paths::Target {
+        out: &job.out,
+        selection: job.selection,
+        files: &job.files,
+    };
+    paths::check(request, &[target])?;
     let _lock = lock::acquire(&job.out, &Claim::Whole)?;
     let dir = checkpoint::folder(&job.out);
+    // Notes and warnings echo paths and values: one line each, whatever they hold.
     for n in checkpoint::remove_foreign(&dir, &job.fingerprint, None) {
-        eprintln!("splash: note: {n}");
+        eprintln!("splash: note: {}", one_line(&n));
     }
     let scene = &job.scene;
     for w in scene.warnings() {
-        eprintln!("splash: warning: {w}");
+        eprintln!("splash: warning: {}", one_line(&w));
     }
     let mut simulation = sim::build(scene)?;
     simulation.set_interrupt(stop.interrupt());
     let last = wanted.last().copied().unwrap_or(0);
-    let bar = super::run::progress_bar(!request.show.quiet, &scene.name, last + 1, 0);
+    let bar = progress_bar(!request.show.quiet, &scene.name, last + 1, 0);
     let mut report = SimulateReport {
         scene: scene.name.clone(),
         checkpoints: Vec::new(),
@@ -106,7 +118,7 @@ pub fn simulate(
     let mut next = wanted.iter().peekable();
     // A signal now stops after the frame in flight (or between substeps), so the run ends
     // through its own cleanup: checkpoints whole, the folder's lock removed.
-    let _in_loop = super::run::InLoop::enter(Some(stop));
+    let _in_loop = InLoop::enter(Some(stop));
     for index in 0..=last {
         if next.peek().is_none() {
             break;
@@ -117,7 +129,7 @@ pub fn simulate(
                 report.interrupted = true;
                 break;
             }
-            Err(e) => return Err(super::RunError::from(e).into()),
+            Err(e) => return Err(RunError::from(e).into()),
         }
         if next.peek() == Some(&&index) {
             next.next();
@@ -153,7 +165,8 @@ pub fn execute(
     }
     if !request.show.quiet {
         let dir = checkpoint::folder(&request.out);
-        crate::outln!(
+        // On stderr like every command's summary: stdout is for what a script reads.
+        let line = format!(
             "{}: simulated frames 0..={} in {:.2} s, {} checkpoint{} for {parts} part{} → {}",
             r.scene,
             r.last_frame,
@@ -163,6 +176,7 @@ pub fn execute(
             if parts == 1 { "" } else { "s" },
             dir.display()
         );
+        eprintln!("{}", one_line(&line));
     }
     Ok(Outcome::Done)
 }

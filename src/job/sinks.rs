@@ -1,8 +1,8 @@
 //! The one place that builds a job's frame sinks: the PNG sequence, and the video, animated PNG
 //! and contact sheet the request asks for, behind one tee.
 
+use super::files::Files;
 use super::plan::Job;
-use super::request::Files;
 use crate::output::apng::Apng;
 use crate::output::png::{Compression, PngSequence};
 use crate::output::sheet::{self, ContactSheet};

@@ -2,33 +2,12 @@
 //! each into its own folder `OUT/key=value` with its `--set`s in its `render.json`, so every
 //! result says what made it. `--variant I` (or `auto`, from a job array's index) renders one.
 
-use super::plan;
+use super::part;
 use super::request::Request;
+pub use super::request::VariantSpec;
 
 /// Most variants one call may expand to: each is a folder and a render.
 pub const MAX_VARIANTS: usize = 10_000;
-
-/// `--variant`: which of the sweep's variants this run renders.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VariantSpec {
-    Index(usize),
-    /// From `$SLURM_ARRAY_TASK_ID` or `$JOB_COMPLETION_INDEX`, as `--part auto` reads them.
-    Auto,
-}
-
-impl std::str::FromStr for VariantSpec {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<VariantSpec, String> {
-        if s.trim().eq_ignore_ascii_case("auto") {
-            return Ok(VariantSpec::Auto);
-        }
-        s.trim()
-            .parse()
-            .map(VariantSpec::Index)
-            .map_err(|_| format!("`{s}` is not a variant: give its index (0, 1, …) or auto"))
-    }
-}
 
 /// One `--sweep key=v1,v2`: the key and its values, split at the commas outside brackets,
 /// braces and quotes (`camera.eye=[0,1,4],[0,2,5]` is two values).
@@ -130,12 +109,7 @@ pub fn expand(request: &Request) -> Result<Vec<Request>, String> {
             let index = match spec {
                 VariantSpec::Index(i) => i as u64,
                 VariantSpec::Auto => {
-                    super::part::PartSpec::Auto {
-                        count: Some(all.len() as u64),
-                    }
-                    .resolve(|k| std::env::var(k).ok())
-                    .map_err(|e| e.replace("--part auto", "--variant auto"))?
-                    .index
+                    part::variant_from_engine(all.len() as u64, |k| std::env::var(k).ok())?
                 }
             };
             let Some(v) = all.get(index as usize) else {
@@ -163,7 +137,7 @@ pub fn expand(request: &Request) -> Result<Vec<Request>, String> {
         r.variant = None;
         r.sets.extend(variant);
         r.out = request.out.join(&name);
-        r.files = plan::files_for(&request.files, &name);
+        r.files = request.files.for_scene(&name);
         out.push(r);
     }
     Ok(out)

@@ -43,7 +43,7 @@ pub fn write(
     write_with(path, body, Durable::Now)
 }
 
-/// [`write`] without its two fsyncs: the file is in place and whole for every reader and after
+/// [`write()`] without its two fsyncs: the file is in place and whole for every reader and after
 /// any kill of this process (the rename is still atomic), but it survives a power loss only
 /// once [`sync_placed`] has run for it. For the frames: a disk answers an fsync in ~10 ms
 /// however small the file, so syncing each in turn holds an encoder idle for longer than it
@@ -111,7 +111,7 @@ pub fn write_bytes_shared(path: &Path, bytes: &[u8]) -> Result<u64, OutputError>
     pending.place(file, Durable::Now)
 }
 
-/// [`write`] of bytes already in memory.
+/// [`write()`] of bytes already in memory.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<u64, OutputError> {
     write(path, |w| {
         w.write_all(bytes).map_err(|e| write_error(path, e))
@@ -364,7 +364,8 @@ mod tests {
     #[test]
     fn an_open_temporary_is_listed_for_an_exit_at_once_until_dropped() {
         // `remove_live` itself is not called here: it would remove the temporaries of the tests
-        // running beside this one. tests/hostile.rs stops a process during set-up instead.
+        // running beside this one. tests/integration/stop.rs stops a process
+        // during set-up instead.
         let dir = tempfile::tempdir().unwrap();
         let pending = Pending::create(&dir.path().join("anim.png")).unwrap();
         let tmp = pending.path().to_path_buf();

@@ -21,6 +21,9 @@ use super::RenderError;
 /// Environment variable that chooses the device when `--device` is not given.
 pub const DEVICE_ENV: &str = "SPLASH_DEVICE";
 
+/// What `--device` and `SPLASH_DEVICE` accept, as their errors say it.
+const DEVICE_WORDS: &str = "auto|hardware|software|surfaceless|N (N a device index)";
+
 const MESA_SOFTWARE: &str = "EGL_MESA_device_software";
 const PLATFORM_SURFACELESS_MESA: khronos_egl::Enum = 0x31DD;
 
@@ -43,14 +46,17 @@ pub enum DeviceChoice {
 impl FromStr for DeviceChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
+        // Only the words listed: an alias such as `gpu` taken silently as `hardware` hides a
+        // typo or a wrong guess (a user meaning "the GPU with index 0", say).
         match s.trim().to_ascii_lowercase().as_str() {
             "auto" | "" => Ok(Self::Auto),
-            "hardware" | "gpu" => Ok(Self::Hardware),
-            "software" | "cpu" | "llvmpipe" => Ok(Self::Software),
+            "hardware" => Ok(Self::Hardware),
+            "software" => Ok(Self::Software),
             "surfaceless" => Ok(Self::Surfaceless),
-            n => n.parse().map(Self::Index).map_err(|_| {
-                format!("unknown device `{s}`: use auto, hardware, software, surfaceless or a device index")
-            }),
+            n => n
+                .parse()
+                .map(Self::Index)
+                .map_err(|_| format!("unknown device `{s}`: give {DEVICE_WORDS}")),
         }
     }
 }
@@ -74,9 +80,11 @@ impl DeviceChoice {
             return Ok(c);
         }
         match std::env::var(DEVICE_ENV) {
-            Ok(v) => v
-                .parse()
-                .map_err(|e: String| RenderError::Config(format!("{DEVICE_ENV}: {e}"))),
+            Ok(v) => v.parse().map_err(|_: String| {
+                RenderError::Config(format!(
+                    "{DEVICE_ENV}={v} is not a device: set it to {DEVICE_WORDS}, or unset it"
+                ))
+            }),
             Err(_) => Ok(DeviceChoice::Auto),
         }
     }
@@ -134,6 +142,35 @@ impl Drop for GlContext {
             let _ = egl.destroy_context(*display, *context);
         }
     }
+}
+
+/// A device choice that no device answers, said with where the choice came from and the values
+/// that would work here. Not "run `splash info`": that is the command that may have failed.
+fn no_match(choice: DeviceChoice, devices: &[Candidate], listed: &[String]) -> RenderError {
+    // --device wins over the variable; the variable is named when it holds this very choice,
+    // the commonest way to reach a device that is not there (a job script's SPLASH_DEVICE=1).
+    let from = match std::env::var(DEVICE_ENV) {
+        Ok(v) if v.parse() == Ok(choice) => format!("{DEVICE_ENV}={v}"),
+        _ => format!("--device {choice}"),
+    };
+    let mut values = vec!["auto".to_string()];
+    if devices.iter().any(|c| !c.software) {
+        values.push("hardware".into());
+    }
+    if devices.iter().any(|c| c.software) {
+        values.push("software".into());
+    }
+    values.push("surfaceless".into());
+    values.extend(devices.iter().map(|c| c.index.to_string()));
+    let found = if listed.is_empty() {
+        "EGL lists no devices".to_string()
+    } else {
+        format!("EGL lists {}", listed.join("; "))
+    };
+    RenderError::Config(format!(
+        "{from}: no EGL device matches `{choice}` ({found}); give one of {}",
+        values.join(", ")
+    ))
 }
 
 struct Candidate {
@@ -199,14 +236,7 @@ impl GlContext {
             DeviceChoice::Surfaceless => Vec::new(),
         };
         if order.is_empty() && choice != DeviceChoice::Surfaceless && choice != DeviceChoice::Auto {
-            return Err(RenderError::NoMatch(format!(
-                "no EGL device matches `--device {choice}` (devices found: {})",
-                if listed.is_empty() {
-                    "none".to_string()
-                } else {
-                    listed.join("; ")
-                }
-            )));
+            return Err(no_match(choice, &devices, &listed));
         }
 
         for cand in order.drain(..) {
@@ -421,10 +451,14 @@ mod tests {
     #[test]
     fn device_choice_parses() {
         assert_eq!("auto".parse(), Ok(DeviceChoice::Auto));
-        assert_eq!("GPU".parse(), Ok(DeviceChoice::Hardware));
-        assert_eq!("llvmpipe".parse(), Ok(DeviceChoice::Software));
+        assert_eq!("Hardware".parse(), Ok(DeviceChoice::Hardware));
+        assert_eq!("software".parse(), Ok(DeviceChoice::Software));
         assert_eq!("2".parse(), Ok(DeviceChoice::Index(2)));
         assert_eq!("surfaceless".parse(), Ok(DeviceChoice::Surfaceless));
-        assert!("tpu".parse::<DeviceChoice>().is_err());
+        // No aliases: a word not listed is refused, naming the words that are.
+        for word in ["tpu", "gpu", "cpu", "llvmpipe", "-1"] {
+            let e = word.parse::<DeviceChoice>().unwrap_err();
+            assert!(e.contains("auto|hardware|software|surfaceless|N"), "{e}");
+        }
     }
 }

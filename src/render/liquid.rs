@@ -4,7 +4,7 @@
 //! rectangles (`liquid_wall.frag`). Foam is not drawn here: it is point sprites, drawn after.
 //!
 //! Chosen by measuring (1280×720, llvmpipe on 2 cores, `--stats` draw row, dam break at
-//! sph.spacing = 0.005, 6,400 particles): see README.md's SPH section for the figures.
+//! sph.spacing = 0.005, 6,400 particles): the figures are in docs/throughput.md.
 
 use gl::types::{GLint, GLuint};
 

@@ -5,7 +5,7 @@
 //! Why on the CPU and not by splatting sprites into a float target: the sum is the same bytes
 //! for any thread count and any driver (a GPU's blending order is not), its cost follows the
 //! particles, not the pixels, and the depth below the surface (a scan down each column) has no
-//! cheap form as a GPU pass on GL 3.1. Measured: README.md's SPH section.
+//! cheap form as a GPU pass on GL 3.1. Measured: docs/throughput.md.
 //!
 //! Rows run from the box's bottom (row 0) up, like a GL texture's. Every band of rows is summed
 //! by one task over its particles in a fixed order, so the floats never depend on how rayon

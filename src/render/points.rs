@@ -22,7 +22,7 @@ use crate::draw::PointSprite;
 use crate::shader_source;
 
 /// How sprites reach the frame. Both draw the same discs (to within the golden tolerance,
-/// `tests/sprites.rs`); which is faster depends on the driver and the frame.
+/// `tests/integration/sprites.rs`); which is faster depends on the driver and the frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SpritePath {
     /// GL points, shaded by points.frag: for GPUs, and for sprites depth-tested on a surface.

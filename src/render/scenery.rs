@@ -261,7 +261,7 @@ struct Geometry {
 fn geometry(pool: Option<&PoolDraw>, eye: [f32; 3], far: f32) -> Geometry {
     let r = SKY_BOX * far;
     let [ex, ey, ez] = eye;
-    let (bx0, bx1, bz0, bz1) = (ex - r, ex + r, ez - r, ez + r);
+    let (bx, bz) = ([ex - r, ex + r], [ez - r, ez + r]);
     let top = ey + r;
     let floor = pool.map_or(ey - r, |p| p.level + p.rim);
     let mut g = Geometry {
@@ -269,169 +269,62 @@ fn geometry(pool: Option<&PoolDraw>, eye: [f32; 3], far: f32) -> Geometry {
         ground: Vec::new(),
         tiles: Vec::new(),
     };
-    fn quad(out: &mut Vec<Vertex>, c: [[f32; 3]; 4], normal: [f32; 3]) {
-        for i in [0, 1, 2, 0, 2, 3] {
-            out.push(Vertex { pos: c[i], normal });
-        }
-    }
     // The sky's box, seen from inside.
-    let s = &mut g.sky;
-    quad(
-        s,
-        [
-            [bx0, floor, bz0],
-            [bx1, floor, bz0],
-            [bx1, top, bz0],
-            [bx0, top, bz0],
-        ],
-        [0.0, 0.0, 1.0],
-    );
-    quad(
-        s,
-        [
-            [bx1, floor, bz1],
-            [bx0, floor, bz1],
-            [bx0, top, bz1],
-            [bx1, top, bz1],
-        ],
-        [0.0, 0.0, -1.0],
-    );
-    quad(
-        s,
-        [
-            [bx0, floor, bz1],
-            [bx0, floor, bz0],
-            [bx0, top, bz0],
-            [bx0, top, bz1],
-        ],
-        [1.0, 0.0, 0.0],
-    );
-    quad(
-        s,
-        [
-            [bx1, floor, bz0],
-            [bx1, floor, bz1],
-            [bx1, top, bz1],
-            [bx1, top, bz0],
-        ],
-        [-1.0, 0.0, 0.0],
-    );
-    quad(
-        s,
-        [
-            [bx0, top, bz0],
-            [bx1, top, bz0],
-            [bx1, top, bz1],
-            [bx0, top, bz1],
-        ],
-        [0.0, -1.0, 0.0],
-    );
+    walls(&mut g.sky, bx, bz, [floor, top]);
+    level(&mut g.sky, bx, bz, top, -1.0);
     let Some(p) = pool else {
-        quad(
-            s,
-            [
-                [bx0, floor, bz0],
-                [bx0, floor, bz1],
-                [bx1, floor, bz1],
-                [bx1, floor, bz0],
-            ],
-            [0.0, 1.0, 0.0],
-        );
+        level(&mut g.sky, bx, bz, floor, 1.0);
         return g;
     };
-    let (x0, x1) = (p.centre[0] - p.half[0], p.centre[0] + p.half[0]);
-    let (z0, z1) = (p.centre[1] - p.half[1], p.centre[1] + p.half[1]);
+    let x = [p.centre[0] - p.half[0], p.centre[0] + p.half[0]];
+    let z = [p.centre[1] - p.half[1], p.centre[1] + p.half[1]];
     let (bottom, rim) = (p.level - p.depth, p.level + p.rim);
     // The ground round the opening: the far and near strips full width, the sides between.
     // The opening is clipped to the box, so a pool larger than the box leaves no gap.
-    let (x0c, x1c) = (x0.clamp(bx0, bx1), x1.clamp(bx0, bx1));
-    let (z0c, z1c) = (z0.clamp(bz0, bz1), z1.clamp(bz0, bz1));
-    let up = [0.0, 1.0, 0.0];
+    let xc = x.map(|v| v.clamp(bx[0], bx[1]));
+    let zc = z.map(|v| v.clamp(bz[0], bz[1]));
     let o = &mut g.ground;
-    quad(
-        o,
-        [
-            [bx0, rim, bz0],
-            [bx0, rim, z0c],
-            [bx1, rim, z0c],
-            [bx1, rim, bz0],
-        ],
-        up,
-    );
-    quad(
-        o,
-        [
-            [bx0, rim, z1c],
-            [bx0, rim, bz1],
-            [bx1, rim, bz1],
-            [bx1, rim, z1c],
-        ],
-        up,
-    );
-    quad(
-        o,
-        [
-            [bx0, rim, z0c],
-            [bx0, rim, z1c],
-            [x0c, rim, z1c],
-            [x0c, rim, z0c],
-        ],
-        up,
-    );
-    quad(
-        o,
-        [
-            [x1c, rim, z0c],
-            [x1c, rim, z1c],
-            [bx1, rim, z1c],
-            [bx1, rim, z0c],
-        ],
-        up,
-    );
+    level(o, bx, [bz[0], zc[0]], rim, 1.0);
+    level(o, bx, [zc[1], bz[1]], rim, 1.0);
+    level(o, [bx[0], xc[0]], zc, rim, 1.0);
+    level(o, [xc[1], bx[1]], zc, rim, 1.0);
     o.retain_degenerate_free();
     // The pool's walls, facing into it, from the bottom to the rim.
-    let t = &mut g.tiles;
-    quad(
-        t,
-        [
-            [x0, bottom, z0],
-            [x1, bottom, z0],
-            [x1, rim, z0],
-            [x0, rim, z0],
-        ],
-        [0.0, 0.0, 1.0],
-    );
-    quad(
-        t,
-        [
-            [x1, bottom, z1],
-            [x0, bottom, z1],
-            [x0, rim, z1],
-            [x1, rim, z1],
-        ],
-        [0.0, 0.0, -1.0],
-    );
-    quad(
-        t,
-        [
-            [x0, bottom, z1],
-            [x0, bottom, z0],
-            [x0, rim, z0],
-            [x0, rim, z1],
-        ],
-        [1.0, 0.0, 0.0],
-    );
-    quad(
-        t,
-        [
-            [x1, bottom, z0],
-            [x1, bottom, z1],
-            [x1, rim, z1],
-            [x1, rim, z0],
-        ],
-        [-1.0, 0.0, 0.0],
-    );
+    walls(&mut g.tiles, x, z, [bottom, rim]);
     g
+}
+
+/// Two triangles of the quad `c` (corners in order round it), facing along `normal`.
+fn quad(out: &mut Vec<Vertex>, c: [[f32; 3]; 4], normal: [f32; 3]) {
+    for i in [0, 1, 2, 0, 2, 3] {
+        out.push(Vertex { pos: c[i], normal });
+    }
+}
+
+/// The four walls of the box `x` × `y` × `z` facing into it: the −z, +z, −x and +x walls, each
+/// from its left end to its right end seen from inside, bottom edge first.
+fn walls(out: &mut Vec<Vertex>, [x0, x1]: [f32; 2], [z0, z1]: [f32; 2], [y0, y1]: [f32; 2]) {
+    for ([ax, az], [bx, bz], normal) in [
+        ([x0, z0], [x1, z0], [0.0, 0.0, 1.0]),
+        ([x1, z1], [x0, z1], [0.0, 0.0, -1.0]),
+        ([x0, z1], [x0, z0], [1.0, 0.0, 0.0]),
+        ([x1, z0], [x1, z1], [-1.0, 0.0, 0.0]),
+    ] {
+        let c = [[ax, y0, az], [bx, y0, bz], [bx, y1, bz], [ax, y1, az]];
+        quad(out, c, normal);
+    }
+}
+
+/// The level rectangle `x` × `z` at height `y`, facing up (`up` = 1) or down (−1); its corners
+/// from (x0, z0), turning counter-clockwise seen from the side it faces.
+fn level(out: &mut Vec<Vertex>, [x0, x1]: [f32; 2], [z0, z1]: [f32; 2], y: f32, up: f32) {
+    let c = [[x0, y, z0], [x0, y, z1], [x1, y, z1], [x1, y, z0]];
+    let c = if up > 0.0 {
+        c
+    } else {
+        [c[0], c[3], c[2], c[1]]
+    };
+    quad(out, c, [0.0, up, 0.0]);
 }
 
 /// Drops triangles of no area (a ground strip squeezed to nothing by a pool as wide as the

@@ -10,8 +10,8 @@
 //! frame one by one.
 //!
 //! The disc is shaders/points.frag's, evaluated at the same pixel centres with the same centre
-//! and radius shaders/points.vert computes; `tests/render.rs` and `tests/sprites.rs` hold the two
-//! to the golden tolerance of each other.
+//! and radius shaders/points.vert computes; the `render` and `sprites` modules of
+//! `tests/integration/` hold the two to the golden tolerance of each other.
 
 use glam::{Mat4, Vec4};
 use rayon::prelude::*;

@@ -185,6 +185,21 @@ impl Surface {
         self.levels = levels;
     }
 
+    /// The water's program for the fixed values `baked` ([`prelude`]): compiled on the first
+    /// draw, and again only when they change.
+    fn specialise(&mut self, baked: String) -> Result<(), RenderError> {
+        if self.program.as_ref().is_none_or(|(p, ..)| *p != baked) {
+            let program = Program::specialised(
+                shader_source!("surface.vert"),
+                shader_source!("surface.frag", "scenery.glsl"),
+                &baked,
+            )?;
+            let uniforms = Uniforms::of(&program)?;
+            self.program = Some((baked, program, uniforms));
+        }
+        Ok(())
+    }
+
     /// Draw the surface opaque, writing depth, so particles drawn after it are hidden behind
     /// waves. It reflects `sky` and shows `pool` through itself, on a frame of `viewport`
     /// pixels.
@@ -211,16 +226,7 @@ impl Surface {
         self.sums.fill(&s.heights, s.cols as usize, s.rows as usize);
         let grid = (s.cols, s.rows);
         water_mesh::vertex_heights(&mut self.vertex_heights, &self.sums, grid, self.mesh, 1);
-        let baked = prelude(s, sky, pool);
-        if self.program.as_ref().is_none_or(|(p, ..)| *p != baked) {
-            let program = Program::specialised(
-                shader_source!("surface.vert"),
-                shader_source!("surface.frag", "scenery.glsl"),
-                &baked,
-            )?;
-            let uniforms = Uniforms::of(&program)?;
-            self.program = Some((baked, program, uniforms));
-        }
+        self.specialise(prelude(s, sky, pool))?;
         let (_, program, u) = self.program.as_ref().expect("made just above");
         let h = s.cell_size;
         let (mx, mz) = self.mesh;
@@ -246,37 +252,12 @@ impl Surface {
             1 => &self.vertex_heights,
             _ => &self.coarse_heights,
         };
+        upload(
+            self.textures,
+            (heights, (mx + 1, mz + 1)),
+            (&self.slopes, (s.cols, s.rows)),
+        );
         unsafe {
-            gl::PixelStorei(gl::UNPACK_ALIGNMENT, 4);
-            let uploads = [
-                (
-                    self.textures[0],
-                    gl::RED,
-                    (mx + 1, mz + 1),
-                    heights.as_ptr() as *const _,
-                ),
-                (
-                    self.textures[1],
-                    gl::RG,
-                    (s.cols, s.rows),
-                    self.slopes.as_ptr() as *const _,
-                ),
-            ];
-            for (unit, (texture, layout, size, data)) in uploads.into_iter().enumerate() {
-                gl::ActiveTexture(gl::TEXTURE0 + unit as u32);
-                gl::BindTexture(gl::TEXTURE_2D, texture);
-                gl::TexSubImage2D(
-                    gl::TEXTURE_2D,
-                    0,
-                    0,
-                    0,
-                    size.0 as i32,
-                    size.1 as i32,
-                    layout,
-                    gl::FLOAT,
-                    data,
-                );
-            }
             gl::UseProgram(program.id);
             gl::Uniform1i(u.heights, 0);
             gl::Uniform1i(u.slopes, 1);
@@ -298,6 +279,37 @@ impl Surface {
             gl::BindVertexArray(0);
         }
         Ok(1)
+    }
+}
+
+/// This frame's mean heights per mesh vertex into texture unit 0 and slopes per cell into
+/// unit 1 (`textures`, allocated at these sizes by `build`), each with its size in texels.
+fn upload(
+    textures: [GLuint; 2],
+    (heights, mesh): (&[f32], (u32, u32)),
+    (slopes, grid): (&[[f32; 2]], (u32, u32)),
+) {
+    let uploads = [
+        (textures[0], gl::RED, mesh, heights.as_ptr() as *const _),
+        (textures[1], gl::RG, grid, slopes.as_ptr() as *const _),
+    ];
+    unsafe {
+        gl::PixelStorei(gl::UNPACK_ALIGNMENT, 4);
+        for (unit, (texture, layout, size, data)) in uploads.into_iter().enumerate() {
+            gl::ActiveTexture(gl::TEXTURE0 + unit as u32);
+            gl::BindTexture(gl::TEXTURE_2D, texture);
+            gl::TexSubImage2D(
+                gl::TEXTURE_2D,
+                0,
+                0,
+                0,
+                size.0 as i32,
+                size.1 as i32,
+                layout,
+                gl::FLOAT,
+                data,
+            );
+        }
     }
 }
 

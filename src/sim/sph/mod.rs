@@ -1,6 +1,9 @@
-//! 2D SPH scenes (thesis ch. 6): the falling square, the dam break and the emitter.
+//! 2D SPH scenes (thesis ch. 6): the falling square, the dam break and the emitter. This module
+//! runs one (its emitter, its steps, its counters and metrics); drawing it and its checkpoint
+//! are in `draw` and `state`, the physics in the solver's modules.
 
 pub mod boundary;
+mod draw;
 pub mod fluid;
 pub mod forces;
 pub mod grid;
@@ -10,13 +13,15 @@ pub mod par;
 pub mod params;
 pub mod pressure;
 pub mod solver;
+mod state;
 pub mod validation;
 
 use glam::DVec2;
 
 use super::{Counters, Interrupt, ParticleFields, SimError, Simulation, StateError};
-use crate::draw::{DrawData, PointSprite};
-use crate::scene::{self, ColourBy, FOAM_SPEED_FRACTION, Look, SolverKind};
+use crate::draw::DrawData;
+use crate::scene::{self, ColourBy, Look, SolverKind};
+pub use draw::colour_map;
 use solver::Solver;
 
 pub struct SphSim {
@@ -77,118 +82,6 @@ impl SphSim {
             self.carry = 0.0;
         }
     }
-
-    /// Each particle a sprite coloured by `colour_by`, the wall particles dim dots.
-    fn draw_particles(&self, out: &mut DrawData) {
-        let s = &self.solver;
-        // The walls' particles, dim, so the box is visible.
-        let wall_size = s.spacing() as f32;
-        out.points
-            .extend(s.wall_particles().iter().map(|p| PointSprite {
-                pos: [p.x as f32, p.y as f32, 0.0],
-                size: wall_size,
-                colour: [0.35, 0.38, 0.45, 1.0],
-            }));
-        let [lo, hi] = self.colour_range;
-        let f = &s.fluid;
-        out.points.extend((0..s.len()).map(|i| {
-            let value = match self.cfg.colour_by {
-                ColourBy::Speed => f.vel[i].length(),
-                ColourBy::Density => f.density[i],
-                ColourBy::Pressure => f.pressure[i],
-            };
-            let c = colour_map(((value - lo) / (hi - lo)) as f32);
-            PointSprite {
-                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
-                size: self.point_size,
-                colour: [c[0], c[1], c[2], 1.0],
-            }
-        }));
-    }
-
-    /// The particles as one body of water (the renderer builds it from their positions), solid
-    /// walls, and a foam sprite on each particle with few neighbours or a high speed.
-    fn draw_liquid(&self, out: &mut DrawData) {
-        let s = &self.solver;
-        let l = &self.cfg.liquid;
-        let spacing = s.spacing();
-        let d = s.domain();
-        let t = self.cfg.support * spacing;
-        let body = out.liquid.get_or_insert_with(Default::default);
-        let f = &s.fluid;
-        body.particles
-            .extend(f.pos.iter().map(|p| [p.x as f32, p.y as f32]));
-        body.spacing = spacing as f32;
-        body.radius = (l.radius * spacing) as f32;
-        body.domain = d.map(|x| x as f32);
-        // The box is closed on all four sides (the solver's walls are), each wall as thick as
-        // the wall particles' layers; the floor and lid span the corners.
-        body.walls.extend(
-            [
-                [d[0] - t, d[1] - t, d[2] + t, d[1]],
-                [d[0] - t, d[3], d[2] + t, d[3] + t],
-                [d[0] - t, d[1], d[0], d[3]],
-                [d[2], d[1], d[2] + t, d[3]],
-            ]
-            .map(|r| r.map(|x| x as f32)),
-        );
-        body.colour = l.colour;
-        body.deep_colour = l.deep_colour;
-        body.depth = l.depth as f32;
-        body.rim_colour = l.rim_colour;
-        body.wall_colour = l.wall_colour;
-        // Foam fades in over a quarter of its density threshold and half its speed threshold,
-        // so a particle crossing one does not pop in or out between frames.
-        let rho0 = self.cfg.rest_density;
-        let fd = l.foam_density;
-        let fs = l
-            .foam_speed
-            .unwrap_or(FOAM_SPEED_FRACTION * self.cfg.expected_max_speed());
-        let [r, g, b, a] = l.foam_colour;
-
-        out.points.extend((0..s.len()).filter_map(|i| {
-            let ramp = |x: f64, edge: f64| {
-                if edge > 0.0 {
-                    (x / edge).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                }
-            };
-            let ratio = f.density[i] / rho0;
-            let sparse = ramp(fd - ratio, 0.25 * fd);
-            // Speed makes foam only where the particle lacks neighbours (on the surface of a
-            // surge, not inside it): the body's particles sit at ρ0 within 0.1 %, those on a
-            // moving surface 5–30 % under it (measured on the dam break).
-            let fast = ramp(f.vel[i].length() - fs, 0.5 * fs) * ramp(1.0 - ratio, 0.1);
-            let alpha = a * sparse.max(fast) as f32;
-            // Spray a little wider than a spacing, so a thin jet (the emitter's, its drops
-            // 1.25 spacings apart) reads as a stream rather than a dotted line.
-            (alpha > 0.02).then(|| PointSprite {
-                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
-                size: ((1.2 + 0.5 * sparse) * spacing) as f32,
-                colour: [r, g, b, alpha],
-            })
-        }));
-    }
-}
-
-/// What changes as an SPH scene runs (saved by reference, restored owned: the same bytes).
-#[derive(serde::Serialize)]
-struct SphStateRef<'a> {
-    solver: solver::StateRef<'a>,
-    steps: u64,
-    emitted: u64,
-    carry: f64,
-    last_substeps: u32,
-}
-
-#[derive(serde::Deserialize, serde::Serialize)]
-struct SphState {
-    solver: solver::State,
-    steps: u64,
-    emitted: u64,
-    carry: f64,
-    last_substeps: u32,
 }
 
 impl Simulation for SphSim {
@@ -197,46 +90,11 @@ impl Simulation for SphSim {
     }
 
     fn save_state(&self) -> Vec<u8> {
-        super::encode(&SphStateRef {
-            solver: self.solver.state(),
-            steps: self.steps,
-            emitted: self.emitted,
-            carry: self.carry,
-            last_substeps: self.last_substeps,
-        })
+        self.state_bytes()
     }
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), StateError> {
-        let s: SphState = super::decode(bytes)?;
-        // Emission carries a fraction of a particle from step to step, and each step ends at
-        // its own time: a state past either would emit or step without bound.
-        if !(0.0..1.0).contains(&s.carry) {
-            return Err(StateError(format!(
-                "the saved emitter carries {:?} particles; a run carries less than one",
-                s.carry
-            )));
-        }
-        let dt = self.cfg.dt;
-        if (s.solver.time() - s.steps as f64 * dt).abs() > 0.5 * dt {
-            return Err(StateError(format!(
-                "the saved SPH time {:?} s is not that of its {} steps of sph.dt = {dt} s",
-                s.solver.time(),
-                s.steps
-            )));
-        }
-        let blocks = self.cfg.block_particles() as usize;
-        let emitted = self
-            .cfg
-            .emitter
-            .as_ref()
-            .map_or(0, |e| e.max_particles as usize);
-        self.solver
-            .restore(s.solver, blocks..=blocks.max(emitted))?;
-        self.steps = s.steps;
-        self.emitted = s.emitted;
-        self.carry = s.carry;
-        self.last_substeps = s.last_substeps;
-        Ok(())
+        self.restore(bytes)
     }
 
     fn step(&mut self) -> Result<(), SimError> {
@@ -316,22 +174,6 @@ impl Simulation for SphSim {
             pressure: &f.pressure,
         })
     }
-}
-
-/// A perceptually ordered blue → cyan → yellow → white map on [0, 1] (clamped), close to the
-/// "ice-fire" maps used for fluid speeds; dark ends stay visible on a dark background.
-pub fn colour_map(t: f32) -> [f32; 3] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.10, 0.25, 0.75],
-        [0.15, 0.55, 0.95],
-        [0.35, 0.85, 0.90],
-        [0.95, 0.90, 0.35],
-        [1.00, 1.00, 0.95],
-    ];
-    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) } * (STOPS.len() - 1) as f32;
-    let k = (t.floor() as usize).min(STOPS.len() - 2);
-    let f = t - k as f32;
-    std::array::from_fn(|c| STOPS[k][c] + f * (STOPS[k + 1][c] - STOPS[k][c]))
 }
 
 #[cfg(test)]
@@ -572,93 +414,6 @@ mod tests {
     }
 
     #[test]
-    fn a_restored_dfsph_state_continues_bit_for_bit() {
-        let mut c = Scene::load("sph-dam-break")
-            .unwrap()
-            .sph()
-            .cloned()
-            .unwrap();
-        c.spacing = 0.02;
-        c.solver = SolverKind::Dfsph;
-        let mut a = SphSim::new(&c);
-        for _ in 0..10 {
-            a.step().unwrap();
-        }
-        let saved = a.save_state();
-        let mut b = SphSim::new(&c);
-        b.load_state(&saved).unwrap();
-        for _ in 0..10 {
-            a.step().unwrap();
-            b.step().unwrap();
-        }
-        assert!(a.solver.fluid == b.solver.fluid);
-        assert_eq!(a.solver.progress, b.solver.progress);
-        assert_eq!(a.metrics(), b.metrics());
-    }
-
-    /// A state edited after it was saved is refused naming what is wrong, never run.
-    #[test]
-    fn a_restored_state_is_checked_against_the_scene() {
-        let mut c = Scene::load("sph-falling-square")
-            .unwrap()
-            .sph()
-            .cloned()
-            .unwrap();
-        c.spacing = 0.02;
-        let mut sim = SphSim::new(&c);
-        (0..5).for_each(|_| sim.step().unwrap());
-        let saved = sim.save_state();
-        let load = |c: &scene::Sph, edit: fn(&mut SphState)| {
-            let mut s: SphState = postcard::from_bytes(&saved).unwrap();
-            edit(&mut s);
-            let mut fresh = SphSim::new(c);
-            fresh
-                .load_state(&super::super::encode(&s))
-                .map_err(|e| e.to_string())
-        };
-        load(&c, |_| {}).unwrap();
-        type Edit = fn(&mut SphState);
-        let cases: [(Edit, &str); 7] = [
-            (
-                |s| s.solver.fluid.pos[3] = DVec2::splat(1e300),
-                "position [1e300, 1e300], outside the box",
-            ),
-            (
-                |s| s.solver.fluid.pos[0] = DVec2::splat(-1e300),
-                "outside the box",
-            ),
-            (|s| s.solver.fluid.vel[1].x = f64::NAN, "velocity"),
-            (|s| s.solver.fluid.density[2] = 0.0, "density"),
-            (
-                |s| {
-                    let p = s.solver.fluid.pos[0];
-                    (0..200_000).for_each(|_| s.solver.fluid.push(p, DVec2::ZERO, 1000.0));
-                },
-                "200225 SPH particles; this scene holds 225 to 225",
-            ),
-            (|s| s.carry = 1e300, "carries"),
-            (|s| s.steps = 1 << 40, "not that of its"),
-        ];
-        for (i, (edit, says)) in cases.into_iter().enumerate() {
-            let e = load(&c, edit).unwrap_err();
-            assert!(e.contains(says), "case {i}: {e}");
-        }
-        // A scene that may hold them all still refuses them piled at one point: the search
-        // would be quadratic in them.
-        let mut big = c.clone();
-        big.emitter = Some(scene::Emitter {
-            max_particles: 300_000,
-            ..Default::default()
-        });
-        let e = load(&big, |s| {
-            let p = s.solver.fluid.pos[0];
-            (0..200_000).for_each(|_| s.solver.fluid.push(p, DVec2::ZERO, 1000.0));
-        })
-        .unwrap_err();
-        assert!(e.contains("in one neighbour cell"), "{e}");
-    }
-
-    #[test]
     fn the_emitter_adds_particles_at_its_rate_up_to_the_maximum() {
         let c = cfg(
             "[sph]\ndomain = [0, 0, 1, 1]\nspacing = 0.02\n[sph.emitter]\nposition = [0.1, 0.8]\nspeed = 1.0\nrate = 40.0\nmax_particles = 30\n",
@@ -735,17 +490,5 @@ mod tests {
         assert!(m["solver_density_error"] <= c.density_tolerance);
         assert!(m.contains_key("solver_iterations_divergence"));
         assert!(m.contains_key("solver_divergence_error"));
-    }
-
-    #[test]
-    fn colour_map_is_clamped_and_ordered() {
-        assert_eq!(colour_map(-1.0), colour_map(0.0));
-        assert_eq!(colour_map(2.0), colour_map(1.0));
-        assert_eq!(colour_map(f32::NAN), colour_map(0.0));
-        let lum = |c: [f32; 3]| 0.3 * c[0] + 0.6 * c[1] + 0.1 * c[2];
-        assert!(
-            (0..10)
-                .all(|k| lum(colour_map(k as f32 / 10.0)) < lum(colour_map((k + 1) as f32 / 10.0)))
-        );
     }
 }

@@ -1,0 +1,210 @@
+//! `splash render` end to end: every scene of a request (every variant of a sweep) planned
+//! before any renders, then each rendered in turn: its sinks built, its folder cleaned for the
+//! run, its report printed, and an interrupt said in one line.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use super::Outcome;
+use super::error::JobError;
+use super::plan;
+use super::report::RunReport;
+use super::request::Request;
+use super::run::{self, CheckpointPlan, RunOptions};
+use super::stop::Stop;
+use super::{manifest, resume, sinks, sweep};
+use crate::checkpoint;
+
+/// Plan every scene of `request`, then render them one after the other, printing each report
+/// as `request.show` asks. `stop` (set by a signal handler) ends the run after the frame in
+/// flight.
+pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
+    if request.variant.is_some() && request.sweep.is_empty() {
+        return Err(JobError::invalid(
+            "--variant picks one variant of a --sweep: give the --sweep too",
+        ));
+    }
+    let requests = if request.sweep.is_empty() {
+        vec![request.clone()]
+    } else {
+        sweep::expand(request).map_err(JobError::Invalid)?
+    };
+    // Every variant is checked before any folder is made, then every folder is taken before
+    // any renders: a sweep whose last value is refused leaves nothing behind.
+    let mut plans = requests
+        .iter()
+        .map(plan::prepare)
+        .collect::<Result<Vec<_>, _>>()?;
+    take_folders(&requests, &mut plans)?;
+    for (request, plan) in requests.iter().zip(plans) {
+        if run_plan(request, plan, stop)? == Outcome::Interrupted {
+            return Ok(Outcome::Interrupted);
+        }
+    }
+    Ok(Outcome::Done)
+}
+
+/// Create and lock the folders of every plan; when one is refused (another render holds it),
+/// the locks taken are released and the folders this call made removed again.
+fn take_folders(requests: &[Request], plans: &mut [plan::Plan]) -> Result<(), JobError> {
+    // The folders that do not exist yet, deepest last: the variants' and their parent's.
+    let mut made: Vec<PathBuf> = Vec::new();
+    for (request, plan) in requests.iter().zip(plans.iter()) {
+        for dir in plan
+            .jobs
+            .iter()
+            .map(|j| j.out.as_path())
+            .chain([request.out.as_path()])
+        {
+            let mut d = Some(dir);
+            while let Some(p) = d.filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
+                if !made.iter().any(|m| m == p) {
+                    made.push(p.to_path_buf());
+                }
+                d = p.parent();
+            }
+        }
+    }
+    let result = requests
+        .iter()
+        .zip(plans.iter_mut())
+        .try_for_each(|(request, plan)| plan::take_folders(plan, request));
+    if result.is_err() {
+        for plan in plans.iter_mut() {
+            for job in &mut plan.jobs {
+                job.lock = None;
+            }
+        }
+        // Deepest first; a folder someone else filled meanwhile is not empty and stays.
+        made.sort_by_key(|p| std::cmp::Reverse(p.components().count()));
+        for dir in made {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+    result
+}
+
+/// Render the scenes of one planned request, one after the other.
+fn run_plan(request: &Request, plan: plan::Plan, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
+    let plan::Plan {
+        jobs,
+        device,
+        workers,
+    } = plan;
+    for job in jobs {
+        if stop.requested() {
+            eprintln!(
+                "splash: interrupted before scene `{}`; the scenes before it are complete",
+                job.scene.name
+            );
+            return Ok(Outcome::Interrupted);
+        }
+        let out = job.out.clone();
+        let first = job.selection.nth(0);
+        let part = job.part;
+        let report = render_job(request, device, workers, job, stop)?;
+        report.print(request.show, &out);
+        if let Some(frame) = report.interrupted.filter(|&f| f < first) {
+            eprintln!(
+                "splash: interrupted after frame {frame}, before frame {first}, the first this run writes: no frame was written"
+            );
+            return Ok(Outcome::Interrupted);
+        }
+        if let Some(frame) = report.interrupted {
+            // Parts refuse --resume: a part is run again whole, and rewrites only its frames.
+            let how = if let Some(part) = part {
+                format!(
+                    "run the same --part {part} again to finish it (it rewrites only its own frames)"
+                )
+            } else if request.checkpoint_every.is_some() {
+                "run the same command with --resume to finish".to_string()
+            } else {
+                "add --checkpoint-every K to a render to be able to --resume it".to_string()
+            };
+            let video = match request.files.video {
+                Some(_) => " and the video holds them",
+                None => "",
+            };
+            eprintln!(
+                "splash: interrupted after frame {frame}: the frames up to it are written{video}; {how}"
+            );
+            return Ok(Outcome::Interrupted);
+        }
+    }
+    Ok(Outcome::Done)
+}
+
+/// One planned scene: its folder claimed and cleaned, its sinks built, its frames rendered.
+fn render_job(
+    request: &Request,
+    device: crate::render::DeviceChoice,
+    workers: usize,
+    mut job: plan::Job,
+    stop: &Arc<Stop>,
+) -> Result<RunReport, JobError> {
+    let scene = &job.scene;
+    for w in scene.warnings() {
+        eprintln!("splash: warning: {w}");
+    }
+    // The folder is checked before any simulation or GL work.
+    let frames = sinks::png(&job, workers)?;
+    // The GL context before anything in the folder changes: a refused device or sample count
+    // leaves the render there as it was.
+    let renderer = run::open_renderer(scene, device)?;
+    // Parts write it at once through temporaries of their own; a run that has the folder to
+    // itself removes those a killed run left.
+    if job.part.is_none() {
+        manifest::remove_temporaries(&job.out);
+    }
+    manifest::write(&job.out, &job.manifest)?;
+    // The frames this run writes are no longer vouched for by whoever wrote them before; a
+    // whole render owns the folder and its render.json alone says what made the frames.
+    manifest::forget_records(
+        &job.out,
+        job.part
+            .map(|_| (job.selection.nth(0), job.selection.last())),
+    );
+    let keep = request.from_checkpoint.as_deref();
+    let total = scene.output.frames as u64;
+    resume::clean(&job.out, request.resume, &job.fingerprint, keep, total);
+    let opts = RunOptions {
+        device,
+        progress: !request.show.quiet,
+        metrics: job.files.metrics.clone(),
+        export_particles: job.files.export_particles.clone(),
+        export_format: request.export_format,
+        every: request.every,
+        range: job.range,
+        checkpoints: request.checkpoint_every.map(|every| CheckpointPlan {
+            dir: checkpoint::folder(&job.out),
+            every,
+            // Parts share the checkpoint folder: pruning to the newest would remove another
+            // part's, so a part keeps all of its own.
+            keep: match job.part {
+                Some(_) => 0,
+                None => request.keep_checkpoints,
+            },
+            from: match job.part {
+                Some(_) => job.selection.nth(0),
+                None => 0,
+            },
+        }),
+        resume: job.resume.take(),
+        states: job.states.clone(),
+        stop: Some(Arc::clone(stop)),
+    };
+    let mut tee = sinks::tee(&job, frames, request.sheet_frames)?;
+    let report = run::render_on(renderer, &job.scene, &opts, &mut tee)?;
+    // A part that wrote every frame of its share says so, while it still holds the folder.
+    if let Some(part) = job.part.filter(|_| report.interrupted.is_none()) {
+        let record = manifest::PartRecord {
+            render: job.manifest.render.clone(),
+            part: part.to_string(),
+            first: job.selection.nth(0),
+            last: job.selection.last(),
+            every: job.selection.every(),
+        };
+        manifest::write_record(&job.out, &record)?;
+    }
+    Ok(report)
+}
