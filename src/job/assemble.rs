@@ -280,30 +280,35 @@ fn check_outputs(a: &Assemble, m: &Manifest) -> Result<(), JobError> {
     paths::check_assemble(&a.dir, m.selection(), &a.files)
 }
 
-/// Refuse a folder whose frames are not all vouched for by finished parts of `m`'s render
-/// (their `.splash.done.*` records): parts of two renders run one after the other into one
-/// folder would otherwise be assembled into one video. A folder with no record at all (one
-/// whole render's) has nothing to check.
+/// Refuse a folder whose frames are not all vouched for by finished runs of `m`'s render
+/// (their `.splash.done.*` records): two renders run one after the other into one folder, or
+/// one interrupted over another's frames, would otherwise be assembled into one video.
 fn refuse_foreign_frames(dir: &Path, m: &Manifest) -> Result<(), JobError> {
-    let Some(foreign) = manifest::foreign_frames(dir, m) else {
-        return Ok(());
-    };
+    let foreign = manifest::foreign_frames(dir, m);
     let (Some(&first), Some(&last)) = (foreign.first(), foreign.last()) else {
         return Ok(());
     };
-    // Who wrote the first of them, if a finished part of another render says so.
+    let n = foreign.len();
+    // Who wrote the first of them, if a finished run of another render says so.
     let writer = manifest::records(dir)
         .into_iter()
-        .find(|r| r.render != m.render && (r.first..=r.last).contains(&first))
-        .map(|r| format!("part {} of render {}", r.part, r.render))
-        .unwrap_or_else(|| "no finished part of it".to_string());
-    Err(JobError::Invalid(format!(
-        "{} holds {} frame(s) ({first}..={last}) that {} did not write ({writer} did): render \
-         their parts again with this render's settings, then assemble",
-        dir.display(),
-        foreign.len(),
-        m.describe()
-    )))
+        .find(|r| r.render != m.render && (r.first..=r.last).contains(&first));
+    Err(JobError::Invalid(match writer {
+        Some(w) => format!(
+            "{} holds {n} frame(s) ({first}..={last}) that {} did not write ({} did): render \
+             them again with this render's settings, then assemble",
+            dir.display(),
+            m.describe(),
+            w.writer()
+        ),
+        None => format!(
+            "{} holds {n} frame(s) ({first}..={last}) that no finished run of {} vouches for \
+             (a run was interrupted, or the frames are of a splash that kept no records): \
+             render them again (the whole render, or the parts that write them), then assemble",
+            dir.display(),
+            m.describe()
+        ),
+    }))
 }
 
 /// `assemble` for the command line: the run, its summary, and how it ended.

@@ -157,10 +157,12 @@ fn render_job(
         manifest::remove_temporaries(&job.out);
     }
     manifest::write(&job.out, &job.manifest)?;
-    // The frames this run writes are no longer vouched for by whoever wrote them before; a
-    // whole render owns the folder and its render.json alone says what made the frames.
+    // The frames this run writes are no longer vouched for by another render that wrote them
+    // before (a whole render: no frame of the folder is).
     manifest::forget_records(
         &job.out,
+        &job.manifest.render,
+        job.manifest.every,
         job.part
             .map(|_| (job.selection.nth(0), job.selection.last())),
     );
@@ -195,14 +197,25 @@ fn render_job(
     };
     let mut tee = sinks::tee(&job, frames, request.sheet_frames)?;
     let report = run::render_on(renderer, &job.scene, &opts, &mut tee)?;
-    // A part that wrote every frame of its share says so, while it still holds the folder.
-    if let Some(part) = job.part.filter(|_| report.interrupted.is_none()) {
-        let record = manifest::PartRecord {
-            render: job.manifest.render.clone(),
-            part: part.to_string(),
-            first: job.selection.nth(0),
-            last: job.selection.last(),
-            every: job.selection.every(),
+    // A run that wrote every frame it writes says so, while it still holds the folder: a
+    // part its share, a whole render (resumed or not) every frame of render.json.
+    if report.interrupted.is_none() {
+        let m = &job.manifest;
+        let record = match job.part {
+            Some(part) => manifest::PartRecord {
+                render: m.render.clone(),
+                part: part.to_string(),
+                first: job.selection.nth(0),
+                last: job.selection.last(),
+                every: job.selection.every(),
+            },
+            None => manifest::PartRecord {
+                render: m.render.clone(),
+                part: manifest::WHOLE.to_string(),
+                first: m.first,
+                last: m.last,
+                every: m.every,
+            },
         };
         manifest::write_record(&job.out, &record)?;
     }

@@ -22,9 +22,9 @@ pub const LOCK: &str = ".splash.lock";
 /// The claims of parts: `OUT/.splash.part.PID.N`.
 pub const PART_PREFIX: &str = ".splash.part.";
 
-/// The records of finished parts: `OUT/.splash.done.FIRST-LAST.json`, each saying which render
-/// wrote those frames (`manifest::PartRecord`); written with the manifest's kind, removed by a
-/// whole render, which owns the folder.
+/// The records of finished runs (parts and whole renders): `OUT/.splash.done.FIRST-LAST.json`,
+/// each saying which render wrote those frames (`manifest::PartRecord`); written with the
+/// manifest's kind, removed when another render starts writing those frames.
 pub const PART_RECORD_PREFIX: &str = ".splash.done.";
 
 /// `OUT/render.json`: what made the frames.

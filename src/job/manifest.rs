@@ -15,6 +15,19 @@ use super::selection::Selection;
 use crate::output::{OutputError, atomic};
 use crate::scene::{Initial, PngCompression, Scene, SimConfig};
 
+/// [`PartRecord::part`] of a whole render.
+pub const WHOLE: &str = "whole";
+
+impl PartRecord {
+    /// Who wrote the frames, in words: `part 1/2 of render ID` or `a whole render ID`.
+    pub fn writer(&self) -> String {
+        match self.part.as_str() {
+            WHOLE => format!("a whole render {}", self.render),
+            part => format!("part {part} of render {}", self.render),
+        }
+    }
+}
+
 /// Named in the list of a run's files ([`files::MANIFEST`]).
 pub const FILE_NAME: &str = files::MANIFEST;
 
@@ -257,14 +270,15 @@ fn step_dt(scene: &Scene) -> f64 {
     }
 }
 
-/// Which render wrote frames `first..=last` (every `every`-th) of a folder: written by a part
-/// when it has written them all, so `splash assemble` can tell a folder's frames of its
-/// render.json's render from those another render's part left ([`foreign_frames`]).
+/// Which render wrote frames `first..=last` (every `every`-th) of a folder: written by a part,
+/// or by a whole render, when it has written them all, so `splash assemble` can tell a
+/// folder's frames of its render.json's render from those another render left, or a run that
+/// was interrupted ([`foreign_frames`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PartRecord {
     /// [`Manifest::render`] of the render that wrote them.
     pub render: String,
-    /// `I/N`.
+    /// `I/N`, or [`WHOLE`] for a render that is not split.
     pub part: String,
     pub first: u64,
     pub last: u64,
@@ -285,20 +299,35 @@ fn record_range(name: &str) -> Option<(u64, u64)> {
     Some((a.parse().ok()?, b.parse().ok()?))
 }
 
-/// Record that `record`'s frames are all written, in place atomically.
+/// Record that `record`'s frames are all written, in place atomically; then the records of
+/// the same render that this one covers (a shorter run before a resumed one) go.
 pub fn write_record(out: &Path, record: &PartRecord) -> Result<(), OutputError> {
     let mut text = serde_json::to_string_pretty(record).expect("a record serialises");
     text.push('\n');
-    atomic::write_bytes(
-        &record_path(out, record.first, record.last),
-        text.as_bytes(),
-    )
-    .map(|_| ())
+    let path = record_path(out, record.first, record.last);
+    atomic::write_bytes(&path, text.as_bytes())?;
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Ok(());
+    };
+    for e in entries.filter_map(|e| e.ok()) {
+        let covered = record_range(&e.file_name().to_string_lossy())
+            .is_some_and(|(a, b)| record.first <= a && b <= record.last);
+        let same = || {
+            read_record(&e.path())
+                .is_some_and(|r| r.render == record.render && r.every == record.every)
+        };
+        if covered && e.path() != path && same() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+    Ok(())
 }
 
-/// Remove the records of frames that share one with `first..=last` (a run is about to write
-/// them), or every record with `None` (a whole render owns the folder).
-pub fn forget_records(out: &Path, frames: Option<(u64, u64)>) {
+/// Remove the records that stop being true when a run of render `render` (every `every`-th
+/// frame) starts writing frames `first..=last` (`None`: all of them, a whole render): those of
+/// other renders that share a frame with them, and files named like records that are none.
+/// This render's own stay: whichever of its runs writes a frame writes the same bytes.
+pub fn forget_records(out: &Path, render: &str, every: u64, frames: Option<(u64, u64)>) {
     let Ok(entries) = std::fs::read_dir(out) else {
         return;
     };
@@ -307,10 +336,19 @@ pub fn forget_records(out: &Path, frames: Option<(u64, u64)>) {
         let Some((a, b)) = record_range(&name) else {
             continue;
         };
-        if frames.is_none_or(|(first, last)| a <= last && first <= b) {
+        let ours = read_record(&e.path()).is_some_and(|r| r.render == render && r.every == every);
+        if !ours && frames.is_none_or(|(first, last)| a <= last && first <= b) {
             let _ = std::fs::remove_file(e.path());
         }
     }
+}
+
+fn read_record(path: &Path) -> Option<PartRecord> {
+    let mut text = String::new();
+    open_regular(path)
+        .and_then(|f| f.take(MAX_BYTES).read_to_string(&mut text))
+        .ok()?;
+    serde_json::from_str(&text).ok()
 }
 
 /// The parts' records in `dir`, in frame order; a file named like one that is not one is
@@ -322,37 +360,24 @@ pub fn records(dir: &Path) -> Vec<PartRecord> {
     let mut all: Vec<PartRecord> = entries
         .filter_map(|e| e.ok())
         .filter(|e| record_range(&e.file_name().to_string_lossy()).is_some())
-        .filter_map(|e| {
-            let mut text = String::new();
-            open_regular(&e.path())
-                .and_then(|f| f.take(MAX_BYTES).read_to_string(&mut text))
-                .ok()?;
-            serde_json::from_str(&text).ok()
-        })
+        .filter_map(|e| read_record(&e.path()))
         .collect();
     all.sort_by_key(|r| (r.first, r.last));
     all
 }
 
-/// The frames of `m`'s selection that no finished part of `m`'s render vouches for: written by
-/// another render's part, or by a part that has not finished. `None` where the folder holds no
-/// record at all (a whole render's folder, or one from before the records): nothing to check.
-pub fn foreign_frames(dir: &Path, m: &Manifest) -> Option<Vec<u64>> {
-    let all = records(dir);
-    if all.is_empty() {
-        return None;
-    }
-    let mine: Vec<&PartRecord> = all
-        .iter()
+/// The frames of `m`'s selection that no finished run of `m`'s render vouches for: written by
+/// another render, or by a run of it that did not finish (or by a splash that kept no records).
+pub fn foreign_frames(dir: &Path, m: &Manifest) -> Vec<u64> {
+    let mine: Vec<PartRecord> = records(dir)
+        .into_iter()
         .filter(|r| r.render == m.render && r.every == m.every)
         .collect();
-    Some(
-        m.selection()
-            .frames()
-            .into_iter()
-            .filter(|&f| !mine.iter().any(|r| (r.first..=r.last).contains(&f)))
-            .collect(),
-    )
+    m.selection()
+        .frames()
+        .into_iter()
+        .filter(|&f| !mine.iter().any(|r| (r.first..=r.last).contains(&f)))
+        .collect()
 }
 
 pub fn path(out: &Path) -> PathBuf {
@@ -440,8 +465,8 @@ mod tests {
         let m = Manifest::new(&scene, Selection::new(None, 1, 10), 2, "aaaa".into(), &[]);
         assert_eq!(
             foreign_frames(dir.path(), &m),
-            None,
-            "no record: nothing to check"
+            (0..10).collect::<Vec<_>>(),
+            "no record: no frame is vouched for"
         );
         let rec = |render: &str, part: &str, first, last| PartRecord {
             render: render.into(),
@@ -451,16 +476,21 @@ mod tests {
             every: 1,
         };
         write_record(dir.path(), &rec("aaaa", "0/2", 0, 4)).unwrap();
-        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![5, 6, 7, 8, 9]));
+        assert_eq!(foreign_frames(dir.path(), &m), vec![5, 6, 7, 8, 9]);
         write_record(dir.path(), &rec("bbbb", "1/2", 5, 9)).unwrap();
-        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![5, 6, 7, 8, 9]));
-        // A run about to write 5..=9 forgets what was there; then its own record vouches.
-        forget_records(dir.path(), Some((5, 9)));
+        assert_eq!(foreign_frames(dir.path(), &m), vec![5, 6, 7, 8, 9]);
+        // A run of aaaa about to write 5..=9 forgets what another render wrote there, not
+        // its own render's; then its own record vouches.
+        forget_records(dir.path(), "aaaa", 1, Some((5, 9)));
         assert_eq!(records(dir.path()).len(), 1);
         write_record(dir.path(), &rec("aaaa", "1/2", 5, 9)).unwrap();
-        assert_eq!(foreign_frames(dir.path(), &m), Some(vec![]));
-        forget_records(dir.path(), None);
+        assert_eq!(foreign_frames(dir.path(), &m), Vec::<u64>::new());
+        forget_records(dir.path(), "aaaa", 1, None);
+        assert_eq!(records(dir.path()).len(), 2);
+        // A whole render of another starts: nothing of aaaa's is vouched for any more.
+        forget_records(dir.path(), "cccc", 1, None);
         assert!(records(dir.path()).is_empty());
+        assert_eq!(rec("cccc", WHOLE, 0, 9).writer(), "a whole render cccc");
     }
 
     #[test]

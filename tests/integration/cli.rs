@@ -75,6 +75,7 @@ fn render_writes_numbered_pngs_of_the_requested_size() {
     assert_eq!(
         names,
         [
+            ".splash.done.0-3.json",
             "frame_00000.png",
             "frame_00001.png",
             "frame_00002.png",
@@ -325,6 +326,7 @@ fn every_k_writes_only_those_frames_and_zero_is_refused() {
     assert_eq!(
         names,
         [
+            ".splash.done.0-6.json",
             "frame_00000.png",
             "frame_00003.png",
             "frame_00006.png",
@@ -426,6 +428,7 @@ fn start_and_end_write_the_same_frames_as_a_full_run() {
     assert_eq!(
         names,
         [
+            ".splash.done.2-4.json",
             "frame_00002.png",
             "frame_00003.png",
             "frame_00004.png",

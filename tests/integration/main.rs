@@ -23,6 +23,7 @@ mod parts;
 mod render;
 mod resume;
 mod scene_errors;
+mod sequences;
 mod slurm;
 mod sprites;
 mod stability;

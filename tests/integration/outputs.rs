@@ -735,8 +735,8 @@ fn contact_sheet_tiles_evenly_spaced_frames_in_a_grid() {
         (img.width(), img.height()),
         (3 * (64 + 6) + 6, 2 * (32 + 22 + 6) + 6)
     );
-    // The PNG sequence is unaffected: all 20 frames, and the render's manifest.
-    assert_eq!(std::fs::read_dir(dir.path().join("f")).unwrap().count(), 21);
+    // The PNG sequence is unaffected: all 20 frames, the render's manifest and its record.
+    assert_eq!(std::fs::read_dir(dir.path().join("f")).unwrap().count(), 22);
     // A sheet needs a file to go to.
     splash()
         .args(["render", "fountain", "--sheet-frames", "4", "--out"])

@@ -523,12 +523,12 @@ fn a_part_of_another_render_is_refused_after_the_first_has_finished() {
     let m = splash::job::manifest::read(&d.join("seeded")).unwrap();
     assert_eq!(
         splash::job::manifest::foreign_frames(&d.join("seeded"), &m),
-        Some(vec![])
+        Vec::<u64>::new()
     );
     let m = splash::job::manifest::read(&d.join("out")).unwrap();
     assert_eq!(
         splash::job::manifest::foreign_frames(&d.join("out"), &m),
-        Some((9..18).collect()),
+        (9..18).collect::<Vec<u64>>(),
         "part 1/2 of out never ran"
     );
     let after: Vec<Vec<u8>> = frames(&d.join("out"))

@@ -61,9 +61,9 @@ fn video_has_every_frame_at_the_scene_rate_beside_the_pngs() {
         probe(&mp4),
         (12, 64, 48, "50/1".into(), "yuv420p".into(), "h264".into())
     );
-    // The PNG sequence is complete too (beside the render's render.json), and no temporary file
-    // is left beside the video.
-    assert_eq!(std::fs::read_dir(dir.path().join("f")).unwrap().count(), 13);
+    // The PNG sequence is complete too (beside the render's render.json and the record that it
+    // finished), and no temporary file is left beside the video.
+    assert_eq!(std::fs::read_dir(dir.path().join("f")).unwrap().count(), 14);
     assert_eq!(
         std::fs::read_dir(dir.path().join("report"))
             .unwrap()
