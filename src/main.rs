@@ -14,7 +14,6 @@ use clap::Parser;
 use cli::{Cli, Command, CompareArgs};
 use splash::compare::{self, Tolerance};
 use splash::job::{self, OnSignal, Outcome, Stop};
-use splash::output::stdout::one_line;
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::scene;
 
@@ -41,15 +40,17 @@ fn stop_on_signal() -> Arc<Stop> {
         OnSignal::ExitNow => {
             splash::output::atomic::remove_live();
             splash::job::lock::release_held();
-            eprintln!("\nsplash: interrupted");
+            splash::output::stdout::err_raw(format_args!("\nsplash: interrupted"));
             std::process::exit(130);
         }
-        OnSignal::AfterFrame => {
-            eprintln!("\nsplash: stopping after the frame in flight (again to quit at once)")
-        }
+        OnSignal::AfterFrame => splash::output::stdout::err_raw(format_args!(
+            "\nsplash: stopping after the frame in flight (again to quit at once)"
+        )),
     });
     if let Err(e) = installed {
-        eprintln!("splash: warning: cannot catch Ctrl-C ({e}); an interrupt stops the run at once");
+        splash::errln!(
+            "splash: warning: cannot catch Ctrl-C ({e}); an interrupt stops the run at once"
+        );
     }
     stop
 }
@@ -141,6 +142,12 @@ fn main() -> ExitCode {
         error(&format!("{e:#}"));
         ExitCode::from(1)
     });
+    // A message that could not be written to stderr (`2>/dev/full`): a summary or a warning
+    // that was asked for is lost, so a success is not one. Nothing can say so.
+    let code = match splash::output::stdout::err_failed() && code == ExitCode::SUCCESS {
+        true => ExitCode::from(unwritten),
+        false => code,
+    };
     match splash::output::stdout::failure() {
         None => code,
         // The reader went away (`| head`): what it wanted it has; 141 as a SIGPIPE death
@@ -158,7 +165,7 @@ fn main() -> ExitCode {
 /// The one `splash: error:` line: every error passes here, so a value it echoes (a path with a
 /// newline, a 300-digit number) is escaped and shortened once, for all of them.
 fn error(message: &str) {
-    eprintln!("splash: error: {}", one_line(message));
+    splash::errln!("splash: error: {message}");
 }
 
 fn info(device: Option<DeviceChoice>) -> Result<()> {

@@ -28,7 +28,7 @@ pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
     crate::job::paths::check_files(&flags, &[])?;
     crate::output::png::prepare_folder(out)?;
     for &w in which {
-        eprintln!("splash bench: {} ...", w.name());
+        crate::errln!("splash bench: {} ...", w.name());
         if w == Which::Stability {
             for map in super::stability::maps(quick) {
                 crate::outln!("{}", map.table());

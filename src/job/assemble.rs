@@ -315,7 +315,7 @@ fn refuse_foreign_frames(dir: &Path, m: &Manifest) -> Result<(), JobError> {
 pub fn execute(a: &Assemble, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
     let r = assemble(a, stop)?;
     if r.interrupted {
-        eprintln!("splash: interrupted: no file was written");
+        crate::errln!("splash: interrupted: no file was written");
         return Ok(Outcome::Interrupted);
     }
     if !a.quiet {
@@ -343,7 +343,7 @@ pub fn execute(a: &Assemble, stop: &Arc<Stop>) -> Result<Outcome, JobError> {
             r.decoded,
             r.wall.as_secs_f64()
         );
-        eprintln!("{}", crate::output::stdout::one_line(&line));
+        crate::errln!("{line}");
     }
     Ok(Outcome::Done)
 }

@@ -93,7 +93,7 @@ fn run_plan(request: &Request, plan: plan::Plan, stop: &Arc<Stop>) -> Result<Out
     } = plan;
     for job in jobs {
         if stop.requested() {
-            eprintln!(
+            crate::errln!(
                 "splash: interrupted before scene `{}`; the scenes before it are complete",
                 job.scene.name
             );
@@ -105,7 +105,7 @@ fn run_plan(request: &Request, plan: plan::Plan, stop: &Arc<Stop>) -> Result<Out
         let report = render_job(request, device, workers, job, stop)?;
         report.print(request.show, &out);
         if let Some(frame) = report.interrupted.filter(|&f| f < first) {
-            eprintln!(
+            crate::errln!(
                 "splash: interrupted after frame {frame}, before frame {first}, the first this run writes: no frame was written"
             );
             return Ok(Outcome::Interrupted);
@@ -125,7 +125,7 @@ fn run_plan(request: &Request, plan: plan::Plan, stop: &Arc<Stop>) -> Result<Out
                 Some(_) => " and the video holds them",
                 None => "",
             };
-            eprintln!(
+            crate::errln!(
                 "splash: interrupted after frame {frame}: the frames up to it are written{video}; {how}"
             );
             return Ok(Outcome::Interrupted);
@@ -144,7 +144,7 @@ fn render_job(
 ) -> Result<RunReport, JobError> {
     let scene = &job.scene;
     for w in scene.warnings() {
-        eprintln!("splash: warning: {w}");
+        crate::errln!("splash: warning: {w}");
     }
     // The folder is checked before any simulation or GL work.
     let frames = sinks::png(&job, workers)?;

@@ -159,12 +159,12 @@ impl RunReport {
     /// Print what `show` asks for: the stage table and summary on stderr, the JSON on stdout.
     pub fn print(&self, show: Show, out: &Path) {
         if show.stats {
-            eprintln!("{}", self.stage_table());
+            crate::output::stdout::err_raw(format_args!("{}", self.stage_table()));
         }
         if !show.quiet {
             // One line even when --out holds a newline.
             let line = format!("{} → {}", self.summary(), out.display());
-            eprintln!("{}", crate::output::stdout::one_line(&line));
+            crate::errln!("{line}");
         }
         if show.json {
             crate::outln!("{}", self.to_json(out));

@@ -61,17 +61,17 @@ pub fn find(
         selection.last(),
     )?;
     for n in notes {
-        eprintln!("splash: note: {n}");
+        crate::errln!("splash: note: {n}");
     }
     let Some((path, c)) = found else {
-        eprintln!(
+        crate::errln!(
             "splash: note: {scene}: no usable checkpoint in {}; starting from frame 0",
             dir.display()
         );
         return Ok(None);
     };
     if !quiet {
-        eprintln!(
+        crate::errln!(
             "splash: {scene}: resuming after frame {} from {}",
             c.frame,
             path.display()
@@ -96,12 +96,12 @@ pub fn clean(out: &Path, resuming: bool, fingerprint: &str, keep: Option<&Path>,
         atomic::remove_probes(out);
     } else {
         for n in checkpoint::remove_foreign(&dir, fingerprint, keep) {
-            eprintln!("splash: note: {n}");
+            crate::errln!("splash: note: {n}");
         }
     }
     let stale = png::stale_frames(out, frames);
     if stale > 0 {
-        eprintln!(
+        crate::errln!(
             "splash: warning: {} holds {stale} frame file(s) numbered {frames} or above from an earlier run; they are not part of this one",
             out.display(),
         );

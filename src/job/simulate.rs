@@ -16,7 +16,6 @@ use super::selection::Selection;
 use super::stop::Stop;
 use super::{paths, plan};
 use crate::checkpoint::{self, Checkpoint};
-use crate::output::stdout::one_line;
 use crate::sim::{self, SimError};
 
 /// What a `simulate` run did.
@@ -98,11 +97,11 @@ pub fn simulate(
     let dir = checkpoint::folder(&job.out);
     // Notes and warnings echo paths and values: one line each, whatever they hold.
     for n in checkpoint::remove_foreign(&dir, &job.fingerprint, None) {
-        eprintln!("splash: note: {}", one_line(&n));
+        crate::errln!("splash: note: {n}");
     }
     let scene = &job.scene;
     for w in scene.warnings() {
-        eprintln!("splash: warning: {}", one_line(&w));
+        crate::errln!("splash: warning: {w}");
     }
     let mut simulation = sim::build(scene)?;
     simulation.set_interrupt(stop.interrupt());
@@ -157,7 +156,7 @@ pub fn execute(
 ) -> Result<Outcome, JobError> {
     let r = simulate(request, parts, all_frames, stop)?;
     if r.interrupted {
-        eprintln!(
+        crate::errln!(
             "splash: interrupted: {} of the checkpoints are written; run the same command again to finish",
             r.checkpoints.len()
         );
@@ -176,7 +175,7 @@ pub fn execute(
             if parts == 1 { "" } else { "s" },
             dir.display()
         );
-        eprintln!("{}", one_line(&line));
+        crate::errln!("{line}");
     }
     Ok(Outcome::Done)
 }

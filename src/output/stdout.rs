@@ -1,8 +1,11 @@
 //! What splash prints: standard output, written so a reader that goes away (`splash scenes |
 //! head -1`) or a full disk (`> /dev/full`) is an outcome, not a panic (`println!` panics on any
-//! write error), and [`one_line`] for the messages on stderr. The first failure of stdout is
-//! kept; later lines are dropped; `main` reports it once at exit. A standard output closed
-//! before the start (`>&-`) is a failure too, though every write "succeeds".
+//! write error), and the messages on stderr, each escaped to one line ([`one_line`]) and written
+//! the same way (`eprintln!` panics too: `2>/dev/full` ended a finished render with exit 101).
+//! The first failure of stdout is kept; later lines are dropped; `main` reports it once at exit.
+//! A standard output closed before the start (`>&-`) is a failure too, though every write
+//! "succeeds". A failed stderr is kept as a flag: there is nowhere left to say it, and `main`
+//! turns a success into an error exit, since a summary or a warning asked for was lost.
 
 use std::io::{self, Write};
 use std::sync::Mutex;
@@ -50,6 +53,35 @@ pub fn line(text: std::fmt::Arguments) {
 /// Why standard output could not be written, if it could not.
 pub fn failure() -> Option<io::Error> {
     failed().take()
+}
+
+static ERR_FAILED: AtomicBool = AtomicBool::new(false);
+
+/// Write one message to standard error, escaped to one line ([`one_line`]).
+pub fn err_line(text: &str) {
+    err_raw(format_args!("{}", one_line(text)));
+}
+
+/// Write `text` and a newline to standard error as it is: a table of several lines, or a line
+/// that starts by ending the progress bar's. A failed write is kept ([`err_failed`]).
+pub fn err_raw(text: std::fmt::Arguments) {
+    let mut err = io::stderr().lock();
+    if writeln!(err, "{text}").and_then(|()| err.flush()).is_err() {
+        ERR_FAILED.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Whether a message could not be written to standard error.
+pub fn err_failed() -> bool {
+    ERR_FAILED.load(Ordering::Relaxed)
+}
+
+/// `eprintln!` through [`err_line`]: one line, escaped, and no panic when stderr fails.
+#[macro_export]
+macro_rules! errln {
+    ($($t:tt)*) => {
+        $crate::output::stdout::err_line(&format!($($t)*))
+    };
 }
 
 /// `println!` through [`line()`].

@@ -31,8 +31,6 @@ pub enum RenderError {
         "no usable EGL/OpenGL 3.1 device ({0}); install the Debian packages {EGL_PACKAGES} (apt-get install {EGL_PACKAGES}) and check with `splash info`"
     )]
     NoDevice(String),
-    #[error("{0}; run `splash info` to list the EGL devices, or use --device auto")]
-    NoMatch(String),
     #[error("{file}: shader {stage} failed:\n{log}")]
     Shader {
         file: String,

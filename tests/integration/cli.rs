@@ -6,7 +6,7 @@ use predicates::prelude::*;
 use predicates::str::contains;
 use splash::scene::BUILTIN;
 
-use crate::common::{file_names, one_line_error, render_small, splash};
+use crate::common::{file_names, frames, one_line_error, render_small, splash};
 
 #[test]
 fn scenes_lists_the_builtins() {
@@ -547,6 +547,62 @@ fn a_json_that_cannot_be_written_is_an_error() {
         assert_eq!(quiet.status.code(), Some(1), "{redirect}: {quiet:?}");
         assert!(one_line_error(&quiet).contains("standard output"));
     }
+}
+
+/// A stderr that cannot be written (`2>/dev/full`, a reader gone) is no panic (exit 101, as
+/// `eprintln!` gave): the frames are written, and a run whose summary was lost exits 1
+/// (`compare` 2); `-q`, which asks for no summary, exits 0.
+#[test]
+fn an_unwritable_standard_error_is_an_exit_code_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str], stderr: std::process::Stdio| {
+        std::process::Command::new(assert_cmd::cargo::cargo_bin("splash"))
+            .current_dir(dir.path())
+            .args(args)
+            .env_remove("SPLASH_DEVICE")
+            .stdout(std::process::Stdio::null())
+            .stderr(stderr)
+            .status()
+            .unwrap()
+            .code()
+    };
+    let full = || -> std::process::Stdio {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+            .into()
+    };
+    let gone = || -> std::process::Stdio {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        writer.into()
+    };
+    fn render(out: &'static str, extra: &[&'static str]) -> Vec<&'static str> {
+        let mut a = vec!["render", "fountain", "--out", out];
+        a.extend(["--frames", "2", "--width", "16", "--height", "16"]);
+        a.extend(extra);
+        a
+    }
+    assert_eq!(run(&render("full", &[]), full()), Some(1));
+    assert_eq!(frames(&dir.path().join("full")).len(), 2);
+    assert_eq!(run(&render("gone", &[]), gone()), Some(1));
+    assert_eq!(frames(&dir.path().join("gone")).len(), 2);
+    assert_eq!(run(&render("quiet", &["-q"]), full()), Some(0));
+    assert_eq!(frames(&dir.path().join("quiet")).len(), 2);
+    // An error that cannot be said is still an error, not a panic's 101.
+    assert_eq!(
+        run(&["render", "no-such-scene", "--out", "zero"], full()),
+        Some(1)
+    );
+    let a = "full/frame_00000.png";
+    assert_eq!(
+        run(&["compare", a, a], full()),
+        Some(0),
+        "compare says nothing on stderr"
+    );
+    assert_eq!(run(&["assemble", "full"], full()), Some(1));
+    assert_eq!(run(&["assemble", "full", "-q"], full()), Some(0));
 }
 
 /// `simulate`'s summary is on stderr like `render`'s: stdout is for what a script reads.
