@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use super::Outcome;
 use super::error::JobError;
 use super::files::{self, Files};
-use super::lock::{self, Claim};
+use super::lock;
 use super::manifest::{self, Manifest};
 use super::part::{self, Part};
 use super::paths;
@@ -53,7 +53,7 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
     manifest::read(&a.dir).map_err(JobError::Invalid)?;
     // Held while the frames are read and the files written: a part that starts meanwhile is
     // refused, and a folder a part is still rendering into is refused now.
-    let _lock = lock::acquire(&a.dir, &Claim::Whole).map_err(|e| still_rendering(&a.dir, e))?;
+    let _lock = lock::acquire_to_read(&a.dir).map_err(|e| still_rendering(&a.dir, e))?;
     // Read again under the lock: a part may have rewritten it before the lock was taken.
     let m = manifest::read(&a.dir).map_err(JobError::Invalid)?;
     check_outputs(a, &m)?;

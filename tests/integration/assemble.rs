@@ -100,6 +100,66 @@ fn a_frame_that_declares_a_huge_size_is_refused_from_its_header() {
     assert!(!d.join("a.png").exists());
 }
 
+/// `splash assemble ARGS` run in `dir` with `dir/r` bound read-only over itself, in a private
+/// mount namespace: a folder assemble may read but not write (a read-only mount, an archive).
+fn assemble_read_only(dir: &Path, args: &str) -> std::process::Output {
+    let script = format!(
+        "mount --bind r r && mount -o remount,bind,ro r || exit 99; touch r/x 2>/dev/null && exit 98; exec {} assemble {args}",
+        assert_cmd::cargo::cargo_bin("splash").display()
+    );
+    let o = std::process::Command::new("unshare")
+        .current_dir(dir)
+        .args(["-rm", "sh", "-c", &script])
+        .env_remove("SPLASH_DEVICE")
+        .output()
+        .unwrap();
+    assert_ne!(
+        o.status.code(),
+        Some(99),
+        "the read-only bind failed: {o:?}"
+    );
+    assert_ne!(o.status.code(), Some(98), "the bind is writable: {o:?}");
+    o
+}
+
+/// A folder assemble cannot write (its lock cannot be made there) is read without one, unless a
+/// render holds the lock file it finds there: that one is still refused, naming the part.
+#[test]
+fn a_read_only_folder_is_assembled_unless_a_render_holds_it() {
+    if !crate::common::require("unshare") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    rendered(d, "r", "64");
+    let o = assemble(d, &["r", "--apng", "writable.png", "-q"]);
+    assert!(o.status.success(), "{o:?}");
+    let part = lock::acquire(
+        &d.join("r"),
+        &Claim::Part {
+            render: "x".into(),
+            part: "1/2".into(),
+            first: 2,
+            last: 3,
+        },
+    )
+    .unwrap();
+    let o = assemble_read_only(d, "r --apng held.png");
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert!(
+        one_line_error(&o).contains("a part still rendering into it"),
+        "{o:?}"
+    );
+    assert!(!d.join("held.png").exists());
+    drop(part);
+    let o = assemble_read_only(d, "r --apng read-only.png -q");
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        std::fs::read(d.join("read-only.png")).unwrap()
+            == std::fs::read(d.join("writable.png")).unwrap()
+    );
+}
+
 #[cfg(unix)]
 #[test]
 fn a_frame_that_is_a_folder_fifo_or_link_is_said_to_be_one() {
