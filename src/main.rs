@@ -38,10 +38,17 @@ fn stop_on_signal() -> Arc<Stop> {
     let handler = Arc::clone(&stop);
     let installed = ctrlc::set_handler(move || match handler.signal() {
         OnSignal::ExitNow => {
-            splash::output::atomic::remove_live();
+            // Each waits for a lock or a temporary being made to be on its list, then keeps
+            // the list until the exit, so nothing is made after it.
             splash::job::lock::release_held();
+            splash::output::atomic::remove_live();
             splash::output::stdout::err_raw(format_args!("\nsplash: interrupted"));
-            std::process::exit(130);
+            // _exit, not exit: exit runs the C libraries' exit handlers (Mesa's, LLVM's) on
+            // this thread while the main thread may still be inside them, setting up a GL
+            // context: SIGTERM there ended in a segfault or an abort (about 1 in 50). What
+            // splash writes is flushed line by line, so nothing is lost.
+            // SAFETY: _exit(2) ends the process; it touches no memory of ours.
+            unsafe { libc::_exit(130) };
         }
         OnSignal::AfterFrame => splash::output::stdout::err_raw(format_args!(
             "\nsplash: stopping after the frame in flight (again to quit at once)"

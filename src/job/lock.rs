@@ -70,6 +70,9 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
         cause,
     };
     fs::create_dir_all(dir).map_err(failed)?;
+    // Held from before the lock file is opened until the lock is on the list: a signal that
+    // exits at once meanwhile waits for it, then removes what this made ([`release_held`]).
+    let mut registry = held_here();
     for _ in 0..TRIES {
         let mut file = open_lock(&path).map_err(failed)?;
         // A part that finds the file free takes it alone for a moment, to replace what a dead
@@ -115,20 +118,28 @@ pub fn acquire(dir: &Path, claim: &Claim) -> Result<FolderLock, JobError> {
             }
             Claim::Part { .. } => add_pid(&file, &path).map_err(failed)?,
         }
-        let mut lock = FolderLock {
+        let published = match claim {
+            Claim::Whole => None,
+            Claim::Part { .. } => match publish(dir, claim) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    release(&file, &path, None);
+                    return Err(failed(e).into());
+                }
+            },
+        };
+        let lock = FolderLock {
             file,
             path,
-            claim: None,
+            claim: published,
         };
-        if let Claim::Part { .. } = claim {
-            let (file, own) = publish(dir, claim).map_err(failed)?;
-            lock.claim = Some((file, own.clone()));
-            // Known to the signal handler before the check reads the other claims, so a
-            // signal meanwhile removes the lock and the claim too.
-            remember(&lock);
-            refuse_overlaps(dir, claim, &own)?;
-        } else {
-            remember(&lock);
+        // Known to the signal handler before the check reads the other claims, so a signal
+        // meanwhile removes the lock and the claim too. The list is let go before the lock can
+        // be dropped (a refusal below): its drop takes the list itself.
+        remember(&mut registry, &lock);
+        drop(registry);
+        if let Some((_, own)) = &lock.claim {
+            refuse_overlaps(dir, claim, own)?;
         }
         return Ok(lock);
     }
@@ -248,11 +259,19 @@ fn publish(dir: &Path, claim: &Claim) -> io::Result<(File, PathBuf)> {
     let pid = std::process::id();
     let path = dir.join(format!("{PART_PREFIX}{pid}.{n}"));
     let tmp = dir.join(format!("{PART_PREFIX}{pid}.{n}.tmp"));
-    let mut file = File::create(&tmp)?;
-    file.lock()?;
-    file.write_all(claim_text(claim).as_bytes())?;
-    fs::rename(&tmp, &path)?;
-    Ok((file, path))
+    let written = File::create(&tmp).and_then(|mut file| {
+        file.lock()?;
+        file.write_all(claim_text(claim).as_bytes())?;
+        fs::rename(&tmp, &path)?;
+        Ok(file)
+    });
+    match written {
+        Ok(file) => Ok((file, path)),
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
 }
 
 fn claim_text(claim: &Claim) -> String {
@@ -430,13 +449,13 @@ fn held_here() -> std::sync::MutexGuard<'static, Vec<Held>> {
     HELD.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn remember(lock: &FolderLock) {
+fn remember(registry: &mut Vec<Held>, lock: &FolderLock) {
     let claim = lock
         .claim
         .as_ref()
         .and_then(|(f, p)| Some((f.try_clone().ok()?, p.clone())));
     if let Ok(file) = lock.file.try_clone() {
-        held_here().push(Held {
+        registry.push(Held {
             file,
             path: lock.path.clone(),
             claim,
@@ -445,11 +464,15 @@ fn remember(lock: &FolderLock) {
 }
 
 /// Remove the files of every lock this process holds; for a process about to exit without
-/// unwinding (the locks themselves go with the process).
+/// unwinding (the locks themselves go with the process). The list stays taken until the
+/// process exits, so no lock is taken after: an `acquire` under way finishes first, and one
+/// that starts later waits for the exit.
 pub fn release_held() {
-    for h in held_here().drain(..) {
+    let mut registry = held_here();
+    for h in registry.drain(..) {
         release(&h.file, &h.path, h.claim.as_ref());
     }
+    std::mem::forget(registry);
 }
 
 /// The refusal, naming the holder: the parts rendering into `dir`, or the whole render's pid

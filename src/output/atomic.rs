@@ -25,10 +25,14 @@ fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 
 /// Remove every temporary this process has open; for a process about to exit without unwinding.
 /// A writer still writing one fails, which no longer matters.
+/// The list stays taken until the process exits, so no temporary is made after: one being
+/// made finishes first (it is made under the list), and a later one waits for the exit.
 pub fn remove_live() {
-    for tmp in live().drain(..) {
+    let mut live = live();
+    for tmp in live.drain(..) {
         let _ = fs::remove_file(tmp);
     }
+    std::mem::forget(live);
 }
 
 /// Write buffer, as the PNG workers had before: a 720p frame goes out in a few writes.
@@ -139,12 +143,20 @@ pub fn probe_folder(dir: &Path) -> Result<(), OutputError> {
     // Hidden and ending in `.tmp`, like any temporary, should a kill land between its rename
     // and its removal.
     let probe = dir.join(format!(".{PROBE}{}.tmp", std::process::id()));
+    // Live from before it is written until it is gone: a signal that exits at once between its
+    // rename and its removal removes it too.
+    live().push(probe.clone());
+    let done = |r: Result<(), OutputError>| {
+        live().retain(|p| *p != probe);
+        r
+    };
     if let Err(e) = write_bytes(&probe, b"ok") {
         // Renamed but the folder not synced: the probe is in place and must still go.
         let _ = fs::remove_file(&probe);
-        return Err(folder(e.into_io()));
+        return done(Err(folder(e.into_io())));
     }
-    fs::remove_file(&probe).map_err(folder)
+    let removed = fs::remove_file(&probe).map_err(folder);
+    done(removed)
 }
 
 /// Remove the temporaries `.PREFIX….tmp` that a killed run left in `dir`: they were never
@@ -202,8 +214,15 @@ impl Pending {
         let dir = folder_of(target);
         fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
         let tmp = dir.join(tmp_name);
-        File::create(&tmp).map_err(|e| write_error(target, e))?;
-        live().push(tmp.clone());
+        // On the list before it exists, and made under the list: a signal that exits at once
+        // ([`remove_live`]) never misses it.
+        let mut live = live();
+        live.push(tmp.clone());
+        if let Err(e) = File::create(&tmp) {
+            live.pop();
+            return Err(write_error(target, e));
+        }
+        drop(live);
         Ok(Pending {
             target: target.to_path_buf(),
             tmp,

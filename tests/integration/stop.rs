@@ -9,8 +9,9 @@ use std::time::{Duration, Instant};
 
 use crate::common;
 
-/// Start `splash args…` in `dir`, send SIGTERM after `after`, and return its exit code and
-/// stderr, or `None` if it was still running `grace` later (then it is killed).
+/// Start `splash args…` in `dir`, send SIGTERM after `after`, and return its exit code (minus
+/// the signal's number if one ended it) and stderr, or `None` if it was still running `grace`
+/// later (then it is killed).
 fn terminate(dir: &Path, args: &[&str], after: Duration, grace: Duration) -> Option<(i32, String)> {
     let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("splash"))
         .current_dir(dir)
@@ -34,7 +35,10 @@ fn terminate(dir: &Path, args: &[&str], after: Duration, grace: Duration) -> Opt
                 .unwrap()
                 .read_to_string(&mut err)
                 .unwrap();
-            return Some((status.code().unwrap_or(-1), err));
+            // A death by a signal as minus its number: -15 is SIGTERM's own, -6 an abort.
+            use std::os::unix::process::ExitStatusExt;
+            let code = status.code().or(status.signal().map(|s| -s)).unwrap_or(-1);
+            return Some((code, err));
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -164,4 +168,63 @@ fn a_signal_inside_a_frame_of_a_million_substeps_stops_it_between_substeps() {
         .filter(|n| n.ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+/// A run stopped by SIGTERM at any moment (before its lock, while it probes its folder or
+/// publishes a part's claim, between frames, while it finishes) leaves neither the folder's
+/// lock nor a claim nor a temporary: a part, a whole render and `simulate` alike.
+#[test]
+fn a_run_stopped_at_any_moment_leaves_no_lock_claim_or_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    let size = ["--width", "32", "--height", "24", "-q"];
+    let part = [
+        "render", "fountain", "--frames", "24", "--out", "p", "--part", "0/2",
+    ];
+    let whole = ["render", "fountain", "--frames", "24", "--out", "w"];
+    // 200 frames: about 0.15 s to the second part's start.
+    let simulate = [
+        "simulate",
+        "sph-emitter",
+        "--frames",
+        "200",
+        "--out",
+        "s",
+        "--checkpoints-for",
+        "2",
+    ];
+    for (run, folder) in [(&part[..], "p"), (&whole[..], "w"), (&simulate[..], "s")] {
+        let args: Vec<&str> = run.iter().chain(&size).copied().collect();
+        let mut stopped = 0;
+        // Every 4 ms: setting up a GL context takes about 40 (a signal there once ended in a
+        // segfault or an abort, 1 run in 50).
+        for ms in (0..=120).step_by(4) {
+            let (code, err) = terminate(
+                dir.path(),
+                &args,
+                Duration::from_millis(ms),
+                Duration::from_secs(10),
+            )
+            .unwrap_or_else(|| panic!("{args:?} ignored SIGTERM after {ms} ms"));
+            // -15: the signal came before main installed its handler, so it ended the process
+            // as SIGTERM does (nothing is written before then). Any other signal is a crash.
+            assert!(
+                [130, 0, -15].contains(&code),
+                "{args:?} after {ms} ms: exit {code}: {err}"
+            );
+            assert!(!err.contains("panicked"), "{err}");
+            stopped += usize::from(code == 130);
+            let left: Vec<String> = common::file_names(&dir.path().join(folder))
+                .into_iter()
+                .filter(|n| n.starts_with('.') && !n.starts_with(".splash.done."))
+                .collect();
+            assert!(
+                left.is_empty(),
+                "{args:?} after SIGTERM at {ms} ms: {left:?} left; {err}"
+            );
+        }
+        assert!(
+            stopped > 0,
+            "{args:?}: no run was stopped before it finished"
+        );
+    }
 }
