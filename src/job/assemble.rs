@@ -218,7 +218,9 @@ fn damaged(dir: &Path, m: &Manifest, index: u64, problem: &str) -> JobError {
 /// Which run writes frame `index`, in words.
 fn whose(m: &Manifest, index: u64) -> String {
     let selection = m.selection();
+    // A render not split has no part to name.
     (0..m.parts)
+        .filter(|_| m.parts > 1)
         .map(|i| Part {
             index: i,
             count: m.parts,
