@@ -164,17 +164,10 @@ pub fn replay(
         if !selection.contains(index) || !sink.wants_replay(index) {
             continue;
         }
-        let (width, height, rgba) = png::read_frame(dir, index, crate::scene::MAX_EDGE)
+        let (width, height) = (output.width, output.height);
+        // Its size judged from its header: a frame that declares more is never decoded.
+        let rgba = png::read_frame(dir, index, width, height)
             .map_err(|e| failed(r, format!("the earlier run's frame {e}")))?;
-        if (width, height) != (output.width, output.height) {
-            return Err(failed(
-                r,
-                format!(
-                    "frame {index} of the earlier run is {width}×{height}, this run is {}×{}",
-                    output.width, output.height
-                ),
-            ));
-        }
         sink.replay(Frame {
             index,
             time,

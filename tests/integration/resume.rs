@@ -678,3 +678,45 @@ fn a_checkpoint_of_another_scene_names_both_scenes() {
         "{e}"
     );
 }
+
+/// An earlier run's frame that a resumed run reads back for its animation is judged by its
+/// header: one declaring 16384² in a 32×24 render is refused before it is decoded (it took
+/// 1 GiB before), naming the frame and both sizes, and no animation is written.
+#[test]
+fn an_earlier_frame_declaring_another_size_is_refused_from_its_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "render",
+        "surface-rain",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "-q",
+        "--checkpoint-every",
+        "10",
+        "--out",
+        "o",
+    ];
+    splash()
+        .current_dir(dir.path())
+        .args(base)
+        .args(["--frames", "30"])
+        .assert()
+        .success();
+    let bomb = crate::common::bomb(16384, 16384);
+    std::fs::write(dir.path().join("o/frame_00003.png"), &bomb).unwrap();
+    let args: Vec<&str> = base
+        .iter()
+        .copied()
+        .chain(["--frames", "40", "--resume", "--apng", "a.png"])
+        .collect();
+    // 1 GiB of address space: enough for the GL context, not for the declared frame's pixels.
+    let r = crate::common::run_limited(dir.path(), &args, 1024, crate::common::SECS);
+    crate::common::assert_refused(
+        &r,
+        "o/frame_00003.png: it declares 16384×16384, this run is 32×24",
+    );
+    assert!(!dir.path().join("a.png").exists());
+    crate::common::assert_unchanged(&dir.path().join("o/frame_00003.png"), &bomb);
+}

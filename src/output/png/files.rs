@@ -31,21 +31,21 @@ pub fn is_complete(dir: &Path, index: u64) -> bool {
         .is_ok_and(|_| tail == IEND)
 }
 
-/// The RGBA pixels of frame file `index` in `dir`, with its size; frames up to `max_edge` a
-/// side decode, a larger one is refused from its header before anything is allocated.
-pub fn read_frame(dir: &Path, index: u64, max_edge: u32) -> Result<(u32, u32, Vec<u8>), String> {
+/// The RGBA pixels of frame file `index` in `dir`, which must be `width`×`height`: a frame of
+/// another size is refused from its header, before anything is allocated.
+pub fn read_frame(dir: &Path, index: u64, width: u32, height: u32) -> Result<Vec<u8>, String> {
     let path = dir.join(frame_name(index));
-    let (h, rgba) = decode_rgba(&path, |h| {
-        if h.width > max_edge || h.height > max_edge {
+    let (_, rgba) = decode_rgba(&path, |h| {
+        if (h.width, h.height) != (width, height) {
             return Err(format!(
-                "it declares {}×{}, above the {max_edge}-pixel limit on a side",
+                "it declares {}×{}, this run is {width}×{height}",
                 h.width, h.height
             ));
         }
         Ok(())
     })
     .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok((h.width, h.height, rgba))
+    Ok(rgba)
 }
 
 /// What a PNG file's header (`IHDR`) declares, read before any pixel is.
