@@ -32,6 +32,18 @@ fn assemble(dir: &Path, args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// A part's claim of frames 2..=3 of `dir`, held by this test process as a running part holds
+/// it, until dropped.
+fn hold_a_part(dir: &Path) -> lock::FolderLock {
+    let claim = Claim::Part {
+        render: "x".into(),
+        part: "1/2".into(),
+        first: 2,
+        last: 3,
+    };
+    lock::acquire(dir, &claim).unwrap()
+}
+
 /// `assemble r` (no file asked) and `assemble r --apng a.png` both exit 1 naming `says`, and
 /// write no a.png.
 fn refused_both_ways(d: &Path, says: &str) {
@@ -134,16 +146,7 @@ fn a_read_only_folder_is_assembled_unless_a_render_holds_it() {
     rendered(d, "r", "64");
     let o = assemble(d, &["r", "--apng", "writable.png", "-q"]);
     assert!(o.status.success(), "{o:?}");
-    let part = lock::acquire(
-        &d.join("r"),
-        &Claim::Part {
-            render: "x".into(),
-            part: "1/2".into(),
-            first: 2,
-            last: 3,
-        },
-    )
-    .unwrap();
+    let part = hold_a_part(&d.join("r"));
     let o = assemble_read_only(d, "r --apng held.png");
     assert_eq!(o.status.code(), Some(1), "{o:?}");
     assert!(
@@ -201,16 +204,7 @@ fn a_folder_a_part_still_renders_into_is_refused_naming_its_pid() {
     rendered(d, "r", "64");
     let manifest = std::fs::read(d.join("r/render.json")).unwrap();
     // This test process holds a part's claim, as a running part does.
-    let part = lock::acquire(
-        &d.join("r"),
-        &Claim::Part {
-            render: "x".into(),
-            part: "1/2".into(),
-            first: 2,
-            last: 3,
-        },
-    )
-    .unwrap();
+    let part = hold_a_part(&d.join("r"));
     let o = assemble(d, &["r", "--apng", "a.png"]);
     assert_eq!(o.status.code(), Some(1));
     let e = one_line_error(&o);

@@ -15,31 +15,18 @@ mod path;
 use path::{Flags, Outcome};
 use proptest::prelude::*;
 use proptest::sample::Index;
-use proptest::test_runner::{Config, FileFailurePersistence, RngSeed};
+use proptest::test_runner::{Config, FileFailurePersistence};
 use splash::scene::BUILTIN;
 
-/// `cases` unless `PROPTEST_CASES` says otherwise; the seed fixed unless `PROPTEST_RNG_SEED`
-/// says otherwise (`Config::default` reads both, but a literal `cases` would override it).
+/// `cases` cases from a fixed seed (see `common::proptest_config`), failures kept and shrunk.
 fn config(cases: u32) -> Config {
-    let default = Config::default();
-    let from_env = |var: &str| std::env::var(var).is_ok();
     Config {
-        cases: if from_env("PROPTEST_CASES") {
-            default.cases
-        } else {
-            cases
-        },
-        rng_seed: if from_env("PROPTEST_RNG_SEED") {
-            default.rng_seed
-        } else {
-            RngSeed::Fixed(0x5eed_f022)
-        },
         failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
             "proptest-regressions",
         ))),
         // A case is a few milliseconds; shrinking one stays well under a minute.
         max_shrink_iters: 2000,
-        ..default
+        ..crate::common::proptest_config(cases, 0x5eed_f022)
     }
 }
 

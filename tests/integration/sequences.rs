@@ -13,7 +13,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
+use proptest::test_runner::Config;
 
 /// The frames and size of every render: a few milliseconds a frame, so a kill lands mid-run.
 const SIZE: [&str; 6] = ["--frames", "6", "--width", "32", "--height", "24"];
@@ -214,23 +214,11 @@ fn references(dir: &Path) -> Vec<Vec<u8>> {
 }
 
 fn config() -> Config {
-    let default = Config::default();
-    let from_env = |var: &str| std::env::var(var).is_ok();
     Config {
-        cases: if from_env("PROPTEST_CASES") {
-            default.cases
-        } else {
-            24
-        },
-        rng_seed: if from_env("PROPTEST_RNG_SEED") {
-            default.rng_seed
-        } else {
-            RngSeed::Fixed(0x5eed_0030)
-        },
         // The kills make a failure unrepeatable: shrinking would chase another run's timing.
         max_shrink_iters: 0,
         failure_persistence: None,
-        ..default
+        ..crate::common::proptest_config(24, 0x5eed_0030)
     }
 }
 

@@ -357,3 +357,24 @@ pub fn bomb(width: u32, height: u32) -> Vec<u8> {
     png.extend(chunk(b"IEND", b""));
     png
 }
+
+/// A proptest configuration of `cases` cases from a fixed `seed`, unless `PROPTEST_CASES` or
+/// `PROPTEST_RNG_SEED` says otherwise (`Config::default` reads both, but a literal `cases`
+/// would override it): CI runs the same cases every time, a longer local hunt sets them.
+pub fn proptest_config(cases: u32, seed: u64) -> proptest::test_runner::Config {
+    let default = proptest::test_runner::Config::default();
+    let from_env = |var: &str| std::env::var(var).is_ok();
+    proptest::test_runner::Config {
+        cases: if from_env("PROPTEST_CASES") {
+            default.cases
+        } else {
+            cases
+        },
+        rng_seed: if from_env("PROPTEST_RNG_SEED") {
+            default.rng_seed
+        } else {
+            proptest::test_runner::RngSeed::Fixed(seed)
+        },
+        ..default
+    }
+}
