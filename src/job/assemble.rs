@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 use super::Outcome;
 use super::error::JobError;
 use super::files::{self, Files};
-use super::lock;
 use super::manifest::{self, Manifest};
 use super::part::{self, Part};
 use super::paths;
+use super::read_lock;
 use super::run::progress_bar;
 use super::sinks::{self, WholeFiles};
 use super::stop::Stop;
@@ -53,7 +53,7 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
     manifest::read(&a.dir).map_err(JobError::Invalid)?;
     // Held while the frames are read and the files written: a part that starts meanwhile is
     // refused, and a folder a part is still rendering into is refused now.
-    let _lock = lock::acquire_to_read(&a.dir).map_err(|e| still_rendering(&a.dir, e))?;
+    let _lock = read_lock::acquire(&a.dir).map_err(|e| still_rendering(&a.dir, e))?;
     // Read again under the lock: a part may have rewritten it before the lock was taken.
     let m = manifest::read(&a.dir).map_err(JobError::Invalid)?;
     check_outputs(a, &m)?;

@@ -22,6 +22,7 @@ pub mod manifest;
 pub mod part;
 pub mod paths;
 pub mod plan;
+pub mod read_lock;
 pub mod report;
 pub mod request;
 pub mod resume;
