@@ -198,9 +198,34 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint, CheckpointError> 
     postcard::from_bytes(body).map_err(|e| invalid(format!("the body does not decode: {e}")))
 }
 
+/// [`read`] for a checkpoint found in a folder (`OUT/checkpoints`, `--checkpoints DIR`): a name
+/// that is not a regular file (a FIFO would block the read until a signal) is refused without
+/// being opened for a blocking read. A file named on the command line (`--from-checkpoint`)
+/// goes through [`read`], so it may come from a pipe.
+pub fn read_found(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let meta = fs::symlink_metadata(path).map_err(|cause| CheckpointError::Read {
+        path: path.to_path_buf(),
+        cause,
+    })?;
+    if !meta.is_file() {
+        let kind = crate::output::atomic::special_kind(&meta).unwrap_or("not a regular file");
+        return Err(CheckpointError::Invalid {
+            path: path.to_path_buf(),
+            problem: format!("it is {kind}, not a checkpoint file"),
+        });
+    }
+    read_with(path, true)
+}
+
 /// Read and decode a checkpoint: the header first, so a file that is not one, or declares more
 /// than `MAX_BODY`, or is not as long as it declares, is refused before its body is read.
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    read_with(path, false)
+}
+
+/// `nonblocking`: opened with `O_NONBLOCK`, so a file swapped for a FIFO after it was judged
+/// a regular one cannot hold the open either.
+fn read_with(path: &Path, nonblocking: bool) -> Result<Checkpoint, CheckpointError> {
     use std::io::Read;
     let failed = |cause| CheckpointError::Read {
         path: path.to_path_buf(),
@@ -210,7 +235,17 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         path: path.to_path_buf(),
         problem,
     };
-    let mut file = fs::File::open(path).map_err(failed)?;
+    let mut options = fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    if nonblocking {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let mut file = options.open(path).map_err(failed)?;
+    if nonblocking && !file.metadata().map_err(failed)?.is_file() {
+        return Err(invalid("it is not a regular file".into()));
+    }
     let mut bytes = Vec::with_capacity(HEADER);
     (&mut file)
         .take(HEADER as u64)
@@ -272,7 +307,7 @@ pub fn remove_foreign(dir: &Path, fingerprint: &str, except: Option<&Path>) -> V
         if except.is_some_and(|e| same_file(e, &path)) {
             continue;
         }
-        let why = match read(&path) {
+        let why = match read_found(&path) {
             Ok(c) if c.scene == fingerprint => continue,
             Ok(c) => difference(&c.scene, fingerprint).unwrap_or_else(|| "another scene".into()),
             Err(e) => e.to_string(),
@@ -394,7 +429,7 @@ pub fn newest_usable(
             ));
             continue;
         }
-        let c = match read(&path) {
+        let c = match read_found(&path) {
             Ok(c) => c,
             Err(e) => {
                 notes.push(format!("{e}; not used"));

@@ -42,7 +42,7 @@ fn stop_on_signal() -> Arc<Stop> {
             // the list until the exit, so nothing is made after it.
             splash::job::lock::release_held();
             splash::output::atomic::remove_live();
-            splash::output::stdout::err_raw(format_args!("\nsplash: interrupted"));
+            splash::output::stdout::err_raw(format_args!("{}splash: interrupted", bar_end()));
             // _exit, not exit: exit runs the C libraries' exit handlers (Mesa's, LLVM's) on
             // this thread while the main thread may still be inside them, setting up a GL
             // context: SIGTERM there ended in a segfault or an abort (about 1 in 50). What
@@ -51,7 +51,8 @@ fn stop_on_signal() -> Arc<Stop> {
             unsafe { libc::_exit(130) };
         }
         OnSignal::AfterFrame => splash::output::stdout::err_raw(format_args!(
-            "\nsplash: stopping after the frame in flight (again to quit at once)"
+            "{}splash: stopping after the frame in flight (again to quit at once)",
+            bar_end()
         )),
     });
     if let Err(e) = installed {
@@ -60,6 +61,17 @@ fn stop_on_signal() -> Arc<Stop> {
         );
     }
     stop
+}
+
+/// What ends a progress bar's line before a message: a newline where stderr is a terminal
+/// (the only place a bar is drawn), nothing elsewhere (a log file gets no empty line).
+fn bar_end() -> &'static str {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
+        "\n"
+    } else {
+        ""
+    }
 }
 
 /// The flags, or their error in one line like every other error (clap's own runs to three
@@ -73,7 +85,25 @@ fn parse() -> Result<Cli, ExitCode> {
                 | ErrorKind::DisplayVersion
                 | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
         ) {
-            e.exit();
+            // As clap prints it (colours on a terminal), but a help that cannot be written
+            // (`--help > /dev/full`, `>&-`) is an error, not a silent 0.
+            use std::io::Write;
+            let written = e.print().and_then(|()| std::io::stdout().flush());
+            let closed = !e.use_stderr() && splash::output::stdout::closed_at_start();
+            return match written {
+                Err(w) if w.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(141),
+                Err(w) => {
+                    error(&format!(
+                        "cannot write to standard output: {w}; send it to a file or a pipe that reads it"
+                    ));
+                    ExitCode::from(1)
+                }
+                Ok(()) if closed => {
+                    error("cannot write to standard output: it is closed (`>&-`); send it to a file or a pipe that reads it");
+                    ExitCode::from(1)
+                }
+                Ok(()) => ExitCode::from(e.exit_code() as u8),
+            };
         }
         let text = e.render().to_string();
         // The message is the first paragraph (a list of missing flags continues it indented).
@@ -214,7 +244,7 @@ fn compare_cmd(args: CompareArgs) -> Result<bool> {
             ("the expected image", args.expected.as_path()),
             ("the actual image", args.actual.as_path()),
         ];
-        job::paths::check_files(&[("--diff", diff)], &inputs)?;
+        job::paths::check_files(&[("--diff", diff)], &inputs, None)?;
     }
     let tol = Tolerance {
         channel: args.threshold,

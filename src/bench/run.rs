@@ -25,8 +25,11 @@ pub fn run(which: &[Which], out: &Path, quick: bool) -> anyhow::Result<()> {
         .iter()
         .flat_map(|w| [("--out", w.csv.as_path()), ("--out", w.plot.as_path())])
         .collect();
-    crate::job::paths::check_files(&flags, &[])?;
+    crate::job::paths::check_files(&flags, &[], Some(out))?;
     crate::output::png::prepare_folder(out)?;
+    // Held for the minutes of the run, as a render holds its folder: another bench, a render
+    // or an assemble writing there is refused meanwhile.
+    let _lock = crate::job::lock::acquire(out, &crate::job::lock::Claim::Whole)?;
     for &w in which {
         crate::errln!("splash bench: {} ...", w.name());
         if w == Which::Stability {

@@ -74,7 +74,7 @@ pub fn assemble(a: &Assemble, stop: &Arc<Stop>) -> Result<AssembleReport, JobErr
         )));
     }
     if a.files.video.is_some() {
-        video::check_ffmpeg(&video::ffmpeg_program())?;
+        video::check_ffmpeg(&video::ffmpeg_program()?)?;
     }
     let selection = m.selection();
     for i in (0..selection.count()).map(|k| selection.nth(k)) {

@@ -323,7 +323,8 @@ mod tests {
     fn every_file_a_run_writes_is_on_the_list() {
         let dir = tempfile::tempdir().unwrap();
         let root = paths::resolve(dir.path());
-        let video = crate::output::video::check_ffmpeg(&crate::output::video::ffmpeg_program());
+        let video =
+            crate::output::video::check_ffmpeg(&crate::output::video::ffmpeg_program().unwrap());
         if let Err(e) = &video {
             let require = std::env::var("SPLASH_REQUIRE").unwrap_or_default();
             assert!(

@@ -65,6 +65,19 @@ pub fn check(request: &Request, targets: &[Target]) -> Result<(), JobError> {
     }
     for a in &areas {
         refuse_in_another_render("--out", &a.given, &a.out, &ours)?;
+        refuse_linked_checkpoints(a, &ours)?;
+        refuse_special_frames(&a.out, &a.given, a.selection, &["png"], "--out")?;
+        if let Some((real, given)) = &a.particles {
+            // The folder itself may be another render's (a file inside it is what is written).
+            refuse_in_another_render("--export-particles", given, &real.join("frame.csv"), &ours)?;
+            refuse_special_frames(
+                real,
+                given,
+                a.selection,
+                &["csv", "vtk"],
+                "--export-particles",
+            )?;
+        }
         // Found now, not when the first checkpoint is due after frames are written.
         let taken = std::fs::symlink_metadata(&a.checkpoints).is_ok_and(|m| !m.is_dir());
         if request.checkpoint_every.is_some() && taken {
@@ -144,14 +157,21 @@ pub fn check_assemble(dir: &Path, selection: Selection, files: &Files) -> Result
 /// (`compare --diff`, `bench --out`'s tables and plots), as `render` refuses its own: one over
 /// another, over one of `inputs` (each a flag or words, and a path), a symbolic link or a
 /// special file, and a file inside a folder another render holds or of a finished render.
-pub fn check_files(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<(), JobError> {
+/// `own`: a folder the command locks for itself (`bench --out`), whose lock is no other's.
+pub fn check_files(
+    outputs: &[(&str, &Path)],
+    inputs: &[(&str, &Path)],
+    own: Option<&Path>,
+) -> Result<(), JobError> {
     let outputs: Vec<Named> = outputs.iter().map(|(w, p)| Named::new(w, p)).collect();
     let inputs: Vec<Named> = inputs.iter().map(|(w, p)| Named::new(w, p)).collect();
+    let own = own.map(resolve);
+    let ours: Vec<&Path> = own.iter().map(PathBuf::as_path).collect();
     for (i, o) in outputs.iter().enumerate() {
         if let Some(other) = outputs[..i].iter().find(|p| p.is(o)) {
             return Err(same_file(other, o));
         }
-        refuse_write(o, &inputs, &[])?;
+        refuse_write(o, &inputs, &ours)?;
     }
     Ok(())
 }
@@ -175,6 +195,76 @@ fn frame_with_id(dir: &Path, selection: Selection, id: (u64, u64)) -> Option<u64
             .and_then(|m| file_id(&m))
             == Some(id)
     })
+}
+
+/// A folder, FIFO, socket or device at the name of a frame this run writes into `dir` (its
+/// PNG, or its particle file with one of `exts`): the frame's rename would fail on it after
+/// the frames before it were written. Found in one listing of `dir`, before any work. (A
+/// symbolic link there is replaced, not written through: no harm.)
+fn refuse_special_frames(
+    dir: &Path,
+    given: &Path,
+    selection: Selection,
+    exts: &[&str],
+    flag: &str,
+) -> Result<(), JobError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.filter_map(|e| e.ok()) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ours = exts
+            .iter()
+            .find_map(|ext| files::frame_index(&name, ext))
+            .is_some_and(|i| selection.contains(i));
+        let Ok(meta) = std::fs::symlink_metadata(e.path()) else {
+            continue;
+        };
+        if !ours || meta.is_file() || meta.file_type().is_symlink() {
+            continue;
+        }
+        let kind = crate::output::atomic::special_kind(&meta).unwrap_or("not a regular file");
+        return Err(JobError::invalid(format!(
+            "{} is {kind}, where this run writes a frame of {flag} {}: remove it or choose another {flag}",
+            given.join(&name).display(),
+            given.display()
+        )));
+    }
+    Ok(())
+}
+
+/// `OUT/checkpoints` as a symbolic link (checkpoints kept on another disk) must lead to a
+/// folder of this render's alone: splash deletes the checkpoints there that are not of this
+/// render and writes its own, so a link to another render's checkpoint folder, or into a folder
+/// another render holds, would have it delete and replace that render's. Refused before any
+/// work, whether or not this run writes checkpoints; so is a link to nothing.
+fn refuse_linked_checkpoints(a: &Area, ours: &[&Path]) -> Result<(), JobError> {
+    let folder = checkpoint::folder(&a.given);
+    if !std::fs::symlink_metadata(&folder).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Ok(());
+    }
+    let target = &a.checkpoints;
+    let linked = |why: String| {
+        JobError::invalid(format!(
+            "{} is a symbolic link to {}, {why}: splash deletes and writes checkpoints there; remove the link or choose another --out",
+            folder.display(),
+            target.display()
+        ))
+    };
+    if !target.is_dir() {
+        return Err(linked("which is not a folder".into()));
+    }
+    let render = |d: &Path| d.join(files::MANIFEST).exists() || d.join(files::LOCK).exists();
+    if let Some(other) = target
+        .parent()
+        .filter(|p| *p != a.out && render(p) && checkpoint::folder(p) == *target)
+    {
+        return Err(linked(format!(
+            "the checkpoint folder of the render in {}",
+            other.display()
+        )));
+    }
+    refuse_in_another_render("--out", &folder, &target.join("checkpoint"), ours)
 }
 
 /// An output is put in place by a rename (`atomic`), which replaces whatever is at its name: a
@@ -230,19 +320,20 @@ fn refuse_in_another_render(
     };
     let name = real.file_name().and_then(|n| n.to_str()).unwrap_or("");
     let own = |dir: &Path| dir.join(files::MANIFEST).is_file();
-    let replaces =
-        if own(parent) && (name == files::MANIFEST || files::frame_index(name, "png").is_some()) {
-            Some(parent)
-        } else {
-            // Anything in (or being) a render's checkpoint folder, which resuming reads whole.
-            real.ancestors()
-                .filter_map(|d| Some((d, d.parent()?)))
-                .find(|(d, p)| own(p) && checkpoint::folder(p) == *d)
-                .map(|(_, p)| p)
-        };
+    // Any name the render keeps there: a frame, render.json, the records of its finished
+    // runs, a lock or a claim (planting one would make the folder look locked).
+    let replaces = if own(parent) && files::reserved(name).is_some() {
+        Some(parent)
+    } else {
+        // Anything in (or being) a render's checkpoint folder, which resuming reads whole.
+        real.ancestors()
+            .filter_map(|d| Some((d, d.parent()?)))
+            .find(|(d, p)| own(p) && checkpoint::folder(p) == *d)
+            .map(|(_, p)| p)
+    };
     match replaces {
         Some(dir) => Err(JobError::invalid(format!(
-            "{what} {} would replace a file of the render in {} (its {}, frames and checkpoints are its own): choose another file",
+            "{what} {} would replace a file of the render in {} (its {}, frames, records and checkpoints are its own): choose another file",
             given.display(),
             dir.display(),
             files::MANIFEST
@@ -408,6 +499,13 @@ impl Area {
             Owned::File(Kind::Lock | Kind::PartClaim, _) => {
                 format!("the lock file of --out {out}")
             }
+            Owned::File(Kind::Manifest, _)
+                if real.file_name().is_some_and(|n| {
+                    n.to_string_lossy().starts_with(files::PART_RECORD_PREFIX)
+                }) =>
+            {
+                format!("a record of a finished run of --out {out}")
+            }
             Owned::File(Kind::Manifest, _) => format!("the {} of --out {out}", files::MANIFEST),
             // The checkpoint folder and everything in it: `owns` names no other file.
             Owned::File(..) => format!("in the checkpoint folder of --out {out}"),
@@ -479,14 +577,18 @@ mod tests {
         let a = dir.path().join("a.png");
         std::fs::write(&a, b"x").unwrap();
         let via_dots = dir.path().join("sub/../a.png");
-        let e = check_files(&[("--diff", &via_dots)], &[("the expected image", &a)])
-            .unwrap_err()
-            .to_string();
+        let e = check_files(
+            &[("--diff", &via_dots)],
+            &[("the expected image", &a)],
+            None,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             e.contains("--diff") && e.contains("the expected image"),
             "{e}"
         );
         let other = dir.path().join("d.png");
-        assert!(check_files(&[("--diff", &other)], &[("the expected image", &a)]).is_ok());
+        assert!(check_files(&[("--diff", &other)], &[("the expected image", &a)], None).is_ok());
     }
 }

@@ -107,7 +107,7 @@ pub fn prepare(request: &Request) -> Result<Plan, JobError> {
         .collect();
     paths::check(request, &targets)?;
     if request.files.video.is_some() {
-        video::check_ffmpeg(&video::ffmpeg_program())?;
+        video::check_ffmpeg(&video::ffmpeg_program()?)?;
     }
     let device = DeviceChoice::resolve(request.device)?;
     let workers = match request.jobs {
@@ -430,7 +430,8 @@ fn part_start(
         return Ok(None);
     }
     let path = checkpoint::folder(dir).join(checkpoint::file_name(first - 1));
-    if !path.is_file() {
+    // Missing only when nothing is there: a FIFO or a folder by that name is said to be one.
+    if std::fs::symlink_metadata(&path).is_err() {
         return Err(JobError::invalid(format!(
             "--part {part} starts at frame {first} and needs the checkpoint of frame {} ({}), which is missing: run `splash simulate` with the same scene, flags and --checkpoints-for {} into {} first",
             first - 1,

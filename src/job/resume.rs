@@ -30,7 +30,11 @@ pub fn from_file(
     fingerprint: &str,
     flag: &'static str,
 ) -> Result<Resume, CheckpointError> {
-    let mut c = checkpoint::read(path)?;
+    // `--checkpoints DIR` names a folder: what is found there is judged as a found file.
+    let mut c = match flag {
+        "--from-checkpoint" => checkpoint::read(path)?,
+        _ => checkpoint::read_found(path)?,
+    };
     checkpoint::check_scene(path, &c, fingerprint, flag)?;
     c.written.clear();
     Ok(Resume {

@@ -415,7 +415,7 @@ fn draw_states(
         let index = selection.nth(k);
         let t0 = Instant::now();
         let path = dir.join(checkpoint::file_name(index));
-        let c = checkpoint::read(&path)?;
+        let c = checkpoint::read_found(&path)?;
         checkpoint::check_scene(&path, &c, &fingerprint, "--checkpoints")?;
         frames
             .simulation

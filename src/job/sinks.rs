@@ -78,7 +78,13 @@ impl WholeFiles<'_> {
             .files
             .video
             .as_deref()
-            .map(|p| Video::create(&video::ffmpeg_program(), p, w, h, fps))
+            .map(|p| {
+                let program = video::ffmpeg_program().map_err(|e| OutputError::Video {
+                    path: p.to_path_buf(),
+                    message: e.to_string(),
+                })?;
+                Video::create(&program, p, w, h, fps)
+            })
             .transpose()?;
         let mut sinks: Vec<Box<dyn FrameSink>> = Vec::new();
         sinks.extend(video.map(|v| Box::new(v) as Box<dyn FrameSink>));

@@ -18,16 +18,27 @@ fn failed() -> std::sync::MutexGuard<'static, Option<io::Error>> {
 }
 
 static CLOSED_AT_START: AtomicBool = AtomicBool::new(false);
+static ERR_CLOSED_AT_START: AtomicBool = AtomicBool::new(false);
 
-/// Notes whether standard output (fd 1) is closed. Rust's runtime opens `/dev/null` on a closed
-/// fd 0-2 before `main`, after which a closed stdout swallows every line with success and
-/// cannot be told from a chosen `> /dev/null`; so the binary calls this from a constructor that
-/// runs before the runtime (`main.rs`). Called later, it sees the runtime's `/dev/null`.
+/// Notes whether standard output (fd 1) or standard error (fd 2) is closed. Rust's runtime
+/// opens `/dev/null` on a closed fd 0-2 before `main`, after which a closed stream swallows
+/// every line with success and cannot be told from a chosen `> /dev/null`; so the binary calls
+/// this from a constructor that runs before the runtime (`main.rs`). Called later, it sees the
+/// runtime's `/dev/null`.
 pub fn probe_closed() {
     // SAFETY: F_GETFD only asks whether fd 1 is open; it touches no memory of ours.
     if unsafe { libc::fcntl(libc::STDOUT_FILENO, libc::F_GETFD) } == -1 {
         CLOSED_AT_START.store(true, Ordering::Relaxed);
     }
+    // SAFETY: as above, for fd 2: a stderr closed with `2>&-` loses every message.
+    if unsafe { libc::fcntl(libc::STDERR_FILENO, libc::F_GETFD) } == -1 {
+        ERR_CLOSED_AT_START.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Whether standard output was closed when the process started ([`probe_closed`]).
+pub fn closed_at_start() -> bool {
+    CLOSED_AT_START.load(Ordering::Relaxed)
 }
 
 /// Write one line to standard output; after a failed write, nothing more is written.
@@ -65,6 +76,10 @@ pub fn err_line(text: &str) {
 /// Write `text` and a newline to standard error as it is: a table of several lines, or a line
 /// that starts by ending the progress bar's. A failed write is kept ([`err_failed`]).
 pub fn err_raw(text: std::fmt::Arguments) {
+    if ERR_CLOSED_AT_START.load(Ordering::Relaxed) {
+        ERR_FAILED.store(true, Ordering::Relaxed);
+        return;
+    }
     let mut err = io::stderr().lock();
     if writeln!(err, "{text}").and_then(|()| err.flush()).is_err() {
         ERR_FAILED.store(true, Ordering::Relaxed);

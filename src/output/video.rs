@@ -36,11 +36,20 @@ pub enum VideoError {
     NoX264 { program: String },
     #[error("--video {path}: the file name must end in .mp4 (the container is MP4, H.264)")]
     Extension { path: PathBuf },
+    #[error(
+        "${FFMPEG_ENV} is not valid UTF-8 ({0}); set it to the path of ffmpeg in UTF-8, or unset it to run `ffmpeg` from the PATH"
+    )]
+    NotUnicode(String),
 }
 
-/// The ffmpeg to run: `$SPLASH_FFMPEG` or `ffmpeg`.
-pub fn ffmpeg_program() -> String {
-    std::env::var(FFMPEG_ENV).unwrap_or_else(|_| "ffmpeg".into())
+/// The ffmpeg to run: `$SPLASH_FFMPEG` or `ffmpeg`; a value that is not UTF-8 is refused, not
+/// passed over for the one on the PATH.
+pub fn ffmpeg_program() -> Result<String, VideoError> {
+    match std::env::var(FFMPEG_ENV) {
+        Ok(v) => Ok(v),
+        Err(std::env::VarError::NotPresent) => Ok("ffmpeg".into()),
+        Err(std::env::VarError::NotUnicode(v)) => Err(VideoError::NotUnicode(format!("{v:?}"))),
+    }
 }
 
 /// Check that ffmpeg runs and has libx264: the check `--video` makes before any work.

@@ -85,7 +85,10 @@ impl DeviceChoice {
                     "{DEVICE_ENV}={v} is not a device: set it to {DEVICE_WORDS}, or unset it"
                 ))
             }),
-            Err(_) => Ok(DeviceChoice::Auto),
+            Err(std::env::VarError::NotPresent) => Ok(DeviceChoice::Auto),
+            Err(std::env::VarError::NotUnicode(v)) => Err(RenderError::Config(format!(
+                "{DEVICE_ENV}={v:?} is not a device (not even UTF-8): set it to {DEVICE_WORDS}, or unset it"
+            ))),
         }
     }
 }

@@ -266,3 +266,81 @@ fn a_from_checkpoint_the_run_would_prune_is_refused_and_one_it_keeps_is_not() {
         assert_unchanged(&ckpt, &bytes);
     }
 }
+
+/// A FIFO named like a checkpoint in `OUT/checkpoints` (or in `--checkpoints DIR`) is judged
+/// without being opened for a blocking read: a render, a resume, a part and `simulate` go on or
+/// refuse at once instead of waiting for a writer that never comes.
+#[test]
+fn a_fifo_named_like_a_checkpoint_is_not_waited_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let small = ["--frames", "4", "--width", "32", "--height", "24", "-q"];
+    let runs: [&[&str]; 5] = [
+        &["render", "fountain", "--out", "c"],
+        &[
+            "render",
+            "fountain",
+            "--out",
+            "c",
+            "--checkpoint-every",
+            "1",
+        ],
+        &[
+            "render",
+            "fountain",
+            "--out",
+            "c",
+            "--checkpoint-every",
+            "1",
+            "--resume",
+        ],
+        &["render", "fountain", "--out", "c", "--part", "0/2"],
+        &[
+            "simulate",
+            "fountain",
+            "--out",
+            "c",
+            "--checkpoints-for",
+            "2",
+        ],
+    ];
+    for run in runs {
+        let fifo = d.join("c/checkpoints/ckpt_00000009.splash");
+        std::fs::create_dir_all(fifo.parent().unwrap()).unwrap();
+        if !fifo.exists() {
+            common::mkfifo(&fifo);
+        }
+        let args: Vec<&str> = run.iter().chain(&small).copied().collect();
+        let r = run_limited(d, &args, MEM_MIB, 20);
+        assert!(
+            r.status.is_some(),
+            "{args:?} waited on the FIFO: {}",
+            r.stderr
+        );
+        assert_eq!(r.status.unwrap().code(), Some(0), "{args:?}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    }
+    std::fs::create_dir_all(d.join("sim/checkpoints")).unwrap();
+    common::mkfifo(&d.join("sim/checkpoints/ckpt_00000001.splash"));
+    let args = [
+        "render",
+        "fountain",
+        "--frames",
+        "4",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--out",
+        "p",
+        "--part",
+        "1/2",
+        "--checkpoints",
+        "sim",
+    ];
+    let r = run_limited(d, &args, MEM_MIB, 20);
+    assert_refused(
+        &r,
+        "sim/checkpoints/ckpt_00000001.splash is not valid: it is a FIFO",
+    );
+}

@@ -605,6 +605,108 @@ fn an_unwritable_standard_error_is_an_exit_code_not_a_panic() {
     assert_eq!(run(&["assemble", "full", "-q"], full()), Some(0));
 }
 
+/// Help and version that cannot be written (`>/dev/full`, `>&-`) are an error, like any other
+/// stdout; a stderr closed at the start (`2>&-`) loses the summary, so the run exits 1 (`-q`:
+/// 0, nothing was to be said).
+#[test]
+fn help_version_and_a_closed_stderr_are_judged_like_any_stream() {
+    for redirect in [">/dev/full", ">&-"] {
+        for args in [
+            &["--help"][..],
+            &["render", "--help"][..],
+            &["--version"][..],
+        ] {
+            let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+            let r = with_stdout(redirect, &args);
+            assert_eq!(r.status.code(), Some(1), "{redirect} {args:?}: {r:?}");
+            assert!(one_line_error(&r).contains("cannot write to standard output"));
+        }
+    }
+    let ok = with_stdout(">/dev/null", &["--help".as_ref()]);
+    assert_eq!(ok.status.code(), Some(0), "{ok:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let closed = |quiet: &str| {
+        let out = dir.path().join(format!("r{quiet}"));
+        std::process::Command::new("sh")
+            .arg("-c")
+            .arg("exec \"$0\" \"$@\" 2>&-")
+            .arg(assert_cmd::cargo::cargo_bin("splash"))
+            .args([
+                "render", "fountain", "--frames", "2", "--width", "16", "--height", "16",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .args((!quiet.is_empty()).then_some(quiet))
+            .env_remove("SPLASH_DEVICE")
+            .status()
+            .unwrap()
+            .code()
+    };
+    assert_eq!(closed(""), Some(1));
+    assert_eq!(closed("-q"), Some(0));
+}
+
+/// A variable splash reads that is not UTF-8 is refused naming it, not passed over for the
+/// default (a device or an ffmpeg the user did not choose).
+#[test]
+fn an_environment_value_that_is_not_utf8_is_refused_by_name() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let bad = std::ffi::OsStr::from_bytes(b"\xff");
+    let r = splash()
+        .current_dir(dir.path())
+        .env("SPLASH_DEVICE", bad)
+        .args(["render", "fountain", "--frames", "1", "--out", "o"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(
+        one_line_error(&r).contains("SPLASH_DEVICE=\"\\xFF\""),
+        "{r:?}"
+    );
+    let r = splash()
+        .current_dir(dir.path())
+        .env("SPLASH_FFMPEG", bad)
+        .args([
+            "render", "fountain", "--frames", "1", "--out", "v", "--video", "v.mp4",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(
+        one_line_error(&r).contains("$SPLASH_FFMPEG is not valid UTF-8"),
+        "{r:?}"
+    );
+    assert!(!dir.path().join("o").exists() && !dir.path().join("v.mp4").exists());
+}
+
+/// `bench --out DIR` holds DIR's lock while it runs, as a render holds its folder: refused
+/// while another splash holds it, and nothing of its own is left when it ends.
+#[test]
+fn bench_holds_its_folder_like_a_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    let held = splash::job::lock::acquire(&out, &splash::job::lock::Claim::Whole).unwrap();
+    let r = splash()
+        .args(["bench", "fountain", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(
+        one_line_error(&r).contains("being rendered by another splash"),
+        "{r:?}"
+    );
+    drop(held);
+    let r = splash()
+        .args(["bench", "fountain", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{r:?}");
+    assert_eq!(file_names(&out), ["fountain.csv", "fountain.png"]);
+}
+
 /// `simulate`'s summary is on stderr like `render`'s: stdout is for what a script reads.
 #[test]
 fn simulate_prints_its_summary_on_stderr() {

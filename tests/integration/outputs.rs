@@ -273,6 +273,9 @@ fn compare_bench_and_simulate_refuse_what_render_refuses() {
     let manifest = std::fs::read(d.join("done/render.json")).unwrap();
     let frame = std::fs::read(d.join("done/frame_00002.png")).unwrap();
     put(d, "held/.splash.lock", b"");
+    // A folder this test process holds, as a running render does.
+    let _running =
+        splash::job::lock::acquire(&d.join("running"), &splash::job::lock::Claim::Whole).unwrap();
     let kept = put(d, "kept.csv", b"kept");
     std::fs::create_dir(d.join("b")).unwrap();
     std::os::unix::fs::symlink(&kept, d.join("b/fountain.csv")).unwrap();
@@ -305,11 +308,12 @@ fn compare_bench_and_simulate_refuse_what_render_refuses() {
             "the output folder of another render",
         ),
         (
-            ["bench", "fountain", "--quick", "--out", "held"]
+            // Its own folder it locks, as a render does: refused while another holds it.
+            ["bench", "fountain", "--quick", "--out", "running"]
                 .map(String::from)
                 .to_vec(),
             1,
-            "the output folder of another render",
+            "being rendered by another splash",
         ),
         (
             ["bench", "fountain", "--quick", "--out", "b"]
@@ -843,4 +847,159 @@ fn a_disk_that_fills_during_a_run_stops_it_with_the_frames_intact() {
         let img = image::open(f).unwrap();
         assert_eq!((img.width(), img.height()), (320, 240));
     }
+}
+
+/// A finished render's own names beside its frames (its records, a lock, a claim) are no
+/// file to write over from another render: the record would stop vouching for its frames,
+/// a planted lock would make its folder look held (issue 30, hostile round 2).
+#[test]
+fn a_finished_render_s_records_lock_and_claims_are_not_written_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let done = render(d, "fountain", &["-q", "--out", "a"]);
+    assert_eq!(
+        done.status.and_then(|s| s.code()),
+        Some(0),
+        "{}",
+        done.stderr
+    );
+    let record = std::fs::read(d.join("a/.splash.done.0-2.json")).unwrap();
+    for target in [
+        "a/.splash.done.0-2.json",
+        "a/.splash.lock",
+        "a/.splash.part.1.0",
+    ] {
+        for flag in ["--apng", "--metrics"] {
+            let r = render(d, "fountain", &["--out", "b", flag, target]);
+            assert_refused(&r, "would replace a file of the render in");
+        }
+    }
+    assert_unchanged(&d.join("a/.splash.done.0-2.json"), &record);
+    assert_eq!(
+        common::file_names(&d.join("a"))
+            .iter()
+            .filter(|n| n.starts_with(".splash.") && !n.starts_with(".splash.done."))
+            .count(),
+        0
+    );
+    // Its own record, in its own folder, is named as one.
+    let r = render(
+        d,
+        "fountain",
+        &["--out", "a", "--apng", "a/.splash.done.0-2.json"],
+    );
+    assert_refused(&r, "a record of a finished run of --out a");
+}
+
+/// `OUT/checkpoints` may be a link to a folder of its own (checkpoints on another disk), not to
+/// another render's checkpoint folder (whose checkpoints splash would delete and replace), nor
+/// to nothing; `simulate` is held to the same rule.
+#[test]
+fn a_checkpoint_folder_linked_elsewhere_must_be_this_render_s_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let a = render(
+        d,
+        "fountain",
+        &["-q", "--out", "a", "--checkpoint-every", "1"],
+    );
+    assert_eq!(a.status.and_then(|s| s.code()), Some(0), "{}", a.stderr);
+    let kept: Vec<(PathBuf, Vec<u8>)> = files(&d.join("a/checkpoints"))
+        .into_iter()
+        .map(|p| (p.clone(), std::fs::read(&p).unwrap()))
+        .collect();
+    std::fs::create_dir(d.join("s")).unwrap();
+    std::os::unix::fs::symlink("../a/checkpoints", d.join("s/checkpoints")).unwrap();
+    for run in [
+        vec![
+            "render",
+            "fountain",
+            "--seed",
+            "5",
+            "--out",
+            "s",
+            "--checkpoint-every",
+            "1",
+        ],
+        vec![
+            "simulate",
+            "fountain",
+            "--out",
+            "s",
+            "--checkpoints-for",
+            "2",
+        ],
+    ] {
+        let args: Vec<&str> = run.into_iter().chain(SMALL).collect();
+        let r = run_limited(d, &args, MEM_MIB, SECS);
+        assert_refused(&r, "the checkpoint folder of the render in");
+    }
+    for (p, bytes) in &kept {
+        assert_unchanged(p, bytes);
+    }
+    assert_eq!(files(&d.join("a/checkpoints")).len(), kept.len());
+    std::fs::create_dir(d.join("t")).unwrap();
+    std::os::unix::fs::symlink("../nowhere", d.join("t/checkpoints")).unwrap();
+    assert_refused(
+        &render(d, "fountain", &["--out", "t"]),
+        "which is not a folder",
+    );
+    assert!(!d.join("t/frame_00000.png").exists());
+    // A link to a folder of its own is kept and used.
+    std::fs::create_dir_all(d.join("disk/ckpt")).unwrap();
+    std::fs::create_dir(d.join("u")).unwrap();
+    std::os::unix::fs::symlink("../disk/ckpt", d.join("u/checkpoints")).unwrap();
+    let u = render(
+        d,
+        "fountain",
+        &["-q", "--out", "u", "--checkpoint-every", "1"],
+    );
+    assert_eq!(u.status.and_then(|s| s.code()), Some(0), "{}", u.stderr);
+    assert!(!files(&d.join("disk/ckpt")).is_empty());
+}
+
+/// `--export-particles` into a folder another render holds is refused like any other output
+/// there, through a link too; and a folder or FIFO at the name of a frame this run writes (its
+/// PNG or its particle file) is refused before any frame is written, not on reaching it.
+#[test]
+fn particles_in_a_held_folder_and_special_files_at_frame_names_are_refused_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    put(d, "held/.splash.lock", b"");
+    std::os::unix::fs::symlink("held", d.join("link")).unwrap();
+    for target in ["held", "held/sub", "link"] {
+        let r = render(
+            d,
+            "sph-dam-break",
+            &["--out", "w", "--export-particles", target],
+        );
+        assert_refused(&r, "the output folder of another render");
+    }
+    assert_eq!(common::file_names(&d.join("held")), [".splash.lock"]);
+    std::fs::create_dir(d.join("d")).unwrap();
+    common::mkfifo(&d.join("d/frame_00002.png"));
+    assert_refused(
+        &render(d, "fountain", &["--out", "d"]),
+        "d/frame_00002.png is a FIFO",
+    );
+    std::fs::create_dir_all(d.join("f/frame_00001.png")).unwrap();
+    assert_refused(
+        &render(d, "fountain", &["--out", "f"]),
+        "f/frame_00001.png is a folder",
+    );
+    std::fs::create_dir(d.join("ep")).unwrap();
+    common::mkfifo(&d.join("ep/frame_00001.csv"));
+    let r = render(
+        d,
+        "sph-dam-break",
+        &["--out", "e", "--export-particles", "ep"],
+    );
+    assert_refused(&r, "ep/frame_00001.csv is a FIFO");
+    let in_d: Vec<String> = std::fs::read_dir(d.join("d"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(in_d, ["frame_00002.png"], "nothing written beside the FIFO");
+    assert!(common::frames(&d.join("f")).is_empty());
+    assert!(!d.join("e").exists());
 }

@@ -228,3 +228,23 @@ fn a_run_stopped_at_any_moment_leaves_no_lock_claim_or_temporary() {
         );
     }
 }
+
+/// The interruption's lines start at the line's start in a log: the newline that ends a
+/// progress bar's line is written only where a bar is drawn (a terminal).
+#[test]
+fn an_interrupted_run_s_log_has_no_empty_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "render", "fountain", "--frames", "4000", "--width", "32", "--height", "24", "--out", "o",
+    ];
+    let (code, err) = terminate(
+        dir.path(),
+        &args,
+        Duration::from_millis(300),
+        Duration::from_secs(10),
+    )
+    .expect("a render ignored SIGTERM");
+    assert_eq!(code, 130, "{err}");
+    assert!(err.starts_with("splash: "), "{err:?}");
+    assert!(!err.contains("\n\n"), "{err:?}");
+}
