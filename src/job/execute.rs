@@ -35,18 +35,74 @@ pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError>
         .iter()
         .map(plan::prepare)
         .collect::<Result<Vec<_>, _>>()?;
-    take_folders(&requests, &mut plans)?;
+    if plans.iter().map(|p| p.jobs.len()).sum::<usize>() > 1 {
+        check_device_limits(&plans)?;
+    }
+    let made = take_folders(&requests, &mut plans)?;
     for (request, plan) in requests.iter().zip(plans) {
-        if run_plan(request, plan, stop)? == Outcome::Interrupted {
-            return Ok(Outcome::Interrupted);
+        match run_plan(request, plan, stop) {
+            Ok(Outcome::Interrupted) => return Ok(Outcome::Interrupted),
+            Ok(Outcome::Done) => {}
+            Err(e) => {
+                // A render refused before it wrote anything (the driver's own refusal of its
+                // samples, say) leaves no empty folder of this call's making behind.
+                remove_empty(made);
+                return Err(e);
+            }
         }
     }
     Ok(Outcome::Done)
 }
 
+/// Remove the folders in `made` (deepest first) that are empty: a folder that holds anything
+/// is not removed.
+fn remove_empty(made: Vec<PathBuf>) {
+    for dir in made {
+        let _ = std::fs::remove_dir(dir);
+    }
+}
+
+/// With several scenes or variants, what only the driver knows (its most samples per pixel, its
+/// largest frame) is asked once of a context on the chosen device and every scene judged by it
+/// before any renders: a sweep's last value above the driver's maximum would otherwise be found
+/// after the earlier variants were rendered. (One scene's render opens its context before its
+/// folder changes, so it needs no extra context for this.)
+fn check_device_limits(plans: &[plan::Plan]) -> Result<(), JobError> {
+    let Some(first) = plans.first() else {
+        return Ok(());
+    };
+    let ctx = crate::render::GlContext::new(first.device)?;
+    let info = &ctx.info;
+    let max_samples = info.max_samples.max(1) as u32;
+    let max_edge = info.max_frame_edge.max(1) as u32;
+    for job in plans.iter().flat_map(|p| &p.jobs) {
+        let out = &job.scene.output;
+        let problem = if out.samples > max_samples {
+            format!(
+                "output.samples (--samples) is {}, above this driver's maximum of {max_samples} samples per pixel; use a value from 1 to {max_samples}",
+                out.samples
+            )
+        } else if out.width > max_edge || out.height > max_edge {
+            format!(
+                "its frames are {}×{}, above this driver's largest of {max_edge} pixels a side",
+                out.width, out.height
+            )
+        } else {
+            continue;
+        };
+        return Err(JobError::invalid(format!(
+            "{} (into {}): {problem}; nothing was rendered",
+            job.scene.name,
+            job.out.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Create and lock the folders of every plan; when one is refused (another render holds it),
-/// the locks taken are released and the folders this call made removed again.
-fn take_folders(requests: &[Request], plans: &mut [plan::Plan]) -> Result<(), JobError> {
+/// the locks taken are released and the folders this call made removed again. Returns the
+/// folders it made, deepest first.
+fn take_folders(requests: &[Request], plans: &mut [plan::Plan]) -> Result<Vec<PathBuf>, JobError> {
     // The folders that do not exist yet, deepest last: the variants' and their parent's.
     let mut made: Vec<PathBuf> = Vec::new();
     for (request, plan) in requests.iter().zip(plans.iter()) {
@@ -69,19 +125,18 @@ fn take_folders(requests: &[Request], plans: &mut [plan::Plan]) -> Result<(), Jo
         .iter()
         .zip(plans.iter_mut())
         .try_for_each(|(request, plan)| plan::take_folders(plan, request));
-    if result.is_err() {
+    // Deepest first; a folder someone else filled meanwhile is not empty and stays.
+    made.sort_by_key(|p| std::cmp::Reverse(p.components().count()));
+    if let Err(e) = result {
         for plan in plans.iter_mut() {
             for job in &mut plan.jobs {
                 job.lock = None;
             }
         }
-        // Deepest first; a folder someone else filled meanwhile is not empty and stays.
-        made.sort_by_key(|p| std::cmp::Reverse(p.components().count()));
-        for dir in made {
-            let _ = std::fs::remove_dir(dir);
-        }
+        remove_empty(made);
+        return Err(e);
     }
-    result
+    Ok(made)
 }
 
 /// Render the scenes of one planned request, one after the other.

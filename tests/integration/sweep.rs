@@ -85,6 +85,33 @@ fn a_sweep_whose_last_value_is_refused_leaves_nothing_behind() {
     assert!(!d.join("held/output.samples=1").exists());
 }
 
+/// A value the scene takes but the driver refuses (64 samples: llvmpipe's maximum is 4, a
+/// GPU's 8 to 32) is found before any variant renders, from one context's limits, naming the
+/// variant; and a single render the driver refuses leaves no empty folder either.
+#[test]
+fn a_value_only_the_driver_refuses_is_found_before_any_variant_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = render(d, "sw", &["--sweep", "output.samples=1,64"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("sw/output.samples=64") && e.contains("above this driver's maximum"),
+        "{e}"
+    );
+    assert!(
+        !d.join("sw").exists(),
+        "a folder was made or a variant rendered"
+    );
+    let o = render(d, "one/deeper", &["--samples", "64"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(one_line_error(&o).contains("above this driver's maximum"));
+    assert!(
+        !d.join("one").exists(),
+        "the refused render left its folder"
+    );
+}
+
 /// `--variant auto` outside a job array says to give `--variant I`, not `--part`.
 #[test]
 fn variant_auto_outside_an_array_names_variant() {
