@@ -14,6 +14,7 @@ use clap::Parser;
 use cli::{Cli, Command, CompareArgs};
 use splash::compare::{self, Tolerance};
 use splash::job::{self, OnSignal, Outcome, Stop};
+use splash::output::stdout::one_line;
 use splash::render::{DeviceChoice, GlContext, context::DEVICE_ENV};
 use splash::scene;
 
@@ -105,7 +106,14 @@ fn parse() -> Result<Cli, ExitCode> {
                 Ok(()) => ExitCode::from(e.exit_code() as u8),
             };
         }
-        let text = e.render().to_string();
+        let mut text = e.render().to_string();
+        // A value with a newline in it (`--device $'x\ny'`) is escaped before the message is
+        // cut into lines, so it is shown as given, not joined with a space.
+        if let Some(clap::error::ContextValue::String(v)) =
+            e.get(clap::error::ContextKind::InvalidValue)
+        {
+            text = text.replace(v.as_str(), &one_line(v));
+        }
         // The message is the first paragraph (a list of missing flags continues it indented).
         let first: Vec<&str> = text
             .lines()

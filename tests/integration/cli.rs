@@ -820,3 +820,14 @@ fn a_huge_fps_gets_a_short_message() {
         "{line}"
     );
 }
+
+/// A flag's value with a newline in it is echoed escaped, on one line, as given.
+#[test]
+fn a_flag_value_with_a_newline_is_echoed_escaped() {
+    let o = splash()
+        .args(["render", "fountain", "--out", "x", "--device", "x\ny"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_line_error(&o).contains("'x\\ny'"), "{o:?}");
+}
