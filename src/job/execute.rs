@@ -27,6 +27,7 @@ pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError>
     let requests = if request.sweep.is_empty() {
         vec![request.clone()]
     } else {
+        sweep::refuse_overridden(request)?;
         sweep::expand(request).map_err(JobError::Invalid)?
     };
     // Every variant is checked before any folder is made, then every folder is taken before

@@ -127,7 +127,11 @@ pub fn check_assemble(dir: &Path, selection: Selection, files: &Files) -> Result
         if let Some(kind) = owned {
             let what = match kind {
                 Kind::Frame => "frame".to_string(),
-                Kind::Checkpoints => "checkpoint folder".to_string(),
+                Kind::Checkpoints if o.real == checkpoints => "checkpoint folder".to_string(),
+                Kind::Checkpoints => "checkpoint".to_string(),
+                Kind::Manifest if name.starts_with(files::PART_RECORD_PREFIX) => {
+                    "record of a finished run".to_string()
+                }
                 Kind::Manifest => files::MANIFEST.to_string(),
                 _ if o.real == out => "folder".to_string(),
                 _ => "file".to_string(),
@@ -254,15 +258,19 @@ fn refuse_linked_checkpoints(a: &Area, ours: &[&Path]) -> Result<(), JobError> {
     if !target.is_dir() {
         return Err(linked("which is not a folder".into()));
     }
-    let render = |d: &Path| d.join(files::MANIFEST).exists() || d.join(files::LOCK).exists();
+    // Another output's checkpoint folder (a render's or a `simulate`'s, finished or not), or a
+    // render's folder itself.
     if let Some(other) = target
         .parent()
-        .filter(|p| *p != a.out && render(p) && checkpoint::folder(p) == *target)
+        .filter(|p| *p != a.out && checkpoint::folder(p) == *target)
     {
         return Err(linked(format!(
-            "the checkpoint folder of the render in {}",
+            "the checkpoint folder of the output in {}",
             other.display()
         )));
+    }
+    if target.join(files::MANIFEST).exists() || target.join(files::LOCK).exists() {
+        return Err(linked("the output folder of a render".into()));
     }
     refuse_in_another_render("--out", &folder, &target.join("checkpoint"), ours)
 }

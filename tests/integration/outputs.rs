@@ -932,12 +932,49 @@ fn a_checkpoint_folder_linked_elsewhere_must_be_this_render_s_own() {
     ] {
         let args: Vec<&str> = run.into_iter().chain(SMALL).collect();
         let r = run_limited(d, &args, MEM_MIB, SECS);
-        assert_refused(&r, "the checkpoint folder of the render in");
+        assert_refused(&r, "the checkpoint folder of the output in");
     }
     for (p, bytes) in &kept {
         assert_unchanged(p, bytes);
     }
     assert_eq!(files(&d.join("a/checkpoints")).len(), kept.len());
+    // A finished `simulate`'s checkpoint folder, and a render's folder itself, are no more this
+    // render's own.
+    let sim = run_limited(
+        d,
+        &[
+            "simulate",
+            "fountain",
+            "--out",
+            "sim",
+            "--checkpoints-for",
+            "2",
+            "--frames",
+            "3",
+        ],
+        MEM_MIB,
+        SECS,
+    );
+    assert_eq!(sim.status.and_then(|s| s.code()), Some(0), "{}", sim.stderr);
+    std::fs::create_dir(d.join("v")).unwrap();
+    std::os::unix::fs::symlink("../sim/checkpoints", d.join("v/checkpoints")).unwrap();
+    let r = render(
+        d,
+        "fountain",
+        &["--seed", "7", "--out", "v", "--checkpoint-every", "1"],
+    );
+    assert_refused(&r, "the checkpoint folder of the output in");
+    assert_eq!(
+        files(&d.join("sim/checkpoints")).len(),
+        1,
+        "simulate's checkpoint is kept"
+    );
+    std::fs::create_dir(d.join("w")).unwrap();
+    std::os::unix::fs::symlink("../a", d.join("w/checkpoints")).unwrap();
+    assert_refused(
+        &render(d, "fountain", &["--out", "w"]),
+        "the output folder of a render",
+    );
     std::fs::create_dir(d.join("t")).unwrap();
     std::os::unix::fs::symlink("../nowhere", d.join("t/checkpoints")).unwrap();
     assert_refused(

@@ -112,6 +112,21 @@ fn a_value_only_the_driver_refuses_is_found_before_any_variant_renders() {
     );
 }
 
+/// A sweep over a key a flag sets (`output.width` with `--width`) would render the same frames
+/// under every variant's name: refused, naming both, before any folder is made.
+#[test]
+fn a_sweep_over_a_key_a_flag_sets_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = render(dir.path(), "sw", &["--sweep", "output.width=32,64"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("--sweep output.width") && e.contains("--width"),
+        "{e}"
+    );
+    assert!(!dir.path().join("sw").exists());
+}
+
 /// `--variant auto` outside a job array says to give `--variant I`, not `--part`.
 #[test]
 fn variant_auto_outside_an_array_names_variant() {
