@@ -27,7 +27,6 @@ pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError>
     let requests = if request.sweep.is_empty() {
         vec![request.clone()]
     } else {
-        sweep::refuse_overridden(request)?;
         sweep::expand(request).map_err(JobError::Invalid)?
     };
     // Every variant is checked before any folder is made, then every folder is taken before
@@ -36,6 +35,9 @@ pub fn execute(request: &Request, stop: &Arc<Stop>) -> Result<Outcome, JobError>
         .iter()
         .map(plan::prepare)
         .collect::<Result<Vec<_>, _>>()?;
+    if !request.sweep.is_empty() {
+        refuse_same_variants(request, &plans)?;
+    }
     if plans.iter().map(|p| p.jobs.len()).sum::<usize>() > 1 {
         check_device_limits(&plans)?;
     }
@@ -74,28 +76,45 @@ fn check_device_limits(plans: &[plan::Plan]) -> Result<(), JobError> {
     };
     let ctx = crate::render::GlContext::new(first.device)?;
     let info = &ctx.info;
-    let max_samples = info.max_samples.max(1) as u32;
-    let max_edge = info.max_frame_edge.max(1) as u32;
     for job in plans.iter().flat_map(|p| &p.jobs) {
         let out = &job.scene.output;
-        let problem = if out.samples > max_samples {
-            format!(
-                "output.samples (--samples) is {}, above this driver's maximum of {max_samples} samples per pixel; use a value from 1 to {max_samples}",
-                out.samples
-            )
-        } else if out.width > max_edge || out.height > max_edge {
-            format!(
-                "its frames are {}×{}, above this driver's largest of {max_edge} pixels a side",
-                out.width, out.height
-            )
-        } else {
-            continue;
-        };
-        return Err(JobError::invalid(format!(
-            "{} (into {}): {problem}; nothing was rendered",
-            job.scene.name,
-            job.out.display()
-        )));
+        let limits = crate::render::target::check_limits(
+            out.width,
+            out.height,
+            out.samples,
+            info.max_samples,
+            info.max_frame_edge,
+        );
+        if let Err(problem) = limits {
+            return Err(JobError::invalid(format!(
+                "{} (into {}): {problem}; nothing was rendered",
+                job.scene.name,
+                job.out.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Two variants of a sweep that would write the same frames: everything their render.json
+/// says is alike but the `--set` that names them (a flag that sets the swept key wins over
+/// every variant's `--set`, as over any; or two values that parse to one). Refused before any
+/// folder is made.
+fn refuse_same_variants(request: &Request, plans: &[plan::Plan]) -> Result<(), JobError> {
+    let jobs: Vec<&plan::Job> = plans.iter().flat_map(|p| &p.jobs).collect();
+    let unnamed = |j: &plan::Job| manifest::Manifest {
+        sets: Vec::new(),
+        ..j.manifest.clone()
+    };
+    for (i, a) in jobs.iter().enumerate() {
+        if let Some(b) = jobs[..i].iter().find(|b| unnamed(b) == unnamed(a)) {
+            return Err(JobError::invalid(format!(
+                "--sweep {} makes {} and {} the same render: a flag (--frames, --width, --height, --samples, --fps, --seed, --png-compression) wins over a --set of what it sets, or two values are one; leave out the flag, or sweep other values",
+                request.sweep.join(" --sweep "),
+                b.out.display(),
+                a.out.display()
+            )));
+        }
     }
     Ok(())
 }

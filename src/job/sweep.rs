@@ -2,7 +2,6 @@
 //! each into its own folder `OUT/key=value` with its `--set`s in its `render.json`, so every
 //! result says what made it. `--variant I` (or `auto`, from a job array's index) renders one.
 
-use super::error::JobError;
 use super::part;
 use super::request::Request;
 pub use super::request::VariantSpec;
@@ -142,37 +141,6 @@ pub fn expand(request: &Request) -> Result<Vec<Request>, String> {
         out.push(r);
     }
     Ok(out)
-}
-
-/// A `--sweep` over a key a flag also sets (`--sweep output.width=32,64 --width 32`): the flag
-/// wins over every variant's `--set`, as it wins over any `--set`, so the variants would be the
-/// same frames under different names. Refused before any is planned.
-pub fn refuse_overridden(request: &Request) -> Result<(), JobError> {
-    let o = &request.overrides;
-    let flags = [
-        ("output.frames", "--frames", o.frames.is_some()),
-        ("output.width", "--width", o.width.is_some()),
-        ("output.height", "--height", o.height.is_some()),
-        ("output.samples", "--samples", o.samples.is_some()),
-        ("output.fps", "--fps", o.fps.is_some()),
-        (
-            "output.png_compression",
-            "--png-compression",
-            o.png_compression.is_some(),
-        ),
-    ];
-    for sweep in &request.sweep {
-        let key = sweep
-            .split_once('=')
-            .map_or(sweep.as_str(), |(k, _)| k)
-            .trim();
-        if let Some((_, flag, _)) = flags.iter().find(|(k, _, given)| *given && *k == key) {
-            return Err(JobError::invalid(format!(
-                "--sweep {key}=… varies what {flag} sets, and the flag wins over every variant: leave out {flag}, or sweep another key"
-            )));
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

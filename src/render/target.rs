@@ -34,27 +34,40 @@ fn has_extension(name: &str) -> bool {
     }
 }
 
+/// A frame of `width`×`height` at `samples` per pixel against a driver's `GL_MAX_SAMPLES` and
+/// `GL_MAX_RENDERBUFFER_SIZE`. Refused, not clamped: a clamped render is not the picture that
+/// was asked for, and the same scene would look different on another driver without a word.
+pub fn check_limits(
+    width: u32,
+    height: u32,
+    samples: u32,
+    max_samples: i32,
+    max_size: i32,
+) -> Result<(), RenderError> {
+    let max_samples = max_samples.max(1) as u32;
+    if samples > max_samples {
+        return Err(RenderError::Config(format!(
+            "output.samples (--samples) is {samples}, above this driver's maximum of {max_samples} samples per pixel; use a value from 1 to {max_samples}"
+        )));
+    }
+    let max_size = max_size.max(0) as u32;
+    if width > max_size || height > max_size {
+        return Err(RenderError::Config(format!(
+            "frame {width}×{height} exceeds the driver's largest render buffer ({max_size}×{max_size}); choose a smaller --width/--height"
+        )));
+    }
+    Ok(())
+}
+
 impl Target {
     pub fn new(width: u32, height: u32, samples: u32) -> Result<Target, RenderError> {
         unsafe {
             let mut max_samples: GLint = 1;
             gl::GetIntegerv(gl::MAX_SAMPLES, &mut max_samples);
-            let max_samples = max_samples.max(1) as u32;
-            // Refused, not clamped: a clamped render is not the picture that was asked for,
-            // and the same scene would look different on another driver without a word.
-            if samples > max_samples {
-                return Err(RenderError::Config(format!(
-                    "output.samples (--samples) is {samples}, above this driver's maximum of {max_samples} samples per pixel; use a value from 1 to {max_samples}"
-                )));
-            }
-            let samples = samples.max(1);
             let mut max_size: GLint = 0;
             gl::GetIntegerv(gl::MAX_RENDERBUFFER_SIZE, &mut max_size);
-            if width > max_size as u32 || height > max_size as u32 {
-                return Err(RenderError::Config(format!(
-                    "frame {width}×{height} exceeds the driver's largest render buffer ({max_size}×{max_size}); choose a smaller --width/--height"
-                )));
-            }
+            check_limits(width, height, samples, max_samples, max_size)?;
+            let samples = samples.max(1);
             let mut t = Target {
                 width,
                 height,
