@@ -4,6 +4,7 @@
 
 pub mod boundary;
 mod draw;
+mod fingerprints;
 pub mod fluid;
 pub mod forces;
 pub mod grid;
