@@ -26,6 +26,7 @@
 use std::time::Instant;
 
 use splash::scene::{Scene, SolverKind};
+use splash::sim::sph::dim::D2;
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
     Fronts, dam_break_front, experiment_error, front_error, peers_dam_break,
@@ -40,7 +41,7 @@ fn dam_break(particles: usize, solver: SolverKind) -> splash::scene::Sph {
         .sph()
         .cloned()
         .unwrap();
-    let a = c.blocks[0][2] - c.blocks[0][0];
+    let a = c.blocks[0].size()[0];
     c.spacing = a / (particles as f64).sqrt();
     c.solver = solver;
     c
@@ -58,9 +59,9 @@ fn whole_run() {
     for particles in [10_000usize, 40_000] {
         for (solver, name) in SOLVERS {
             let c = dam_break(particles, solver);
-            let a = c.blocks[0][2] - c.blocks[0][0];
+            let a = c.blocks[0].size()[0];
             let t_end = 3.2 * (a / c.gravity).sqrt();
-            let mut s = Solver::new(&c);
+            let mut s = Solver::<D2>::new(&c);
             let t0 = Instant::now();
             s.advance_to(t_end, u32::MAX).unwrap();
             let wall = t0.elapsed().as_secs_f64();
@@ -90,7 +91,7 @@ fn peers() {
         for (solver, name) in SOLVERS {
             let c = peers_dam_break(across, solver);
             let t0 = Instant::now();
-            let f = dam_break_front(&c).unwrap();
+            let f = dam_break_front::<D2>(&c).unwrap();
             let wall = t0.elapsed().as_secs_f64();
             let e = experiment_error(&f);
             println!(
@@ -121,9 +122,9 @@ fn threshold() {
             .cloned()
             .unwrap();
         c.solver = SolverKind::Dfsph;
-        c.spacing = (c.blocks[0][2] - c.blocks[0][0]) / across as f64;
+        c.spacing = c.blocks[0].size()[0] / across as f64;
         let time = |parallel| {
-            let mut s = Solver::new(&c);
+            let mut s = Solver::<D2>::new(&c);
             s.force_parallel(parallel);
             let t0 = Instant::now();
             s.advance_to(0.2, u32::MAX).unwrap();
@@ -154,7 +155,7 @@ fn accuracy() {
             let t0 = Instant::now();
             let mut c = dam_break(particles, solver);
             c.spacing = spacing;
-            let e = experiment_error(&dam_break_front(&c).unwrap());
+            let e = experiment_error(&dam_break_front::<D2>(&c).unwrap());
             println!(
                 "{name:>6} {:>9} {spacing:>10.5} {:>10.1}% {:>10.1}% {:>8.1}",
                 e.particles,
@@ -173,7 +174,7 @@ fn convergence(reference: u32) {
     );
     let run = |across: u32, solver: SolverKind| -> (Fronts, f64) {
         let t0 = Instant::now();
-        let f = dam_break_front(&peers_dam_break(across, solver)).unwrap();
+        let f = dam_break_front::<D2>(&peers_dam_break(across, solver)).unwrap();
         (f, t0.elapsed().as_secs_f64())
     };
     let (converged, wall) = run(reference, SolverKind::Dfsph);

@@ -91,6 +91,14 @@ pub fn fingerprint(scene: &crate::scene::Scene) -> String {
         // Every level writes the same pixels: a render's parts and resumes may differ in it.
         o.remove("png_compression");
     }
+    // An unset `sph.look` is its dimension's default, hashed as that look: a checkpoint saved
+    // before the key could be unset names it, and still resumes.
+    let sph = v.get_mut("sph").and_then(|s| s.as_object_mut());
+    if let (Some(cfg), Some(o)) = (scene.sph(), sph)
+        && o.get("look").is_some_and(|l| l.is_null())
+    {
+        o.insert("look".into(), serde_json::json!(cfg.look()));
+    }
     v.to_string()
 }
 

@@ -5,7 +5,8 @@
 use std::time::Instant;
 
 use super::{Sample, Study};
-use crate::scene::{self, KernelSet, Scene, SolverKind, StateEquation};
+use crate::scene::{self, KernelSet, Scene, SolverKind, SphBox, StateEquation};
+use crate::sim::sph::dim::D2;
 use crate::sim::sph::validation::{MARTIN_MOYCE, dam_break_front, front_error, hydrostatic};
 
 /// The studies' names: their tables, and their files in `bench --out`.
@@ -27,7 +28,7 @@ fn with_solver(mut c: scene::Sph, solver: SolverKind) -> scene::Sph {
 
 /// Particles across the column's side a.
 fn with_resolution(mut c: scene::Sph, across: u32) -> scene::Sph {
-    c.spacing = (c.blocks[0][2] - c.blocks[0][0]) / across as f64;
+    c.spacing = c.blocks[0].size()[0] / across as f64;
     c
 }
 
@@ -225,7 +226,7 @@ pub fn study(quick: bool) -> Study {
     };
 
     let t0 = Instant::now();
-    let r = dam_break_front(&with_resolution(
+    let r = dam_break_front::<D2>(&with_resolution(
         with_solver(base.clone(), SolverKind::Dfsph),
         reference_across,
     ))
@@ -244,7 +245,7 @@ pub fn study(quick: bool) -> Study {
             keys.push(DamBreak::Wcsph(v, n));
         }
     }
-    let rows = sweep(keys, &base, dam_break_front, |f| Measured {
+    let rows = sweep(keys, &base, dam_break_front::<D2>, |f| Measured {
         error: front_error(&f.max, |k| reference[k].1).0,
         error2: front_error(&f.max, |k| MARTIN_MOYCE[k].1).0,
         extra: f64::NAN,
@@ -369,8 +370,8 @@ impl Setting for Tank {
 /// snapshots' spread.
 pub fn hydrostatic_study(quick: bool) -> Study {
     let mut base = dam_break();
-    base.domain = [0.0, 0.0, 0.5, 0.7];
-    base.blocks = vec![[0.0, 0.0, 0.5, 0.5]];
+    base.domain = SphBox::d2([0.0, 0.0, 0.5, 0.7]);
+    base.blocks = vec![SphBox::d2([0.0, 0.0, 0.5, 0.5])];
     base.gravity_ramp = 0.5;
     base.sound_speed = 0.0;
     let seconds = if quick { 3.0 } else { 4.0 };
@@ -389,7 +390,7 @@ pub fn hydrostatic_study(quick: bool) -> Study {
     ] {
         keys.extend(spacings.iter().map(|&spacing| Tank { method, spacing }));
     }
-    let run = |c: &scene::Sph| hydrostatic(c, seconds);
+    let run = |c: &scene::Sph| hydrostatic::<D2>(c, seconds);
     let rows = sweep(keys, &base, run, |r| Measured {
         error: r.pressure_error,
         error2: r.density_error,

@@ -6,7 +6,8 @@ use std::io::Write;
 
 use plotters::prelude::*;
 
-use crate::scene::{self, Initial, Scene, SimConfig};
+use crate::scene::{self, Initial, Scene, SimConfig, SphBox};
+use crate::sim::sph::dim::D2;
 use crate::sim::sph::solver::Solver;
 use crate::sim::surface::HeightField;
 
@@ -284,7 +285,7 @@ pub fn surface_map(quick: bool) -> Map {
 /// Run an SPH configuration as the render loop would for `seconds` (frames of 0.02 s, the guard
 /// after each), without the scene's validation.
 fn sph_stays_bounded(c: &scene::Sph, seconds: f64) -> bool {
-    let mut s = Solver::new(c);
+    let mut s = Solver::<D2>::new(c);
     let frames = (seconds / 0.02).round() as usize;
     for k in 1..=frames {
         if s.advance_to(k as f64 * 0.02, 20_000).is_err() || s.check().is_err() {
@@ -313,8 +314,8 @@ fn falling_square(quick: bool) -> scene::Sph {
         .expect("an SPH scene");
     if quick {
         // A smaller block: 0.15 m square.
-        let b = c.blocks[0];
-        c.blocks[0] = [b[0], b[1], b[0] + 0.15, b[1] + 0.15];
+        let [x, y, _] = c.blocks[0].min();
+        c.blocks[0] = SphBox::d2([x, y, x + 0.15, y + 0.15]);
     }
     c
 }

@@ -110,7 +110,8 @@ fn number(x: f64) -> Value {
 /// The file formats `--export-particles` can write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ExportFormat {
-    /// `frame_00000.csv`: a header `x,y,vx,vy,density,pressure`, one row per particle.
+    /// `frame_00000.csv`: a header `x,y,vx,vy,density,pressure` (3D: `x,y,z,vx,vy,vz,…`), one
+    /// row per particle.
     #[default]
     Csv,
     /// `frame_00000.vtk`: legacy VTK polydata (points, velocity, density, pressure) for ParaView.
@@ -164,26 +165,35 @@ impl ParticleExport {
     }
 }
 
-/// A header line, then per particle `x,y,vx,vy,density,pressure`; numbers in Rust's shortest
-/// round-trip form, so reading them back gives the same f64s.
+/// A header line, then per particle `x,y,vx,vy,density,pressure` (in 3D
+/// `x,y,z,vx,vy,vz,density,pressure`); numbers in Rust's shortest round-trip form, so reading
+/// them back gives the same f64s.
 pub fn write_csv(w: &mut dyn Write, f: &ParticleFields) -> std::io::Result<()> {
-    writeln!(w, "x,y,vx,vy,density,pressure")?;
-    for i in 0..f.pos.len() {
-        let (x, v) = (f.pos[i], f.vel[i]);
-        writeln!(
-            w,
-            "{},{},{},{},{},{}",
-            x.x, x.y, v.x, v.y, f.density[i], f.pressure[i]
-        )?;
+    let d = f.dims();
+    match d {
+        3 => writeln!(w, "x,y,z,vx,vy,vz,density,pressure")?,
+        _ => writeln!(w, "x,y,vx,vy,density,pressure")?,
+    }
+    for i in 0..f.len() {
+        let (x, v) = (f.pos.get(i), f.vel.get(i));
+        for c in x[..d].iter().chain(&v[..d]) {
+            write!(w, "{c},")?;
+        }
+        writeln!(w, "{},{}", f.density[i], f.pressure[i])?;
     }
     Ok(())
 }
 
-/// Legacy VTK (version 3.0, ASCII) polydata: the particles as points at z = 0, one vertex cell
-/// each (so ParaView draws them without a Glyph filter), velocity as a vector field and
-/// density and pressure as scalar fields.
+/// Legacy VTK (version 3.0, ASCII) polydata: the particles as points (at z = 0 in 2D), one
+/// vertex cell each (so ParaView draws them without a Glyph filter), velocity as a vector field
+/// and density and pressure as scalar fields.
 pub fn write_vtk(w: &mut dyn Write, title: &str, f: &ParticleFields) -> std::io::Result<()> {
-    let n = f.pos.len();
+    let n = f.len();
+    // 2D files write the literal 0 they always have.
+    let vector = |w: &mut dyn Write, v: [f64; 3]| match f.dims() {
+        3 => writeln!(w, "{} {} {}", v[0], v[1], v[2]),
+        _ => writeln!(w, "{} {} 0", v[0], v[1]),
+    };
     // The title line must be one line of at most 256 characters.
     let title: String = title.replace(['\n', '\r'], " ").chars().take(255).collect();
     writeln!(
@@ -191,16 +201,16 @@ pub fn write_vtk(w: &mut dyn Write, title: &str, f: &ParticleFields) -> std::io:
         "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA"
     )?;
     writeln!(w, "POINTS {n} double")?;
-    for p in f.pos {
-        writeln!(w, "{} {} 0", p.x, p.y)?;
+    for i in 0..n {
+        vector(w, f.pos.get(i))?;
     }
     writeln!(w, "VERTICES {n} {}", 2 * n)?;
     for i in 0..n {
         writeln!(w, "1 {i}")?;
     }
     writeln!(w, "POINT_DATA {n}\nVECTORS velocity double")?;
-    for v in f.vel {
-        writeln!(w, "{} {} 0", v.x, v.y)?;
+    for i in 0..n {
+        vector(w, f.vel.get(i))?;
     }
     for (name, values) in [("density", f.density), ("pressure", f.pressure)] {
         writeln!(w, "SCALARS {name} double 1\nLOOKUP_TABLE default")?;
@@ -214,6 +224,7 @@ pub fn write_vtk(w: &mut dyn Write, title: &str, f: &ParticleFields) -> std::io:
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::measure::Vectors;
     use glam::DVec2;
 
     fn fields() -> (Vec<DVec2>, Vec<DVec2>, Vec<f64>, Vec<f64>) {
@@ -229,8 +240,8 @@ mod tests {
     fn csv_round_trips_every_value() {
         let (pos, vel, density, pressure) = fields();
         let f = ParticleFields {
-            pos: &pos,
-            vel: &vel,
+            pos: Vectors::D2(&pos),
+            vel: Vectors::D2(&vel),
             density: &density,
             pressure: &pressure,
         };
@@ -261,13 +272,53 @@ mod tests {
         assert_eq!(lines.next(), None);
     }
 
+    /// A 3D scene's files carry z: a CSV column each for z and vz, VTK points and vectors with
+    /// their own third component.
+    #[test]
+    fn a_3d_export_writes_z() {
+        use glam::DVec3;
+        let pos = [DVec3::new(0.1, 0.2, 0.3), DVec3::new(-1.0, 0.0, 2.5e-7)];
+        let vel = [DVec3::new(1.0, -2.0, 0.5), DVec3::ZERO];
+        let (density, pressure) = ([1000.0, 999.5], [3.0, 0.0]);
+        let f = ParticleFields {
+            pos: Vectors::D3(&pos),
+            vel: Vectors::D3(&vel),
+            density: &density,
+            pressure: &pressure,
+        };
+        let mut csv = Vec::new();
+        write_csv(&mut csv, &f).unwrap();
+        let csv = String::from_utf8(csv).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "x,y,z,vx,vy,vz,density,pressure",
+                "0.1,0.2,0.3,1,-2,0.5,1000,3",
+                "-1,0,0.00000025,0,0,0,999.5,0"
+            ]
+        );
+        let mut vtk = Vec::new();
+        write_vtk(&mut vtk, "t", &f).unwrap();
+        let vtk = String::from_utf8(vtk).unwrap();
+        let lines: Vec<&str> = vtk.lines().collect();
+        assert_eq!(
+            lines[4..7],
+            ["POINTS 2 double", "0.1 0.2 0.3", "-1 0 0.00000025"]
+        );
+        assert_eq!(
+            lines[10..13],
+            ["POINT_DATA 2", "VECTORS velocity double", "1 -2 0.5"]
+        );
+    }
+
     /// Reads the file back section by section, as VTK's legacy reader does.
     #[test]
     fn vtk_has_consistent_sections_and_the_values() {
         let (pos, vel, density, pressure) = fields();
         let f = ParticleFields {
-            pos: &pos,
-            vel: &vel,
+            pos: Vectors::D2(&pos),
+            vel: Vectors::D2(&vel),
             density: &density,
             pressure: &pressure,
         };

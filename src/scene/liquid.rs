@@ -107,7 +107,7 @@ mod tests {
     fn liquid_keys_are_checked() {
         let base = "[sph]\ndomain = [0, 0, 1, 1]\nblocks = [[0, 0, 0.5, 0.5]]\n";
         assert_eq!(
-            parse(base).unwrap().sph().unwrap().look,
+            parse(base).unwrap().sph().unwrap().look(),
             super::Look::Liquid
         );
         let cases = [

@@ -47,6 +47,11 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         include_str!("../../scenes/sph-dam-break.toml"),
     ),
     (
+        "sph-dam-break-3d",
+        "3D SPH dam break: a cubic column across a tank's width, drawn as particles",
+        include_str!("../../scenes/sph-dam-break-3d.toml"),
+    ),
+    (
         "sph-emitter",
         "2D SPH: an empty box filled by an emitter (thesis ch. 6)",
         include_str!("../../scenes/sph-emitter.toml"),

@@ -36,7 +36,7 @@ pub use load::{BUILTIN, MAX_SCENE_BYTES, RENAMED};
 pub use look::{MAX_POOL_SIZE, Pool, Sky};
 pub use sph::{
     ColourBy, Emitter, GRID_REACH, KernelSet, MAX_BLOCKS, MAX_GRID_CELLS, MAX_PARTICLES,
-    MAX_WALL_PARTICLES, SolverKind, Sph, SphLayout, StateEquation, WallRule, block_lattice,
+    MAX_WALL_PARTICLES, SolverKind, Sph, SphBox, SphLayout, StateEquation, WallRule, block_lattice,
     grid_dims,
 };
 pub use surface::{

@@ -145,7 +145,7 @@ pub fn build(scene: &Scene) -> Result<Box<dyn Simulation>, SceneError> {
         SimConfig::Surface { surface, rain } => {
             Box::new(surface::Surface::new(scene, surface, rain.as_ref())?)
         }
-        SimConfig::Sph(s) => Box::new(sph::SphSim::new(s)),
+        SimConfig::Sph(s) => sph::build(s),
     })
 }
 

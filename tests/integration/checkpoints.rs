@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use splash::checkpoint;
 use splash::sim::particles::{Integrator, Particle};
 use splash::sim::rng::SimRng;
+use splash::sim::sph::dim::D2;
 use splash::sim::sph::fluid::Fluid;
 use splash::sim::sph::solver::Progress;
 use splash::sim::surface::HeightField;
@@ -71,7 +72,7 @@ struct SurfaceState {
 /// The SPH solver's saved state, and the scene's.
 #[derive(Serialize, Deserialize)]
 struct SolverState {
-    fluid: Fluid,
+    fluid: Fluid<D2>,
     progress: Progress,
 }
 

@@ -219,7 +219,7 @@ fn waves_rain_matches_goldens() {
 /// the goldens of that look stay as they were.
 fn particles(name: &str, size: u32, frames: u32) -> Scene {
     let mut s = small(name, size, frames);
-    s.sph_mut().unwrap().look = Look::Particles;
+    s.sph_mut().unwrap().look = Some(Look::Particles);
     s
 }
 
@@ -233,6 +233,13 @@ fn sph_falling_square_matches_goldens() {
 fn sph_dam_break_matches_goldens() {
     let scene = particles("sph-dam-break", 256, 41);
     check_goldens("sph-dam-break", &render_kept(&scene, &[0, 20, 40]));
+}
+
+/// 3D: the particles through the perspective camera (the scene's own look).
+#[test]
+fn sph_dam_break_3d_matches_goldens() {
+    let scene = small("sph-dam-break-3d", 256, 41);
+    check_goldens("sph-dam-break-3d", &render_kept(&scene, &[0, 20, 40]));
 }
 
 #[test]

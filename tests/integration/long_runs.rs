@@ -66,6 +66,7 @@ long_run! {
     waves_rain => "surface-rain",
     sph_falling_square => "sph-falling-square",
     sph_dam_break => "sph-dam-break",
+    sph_dam_break_3d => "sph-dam-break-3d",
     sph_emitter => "sph-emitter",
 }
 

@@ -1,4 +1,4 @@
-//! The `[sph]` table: 2D smoothed-particle hydrodynamics in the x–y plane (thesis ch. 6), its
+//! The `[sph]` table: smoothed-particle hydrodynamics in the x–y plane (thesis ch. 6) or in 3D, its
 //! solver choices and its defaults. What it makes the solver allocate is in `layout`, the
 //! physics derived from it (expected speeds, the substep limit) in `physics`, its checks in
 //! `validate`.
@@ -7,10 +7,12 @@ use serde::{Deserialize, Serialize};
 
 mod layout;
 mod physics;
+mod region;
 mod validate;
 
 use super::liquid::{Liquid, Look};
 pub use layout::{GRID_REACH, SphLayout, block_lattice, grid_dims};
+pub use region::SphBox;
 pub use validate::{MAX_BLOCKS, MAX_GRID_CELLS, MAX_PARTICLES, MAX_WALL_PARTICLES};
 pub(super) use validate::{sph_warnings, validate_sph};
 
@@ -80,10 +82,11 @@ pub struct Sph {
     /// SPH draws no random numbers (the blocks are lattices, the emitter a steady stream), so a
     /// seed could change no frame, and `validate_sph` refuses any other value.
     pub seed: u64,
-    /// The closed box [x_min, y_min, x_max, y_max], m.
-    pub domain: [f64; 4],
-    /// Fluid blocks [x_min, y_min, x_max, y_max] filled with particles at `spacing`, m.
-    pub blocks: Vec<[f64; 4]>,
+    /// The closed box [x_min, y_min, x_max, y_max], m; six numbers
+    /// [x_min, y_min, z_min, x_max, y_max, z_max] make the scene 3D.
+    pub domain: SphBox,
+    /// Fluid blocks filled with particles at `spacing`, boxes of the domain's dimension, m.
+    pub blocks: Vec<SphBox>,
     /// Particle spacing, m.
     pub spacing: f64,
     /// Kernel support radius h in spacings.
@@ -141,17 +144,33 @@ pub struct Sph {
     pub colour_range: Option<[f64; 2]>,
     /// Sprite diameter, m; default 1.5 × spacing.
     pub point_size: Option<f32>,
-    /// A liquid body or the particles themselves.
-    pub look: Look,
+    /// A liquid body or the particles themselves; unset, a liquid in 2D and the particles in
+    /// 3D (which the liquid look does not draw yet).
+    pub look: Option<Look>,
     /// The liquid look's colours and foam.
     pub liquid: Liquid,
+}
+
+impl Sph {
+    /// 2 or 3: the number of the domain's numbers, halved.
+    pub fn dims(&self) -> usize {
+        self.domain.dims()
+    }
+
+    /// The look in effect (`look`, or the dimension's default).
+    pub fn look(&self) -> Look {
+        self.look.unwrap_or(match self.dims() {
+            3 => Look::Particles,
+            _ => Look::Liquid,
+        })
+    }
 }
 
 impl Default for Sph {
     fn default() -> Self {
         Self {
             seed: 1,
-            domain: [0.0, 0.0, 1.0, 1.0],
+            domain: SphBox::d2([0.0, 0.0, 1.0, 1.0]),
             blocks: Vec::new(),
             spacing: 0.02,
             support: 3.0,
@@ -179,7 +198,7 @@ impl Default for Sph {
             colour_by: ColourBy::Speed,
             colour_range: None,
             point_size: None,
-            look: Look::Liquid,
+            look: None,
             liquid: Liquid::default(),
         }
     }

@@ -6,8 +6,12 @@ use super::{SolverKind, Sph};
 impl Sph {
     /// Height of the highest fluid above the floor (blocks' tops, or the emitter), m.
     pub fn fluid_height(&self) -> f64 {
-        let floor = self.domain[1];
-        let blocks = self.blocks.iter().map(|b| b[3] - floor).fold(0.0, f64::max);
+        let floor = self.domain.min()[1];
+        let blocks = self
+            .blocks
+            .iter()
+            .map(|b| b.max()[1] - floor)
+            .fold(0.0, f64::max);
         let emitter = self.emitter.as_ref().map_or(0.0, |e| e.position[1] - floor);
         blocks.max(emitter).max(self.spacing)
     }

@@ -2,7 +2,7 @@
 //! what may be allocated, the step within what the solver can take; and its warnings.
 
 use super::layout::{GRID_REACH, block_lattice};
-use super::{SolverKind, Sph};
+use super::{Look, SolverKind, Sph, SphBox};
 use crate::scene::liquid::validate_liquid;
 use crate::scene::validate::{Validator, count, number, short};
 
@@ -86,17 +86,16 @@ pub(in crate::scene) fn validate_sph(v: &mut Validator, s: &Sph) {
 /// allocated and walked every substep, so they count against limits as the particles do.
 fn validate_layout(v: &mut Validator, s: &Sph) {
     let layout = s.layout();
-    let [nx, ny] = layout.grid_cells();
-    let d = s.domain;
-    let size = format!("{} m × {} m", number(d[2] - d[0]), number(d[3] - d[1]));
-    if nx * ny > MAX_GRID_CELLS as f64 {
+    let cells: f64 = layout.grid_cells().iter().product();
+    let size = size_words(&s.domain);
+    if cells > MAX_GRID_CELLS as f64 {
         v.fail(
             "sph.domain",
             &format!(
                 "is {size}: at sph.spacing = {} its neighbour grid (cells of h/{GRID_REACH} = {} m) would have {} cells, more than {MAX_GRID_CELLS}; use a smaller domain or a larger sph.spacing",
                 s.spacing,
                 layout.h / GRID_REACH as f64,
-                count(nx * ny)
+                count(cells)
             ),
         );
     }
@@ -114,14 +113,31 @@ fn validate_layout(v: &mut Validator, s: &Sph) {
     }
 }
 
+/// "2.4 m × 0.8 m", or with a third length in 3D.
+fn size_words(b: &SphBox) -> String {
+    let size = b.size();
+    let lengths: Vec<String> = size[..b.dims()]
+        .iter()
+        .map(|x| format!("{} m", number(*x)))
+        .collect();
+    lengths.join(" × ")
+}
+
 /// The box, the particles' spacing and kernel, and the fluid's material.
 fn validate_box_and_fluid(v: &mut Validator, s: &Sph) {
     let d = s.domain;
-    v.finite_all("sph.domain", &d);
-    if !(d[2] > d[0] && d[3] > d[1]) {
+    v.finite_all("sph.domain", &d.numbers());
+    if !d.is_proper() {
         v.fail(
             "sph.domain",
-            "must be [x_min, y_min, x_max, y_max] with max > min",
+            &format!("must be {} with max > min", d.form()),
+        );
+    }
+    // Until the 3D liquid renderer lands, a 3D scene is drawn as its particles.
+    if d.dims() == 3 && s.look() == Look::Liquid {
+        v.fail(
+            "sph.look",
+            "is \"liquid\", which draws 2D scenes only; a 3D scene (six numbers in sph.domain) draws with look = \"particles\" (its default)",
         );
     }
     v.positive("sph.spacing", s.spacing);
@@ -142,6 +158,18 @@ fn validate_box_and_fluid(v: &mut Validator, s: &Sph) {
             "sph.support",
             &format!(
                 "is {} spacings, too few neighbours for sph.solver = \"dfsph\" (at least 1.5; 3 is the default)",
+                s.support
+            ),
+        );
+    }
+    // Measured on the 3D dam break (20 particles across): at 3 spacings (~113 neighbours) the
+    // density solve's relaxed Jacobi diverged within 0.04 s; at 2 (33, SPlisHSPlasH's 3D
+    // support) it ran, and the resting tank held hydrostatic pressure.
+    if s.dims() == 3 && s.solver == SolverKind::Dfsph && s.support > 2.0 {
+        v.fail(
+            "sph.support",
+            &format!(
+                "is {} spacings, more than sph.solver = \"dfsph\" converges with in 3D (its solves diverge with ~113 neighbours at 3); use support = 2",
                 s.support
             ),
         );
@@ -276,18 +304,27 @@ fn validate_blocks(v: &mut Validator, s: &Sph) -> u64 {
     let d = s.domain;
     let mut count = 0u64;
     for (i, b) in s.blocks.iter().enumerate() {
-        v.finite_all(&format!("sph.blocks[{i}]"), b);
-        if !(b[2] > b[0] && b[3] > b[1]) {
+        let key = format!("sph.blocks[{i}]");
+        if b.dims() != d.dims() {
             v.fail(
-                &format!("sph.blocks[{i}]"),
-                "must be [x_min, y_min, x_max, y_max] with max > min",
+                &key,
+                &format!(
+                    "has {} numbers, but sph.domain has {}: a block is a box of the domain's dimension, {}",
+                    2 * b.dims(),
+                    2 * d.dims(),
+                    d.form()
+                ),
             );
+            continue;
         }
-        if b[0] < d[0] || b[1] < d[1] || b[2] > d[2] || b[3] > d[3] {
-            v.fail(&format!("sph.blocks[{i}]"), "must lie inside sph.domain");
+        v.finite_all(&key, &b.numbers());
+        if !b.is_proper() {
+            v.fail(&key, &format!("must be {} with max > min", b.form()));
         }
-        let [nx, ny] = block_lattice(b, s.spacing);
-        count += (nx * ny) as u64;
+        if !d.holds(b) {
+            v.fail(&key, "must lie inside sph.domain");
+        }
+        count += block_lattice(b, s.spacing).iter().product::<f64>() as u64;
     }
     count
 }
@@ -299,9 +336,15 @@ fn validate_emitter(v: &mut Validator, s: &Sph, blocks: u64) -> u64 {
     let Some(e) = &s.emitter else {
         return 0;
     };
+    if d.dims() == 3 {
+        v.fail(
+            "sph.emitter",
+            "is not available in a 3D scene yet (the emitter is a 2D point nozzle); fill a 3D scene with sph.blocks",
+        );
+        return 0;
+    }
     v.finite_all("sph.emitter.position", &e.position);
-    let p = e.position;
-    if !(p[0] > d[0] && p[0] < d[2] && p[1] > d[1] && p[1] < d[3]) {
+    if !d.holds_point_inside(&e.position) {
         v.fail("sph.emitter.position", "must lie inside sph.domain");
     }
     v.finite("sph.emitter.direction_deg", e.direction_deg);
@@ -374,6 +417,43 @@ mod tests {
     use super::*;
     use crate::scene::SceneError;
     use crate::scene::validate::testing::{assert_refused, parse};
+
+    /// A 3D table is bounded as a 2D one is, and what 3D cannot do yet is refused by its key.
+    #[test]
+    fn bad_3d_values_are_refused_naming_the_key() {
+        let scene = |domain: &str, blocks: &str, extra: &str| {
+            format!("[sph]\ndomain = {domain}\nblocks = [{blocks}]\nsupport = 2.0\n{extra}")
+        };
+        let d = "[0, 0, 0, 1, 1, 0.5]";
+        let b = "[0, 0, 0, 0.2, 0.2, 0.2]";
+        parse(&scene(d, b, "")).unwrap();
+        let cases = [
+            (scene(d, "[0, 0, 0.2, 0.2]", ""), "sph.blocks[0]"),
+            (scene(d, "[0, 0, 0, 0.2, 0.2, 0.6]", ""), "sph.blocks[0]"),
+            (scene("[0, 0, 0.5, 1, 1, 0.2]", b, ""), "sph.domain"),
+            (scene(d, b, "look = \"liquid\""), "sph.look"),
+            (
+                scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5]"),
+                "sph.emitter",
+            ),
+            (
+                scene(d, b, "support = 3.0\nsolver = \"dfsph\"").replace("support = 2.0\n", ""),
+                "sph.support",
+            ),
+            (scene(d, b, "spacing = 0.001"), "sph.spacing"),
+            (scene("[0, 0, 0, 400, 400, 400]", b, ""), "sph.domain"),
+        ];
+        let cases: Vec<(&str, &str)> = cases.iter().map(|(t, k)| (t.as_str(), *k)).collect();
+        assert_refused(&cases);
+        // A box of five numbers is neither.
+        let e = parse(&scene("[0, 0, 0, 1, 1]", b, ""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`domain = [0, 0, 0, 1, 1]`") && e.contains("it takes 4"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn grids_and_walls_too_large_for_the_domain_are_refused() {

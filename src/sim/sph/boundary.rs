@@ -9,8 +9,7 @@
 //! particles alone (the fluid side missing) gives the layer against the fluid Ψ ≈ 1.8·V and
 //! measured the fluid beside the wall 7.9 % over-dense (in a corner 9.6 %) at rest.
 
-use glam::DVec2;
-
+use super::dim::{Aabb, Dim, Vector, for_each_lattice_point};
 use super::grid::Grid;
 use super::params::Params;
 use crate::scene::{SphLayout, WallRule};
@@ -18,28 +17,28 @@ use crate::scene::{SphLayout, WallRule};
 pub use crate::scene::GRID_REACH;
 
 #[derive(Debug, Clone)]
-pub struct Boundary {
+pub struct Boundary<D: Dim> {
     pub rule: WallRule,
     /// Wall particles in cell order (they never move).
-    pub pos: Vec<DVec2>,
-    /// Akinci volume Ψ_b of each, m².
+    pub pos: Vec<D::V>,
+    /// Akinci volume Ψ_b of each, m² (m³ in 3D).
     pub volume: Vec<f64>,
     pub grid: Grid,
     /// The fluid grid's extent: the box and a margin of wall layers and one support.
-    pub min: DVec2,
-    pub max: DVec2,
+    pub min: D::V,
+    pub max: D::V,
 }
 
-impl Boundary {
-    pub fn new(p: &Params, rule: WallRule) -> Boundary {
-        // The scene's validation bounds this layout's grid and wall particles.
-        let layout = SphLayout::new(p.domain, p.spacing, p.h(), rule);
+impl<D: Dim> Boundary<D> {
+    /// The walls of `layout` (the scene's, whose validation bounds its grid and wall
+    /// particles) by `rule`.
+    pub fn new(p: &Params<D>, layout: &SphLayout, rule: WallRule) -> Boundary<D> {
         let e = layout.extent;
-        let (min, max) = (DVec2::new(e[0], e[1]), DVec2::new(e[2], e[3]));
-        let pos = wall_points(&layout);
-        let mut grid = Grid::subdivided(p.h(), GRID_REACH, min, max);
-        grid.build(&pos, false);
-        let pos: Vec<DVec2> = grid.order().map(|i| pos[i]).collect();
+        let (min, max) = (D::from_xyz(e.min()), D::from_xyz(e.max()));
+        let pos = wall_points::<D>(layout);
+        let mut grid = Grid::subdivided::<D>(p.h(), GRID_REACH, min, max);
+        grid.build::<D>(&pos, false);
+        let pos: Vec<D::V> = grid.order().map(|i| pos[i]).collect();
         let volume = vec![p.volume; pos.len()];
         Boundary {
             rule,
@@ -60,44 +59,47 @@ impl Boundary {
     }
 }
 
-/// The wall lattice's points outside the box, row by row. Each row of the lattice leaves the
-/// box at most once on each side, so a row that crosses the box is walked in from both ends:
-/// the work is the walls', not the box's area.
-fn wall_points(layout: &SphLayout) -> Vec<DVec2> {
+/// The wall lattice's points outside the box, row by row (rows along x; z, then y, in 3D).
+/// Each row of the lattice leaves the box at most once on each side, so a row that crosses the
+/// box is walked in from both ends: the work is the walls', not the box's volume.
+fn wall_points<D: Dim>(layout: &SphLayout) -> Vec<D::V> {
     if layout.layers == 0 {
         return Vec::new();
     }
-    let (d, dx) = (layout.domain, layout.spacing);
+    let (lo, hi, dx) = (layout.domain.min(), layout.domain.max(), layout.spacing);
     let l = layout.layers as f64 * dx;
-    let [nx, ny] = layout.wall_lattice().map(|n| n as usize);
-    let at = |i: usize, j: usize| {
-        DVec2::new(
-            d[0] - l + (i as f64 + 0.5) * dx,
-            d[1] - l + (j as f64 + 0.5) * dx,
-        )
+    let [nx, ny, nz] = layout.wall_lattice().map(|n| n as usize);
+    let at = |i: usize, j: usize, k: usize| {
+        let ijk = [i, j, k];
+        D::from_xyz(std::array::from_fn(|a| {
+            lo[a] - l + (ijk[a] as f64 + 0.5) * dx
+        }))
     };
-    let outside = |q: DVec2| q.x < d[0] || q.x > d[2] || q.y < d[1] || q.y > d[3];
+    let outside = |q: D::V| (0..D::N).any(|a| q[a] < lo[a] || q[a] > hi[a]);
     let mut pos = Vec::new();
-    for j in 0..ny {
-        let left = (0..nx).take_while(|&i| outside(at(i, j))).count();
-        let right = (left..nx).rev().take_while(|&i| outside(at(i, j))).count();
-        pos.extend((0..left).chain(nx - right..nx).map(|i| at(i, j)));
-    }
+    for_each_lattice_point([1, ny, nz], |_, j, k| {
+        let left = (0..nx).take_while(|&i| outside(at(i, j, k))).count();
+        let right = (left..nx)
+            .rev()
+            .take_while(|&i| outside(at(i, j, k)))
+            .count();
+        pos.extend((0..left).chain(nx - right..nx).map(|i| at(i, j, k)));
+    });
     pos
 }
 
 /// Whether wall particles can lie within h of p (they sit outside the box, so only particles
 /// within h of a wall have any): the others skip the wall search.
 #[inline]
-pub fn near_wall(p: DVec2, d: [f64; 4], h: f64) -> bool {
-    p.x < d[0] + h || p.y < d[1] + h || p.x > d[2] - h || p.y > d[3] - h
+pub fn near_wall<V: Vector>(p: V, d: &Aabb<V>, n: usize, h: f64) -> bool {
+    (0..n).any(|a| p[a] < d.min[a] + h || p[a] > d.max[a] - h)
 }
 
 /// Keep a particle in the box by the wall rule; returns 1 if the particle was outside.
-pub fn apply_walls(x: &mut DVec2, v: &mut DVec2, d: [f64; 4], rule: WallRule) -> u64 {
+pub fn apply_walls<D: Dim>(x: &mut D::V, v: &mut D::V, d: &Aabb<D::V>, rule: WallRule) -> u64 {
     let mut hit = 0;
-    for axis in 0..2 {
-        let (lo, hi) = (d[axis], d[axis + 2]);
+    for axis in 0..D::N {
+        let (lo, hi) = (d.min[axis], d.max[axis]);
         let (wall, inward) = if x[axis] < lo {
             (lo, 1.0)
         } else if x[axis] > hi {
@@ -113,7 +115,7 @@ pub fn apply_walls(x: &mut DVec2, v: &mut DVec2, d: [f64; 4], rule: WallRule) ->
             }
             WallRule::NoSlip => {
                 x[axis] = wall;
-                *v = DVec2::ZERO;
+                *v = D::V::ZERO;
             }
             // Mirrored back inside rather than put on the wall line: particles sliding into a
             // corner would otherwise all land on the corner point, where no kernel gradient can
@@ -140,8 +142,11 @@ pub fn apply_walls(x: &mut DVec2, v: &mut DVec2, d: [f64; 4], rule: WallRule) ->
 
 #[cfg(test)]
 mod tests {
+    use glam::DVec2;
+
     use super::*;
     use crate::scene::Scene;
+    use crate::sim::sph::dim::D2;
     use crate::sim::sph::params::density_w;
 
     /// Validation bounds `SphLayout`'s counts; the solver must build exactly those.
@@ -151,11 +156,12 @@ mod tests {
             let mut c = Scene::load(name).unwrap().sph().cloned().unwrap();
             for (support, spacing) in [(3.0, c.spacing), (1.0, 0.013), (6.0, 0.021)] {
                 (c.support, c.spacing) = (support, spacing);
-                let p = Params::new(&c);
-                let b = Boundary::new(&p, WallRule::Particles);
+                let p = Params::<D2>::new(&c);
                 let layout = c.layout();
+                let b = Boundary::new(&p, &layout, WallRule::Particles);
                 assert_eq!(b.len() as f64, layout.wall_particles(), "{name} {support}");
-                assert_eq!([b.grid.nx as f64, b.grid.ny as f64], layout.grid_cells());
+                let g = &b.grid;
+                assert_eq!([g.nx, g.ny, g.nz].map(|n| n as f64), layout.grid_cells());
             }
         }
     }
@@ -169,11 +175,11 @@ mod tests {
             .sph()
             .cloned()
             .unwrap();
-        let p = Params::new(&c);
-        let layout = SphLayout::new(p.domain, p.spacing, p.h(), WallRule::Particles);
-        let (d, dx) = (layout.domain, layout.spacing);
+        let p = Params::<D2>::new(&c);
+        let layout = SphLayout::new(c.domain, p.spacing, p.h(), WallRule::Particles);
+        let (dx, d) = (layout.spacing, c.domain.numbers());
         let l = layout.layers as f64 * dx;
-        let [nx, ny] = layout.wall_lattice().map(|n| n as usize);
+        let [nx, ny, _] = layout.wall_lattice().map(|n| n as usize);
         let mut all = Vec::new();
         for j in 0..ny {
             for i in 0..nx {
@@ -186,7 +192,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(wall_points(&layout), all);
+        assert_eq!(wall_points::<D2>(&layout), all);
     }
 
     #[test]
@@ -196,8 +202,8 @@ mod tests {
             .sph()
             .cloned()
             .unwrap();
-        let p = Params::new(&c);
-        let b = Boundary::new(&p, WallRule::Particles);
+        let p = Params::<D2>::new(&c);
+        let b = Boundary::new(&p, &c.layout(), WallRule::Particles);
         // A fluid particle half a spacing above the floor, with a full fluid lattice above it
         // and the wall below: Σ V·W (fluid) + Σ Ψ·W (wall) = 1.
         let x = DVec2::new(1.2, 0.5 * p.spacing);
@@ -210,7 +216,7 @@ mod tests {
             }
         }
         let mut wall = 0.0;
-        b.grid.for_each_candidate(x, |w| {
+        b.grid.for_each_candidate::<D2>(x, |w| {
             wall += b.volume[w] * density_w(k, p.kernel, (b.pos[w] - x).length_squared());
         });
         let ratio = fluid + wall;

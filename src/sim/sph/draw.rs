@@ -2,21 +2,25 @@
 //! walls and foam.
 
 use super::SphSim;
+use super::dim::{Dim, Vector};
 use crate::draw::{DrawData, PointSprite};
 use crate::scene::{ColourBy, FOAM_SPEED_FRACTION};
 
-impl SphSim {
-    /// Each particle a sprite coloured by `colour_by`, the wall particles dim dots.
+impl<D: Dim> SphSim<D> {
+    /// Each particle a sprite coloured by `colour_by`; in 2D the wall particles dim dots.
     pub(super) fn draw_particles(&self, out: &mut DrawData) {
         let s = &self.solver;
-        // The walls' particles, dim, so the box is visible.
+        // The walls' particles, dim, so the box is visible. In 3D they would stand in front
+        // of the fluid (layers of them on every side of the box): the fluid alone is drawn.
         let wall_size = s.spacing() as f32;
-        out.points
-            .extend(s.wall_particles().iter().map(|p| PointSprite {
-                pos: [p.x as f32, p.y as f32, 0.0],
-                size: wall_size,
-                colour: [0.35, 0.38, 0.45, 1.0],
-            }));
+        if D::N == 2 {
+            out.points
+                .extend(s.wall_particles().iter().map(|&p| PointSprite {
+                    pos: D::xyz32(p),
+                    size: wall_size,
+                    colour: [0.35, 0.38, 0.45, 1.0],
+                }));
+        }
         let [lo, hi] = self.colour_range;
         let f = &s.fluid;
         out.points.extend((0..s.len()).map(|i| {
@@ -27,7 +31,7 @@ impl SphSim {
             };
             let c = colour_map(((value - lo) / (hi - lo)) as f32);
             PointSprite {
-                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
+                pos: D::xyz32(f.pos[i]),
                 size: self.point_size,
                 colour: [c[0], c[1], c[2], 1.0],
             }
@@ -35,17 +39,22 @@ impl SphSim {
     }
 
     /// The particles as one body of water (the renderer builds it from their positions), solid
-    /// walls, and a foam sprite on each particle with few neighbours or a high speed.
+    /// walls, and a foam sprite on each particle with few neighbours or a high speed. 2D only
+    /// (validation refuses the liquid look in 3D): the body is the x–y plane's.
     pub(super) fn draw_liquid(&self, out: &mut DrawData) {
         let s = &self.solver;
         let l = &self.cfg.liquid;
         let spacing = s.spacing();
-        let d = s.domain();
+        let b = s.domain();
+        let (lo, hi) = (D::xyz(b.min), D::xyz(b.max));
+        let d = [lo[0], lo[1], hi[0], hi[1]];
         let t = self.cfg.support * spacing;
         let body = out.liquid.get_or_insert_with(Default::default);
         let f = &s.fluid;
-        body.particles
-            .extend(f.pos.iter().map(|p| [p.x as f32, p.y as f32]));
+        body.particles.extend(f.pos.iter().map(|&p| {
+            let [x, y, _] = D::xyz32(p);
+            [x, y]
+        }));
         body.spacing = spacing as f32;
         body.radius = (l.radius * spacing) as f32;
         body.domain = d.map(|x| x as f32);
@@ -92,7 +101,7 @@ impl SphSim {
             // Spray a little wider than a spacing, so a thin jet (the emitter's, its drops
             // 1.25 spacings apart) reads as a stream rather than a dotted line.
             (alpha > 0.02).then(|| PointSprite {
-                pos: [f.pos[i].x as f32, f.pos[i].y as f32, 0.0],
+                pos: D::xyz32(f.pos[i]),
                 size: ((1.2 + 0.5 * sparse) * spacing) as f32,
                 colour: [r, g, b, alpha],
             })

@@ -10,6 +10,7 @@ mod tests {
     use crate::scene::{KernelSet, Look, Scene, SolverKind, WallRule};
     use crate::sim::Simulation;
     use crate::sim::sph::SphSim;
+    use crate::sim::sph::dim::D2;
 
     /// `name solver kernel walls` → CRC-32 of the run's bytes, recorded on the tree before the
     /// SPH core was made generic over the dimension (bf2637b).
@@ -68,7 +69,7 @@ mod tests {
         if coarse && name != "sph-emitter" {
             c.spacing = 0.02;
         }
-        let mut sim = SphSim::new(&c);
+        let mut sim = SphSim::<D2>::new(&c);
         let mut bytes = Vec::new();
         for _ in 0..4 {
             for _ in 0..3 {
@@ -82,7 +83,7 @@ mod tests {
             }
         }
         for look in [Look::Particles, Look::Liquid] {
-            sim.cfg.look = look;
+            sim.cfg.look = Some(look);
             let mut d = DrawData::default();
             sim.draw(&mut d);
             bytes.extend(format!("{d:?}").as_bytes());

@@ -1,16 +1,17 @@
 //! The fluid's particles: every per-particle quantity that lives from one step to the next, in
 //! one serialisable struct, so a checkpoint is this struct and the solver's progress, whole.
 
-use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+use super::dim::{Aabb, Dim, Vector};
 use super::grid::Grid;
 use crate::sim::StateError;
 
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Fluid {
-    pub pos: Vec<DVec2>,
-    pub vel: Vec<DVec2>,
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Fluid<D: Dim> {
+    pub pos: Vec<D::V>,
+    pub vel: Vec<D::V>,
     /// Density at the start of the last step, kg/m³.
     pub density: Vec<f64>,
     /// Pressure of the last step, Pa.
@@ -22,7 +23,20 @@ pub struct Fluid {
     pub kappa_v: Vec<f64>,
 }
 
-impl Fluid {
+impl<D: Dim> Default for Fluid<D> {
+    fn default() -> Self {
+        Fluid {
+            pos: Vec::new(),
+            vel: Vec::new(),
+            density: Vec::new(),
+            pressure: Vec::new(),
+            kappa: Vec::new(),
+            kappa_v: Vec::new(),
+        }
+    }
+}
+
+impl<D: Dim> Fluid<D> {
     pub fn len(&self) -> usize {
         self.pos.len()
     }
@@ -31,7 +45,7 @@ impl Fluid {
         self.pos.is_empty()
     }
 
-    pub fn push(&mut self, p: DVec2, v: DVec2, rest_density: f64) {
+    pub fn push(&mut self, p: D::V, v: D::V, rest_density: f64) {
         self.pos.push(p);
         self.vel.push(v);
         self.density.push(rest_density);
@@ -60,21 +74,23 @@ impl Fluid {
 
     /// Every value finite, every particle inside the box `d` (where the wall rules keep it), and
     /// every density positive (the solvers divide by it): a restored state is checked with this.
-    pub fn check_values(&self, d: [f64; 4]) -> Result<(), StateError> {
+    pub fn check_values(&self, d: &Aabb<D::V>) -> Result<(), StateError> {
+        let numbers: Vec<f64> = (D::xyz(d.min)[..D::N].iter())
+            .chain(&D::xyz(d.max)[..D::N])
+            .copied()
+            .collect();
         let bad = |what: &str, i: usize| {
             Err(StateError(format!(
-                "the saved SPH particle {i} has {what}; a run keeps every particle finite and inside sph.domain {d:?}"
+                "the saved SPH particle {i} has {what}; a run keeps every particle finite and inside sph.domain {numbers:?}"
             )))
         };
+        let list = |v: D::V| D::xyz(v)[..D::N].to_vec();
         for (i, (x, v)) in self.pos.iter().zip(&self.vel).enumerate() {
-            if !(x.x >= d[0] && x.x <= d[2] && x.y >= d[1] && x.y <= d[3]) {
-                return bad(
-                    &format!("the position {:?}, outside the box", x.to_array()),
-                    i,
-                );
+            if !d.contains::<D>(*x) {
+                return bad(&format!("the position {:?}, outside the box", list(*x)), i);
             }
             if !v.is_finite() {
-                return bad(&format!("the velocity {:?}", v.to_array()), i);
+                return bad(&format!("the velocity {:?}", list(*v)), i);
             }
         }
         if let Some(i) = self
@@ -93,7 +109,7 @@ impl Fluid {
     }
 
     /// Reorder every array into the grid's cell order (`scratch` is reused memory).
-    pub fn reorder(&mut self, grid: &Grid, scratch: &mut Scratch) {
+    pub fn reorder(&mut self, grid: &Grid, scratch: &mut Scratch<D>) {
         permute(&mut self.pos, grid, &mut scratch.vec);
         permute(&mut self.vel, grid, &mut scratch.vec);
         permute(&mut self.density, grid, &mut scratch.num);
@@ -104,10 +120,19 @@ impl Fluid {
 }
 
 /// Spare arrays for `Fluid::reorder`.
-#[derive(Debug, Clone, Default)]
-pub struct Scratch {
-    vec: Vec<DVec2>,
+#[derive(Debug, Clone)]
+pub struct Scratch<D: Dim> {
+    vec: Vec<D::V>,
     num: Vec<f64>,
+}
+
+impl<D: Dim> Default for Scratch<D> {
+    fn default() -> Self {
+        Scratch {
+            vec: Vec::new(),
+            num: Vec::new(),
+        }
+    }
 }
 
 fn permute<T: Copy + Default>(v: &mut Vec<T>, grid: &Grid, scratch: &mut Vec<T>) {

@@ -2,29 +2,25 @@
 //! the walls.
 //!
 //! Viscosity is the Morris et al. (1997) / Monaghan (2005) form that SPlisHSPlasH calls
-//! "standard": `a_i += 2(d+2)·Σ_j (m_j/ρ̄_ij)·ν_ij·(v_ij·x_ij)/(r² + 0.01h²)·∇W_ij`, d = 2. It
+//! "standard": `a_i += 2(d+2)·Σ_j (m_j/ρ̄_ij)·ν_ij·(v_ij·x_ij)/(r² + 0.01h²)·∇W_ij`, d = 2 or 3. It
 //! is an honest discretisation of ν∇²v (unlike Müller's Laplacian kernel), so the physical ν
 //! means what it says; with ρ̄_ij = (ρ_i + ρ_j)/2 the pair terms are equal and opposite. For
 //! approaching pairs ν_ij adds Monaghan's artificial viscosity α·h·c0/8, the stabiliser that
 //! vanishes with h. Against the resting walls the same form with `wall_friction` as ν and the
 //! wall particles' Akinci volumes is a drag on the fluid sliding along them.
 
-use glam::DVec2;
-
 use super::boundary::Boundary;
+use super::dim::{Dim, Vector};
 use super::neighbours::{Block, Neighbours, sum_pairs};
 use super::par::{Exec, max_of};
 use super::params::Params;
-
-/// 2(d + 2) in d = 2 dimensions.
-const MORRIS: f64 = 8.0;
 
 /// The non-pressure acceleration of one particle at one time: the constants of the sums, so a
 /// solver can evaluate it inside another pass over the same neighbour lists (DFSPH does, in its
 /// divergence solve's first sweep).
 #[derive(Debug, Clone, Copy)]
-pub struct NonPressure {
-    g: DVec2,
+pub struct NonPressure<D: Dim> {
+    g: D::V,
     nu: f64,
     nu_art: f64,
     nu_wall: f64,
@@ -33,8 +29,8 @@ pub struct NonPressure {
     viscous: bool,
 }
 
-impl NonPressure {
-    pub fn new(p: &Params, t: f64) -> NonPressure {
+impl<D: Dim> NonPressure<D> {
+    pub fn new(p: &Params<D>, t: f64) -> NonPressure<D> {
         let (nu, nu_art) = (p.viscosity, p.artificial_viscosity);
         NonPressure {
             g: p.gravity_at(t),
@@ -52,25 +48,25 @@ impl NonPressure {
     #[inline(always)]
     pub fn at(
         &self,
-        block: &Block,
+        block: &Block<D>,
         k: usize,
         i: usize,
-        walls: &Boundary,
-        pos: &[DVec2],
-        vel: &[DVec2],
+        walls: &Boundary<D>,
+        pos: &[D::V],
+        vel: &[D::V],
         ratio: &[f64],
-    ) -> DVec2 {
+    ) -> D::V {
         let (xi, vi, ri) = (pos[i], vel[i], ratio[i]);
         let (nu, nu_art, eps, v) = (self.nu, self.nu_art, self.eps, self.volume);
-        let mut sum = DVec2::ZERO;
+        let mut sum = D::V::ZERO;
         if self.viscous {
             sum += sum_pairs(block.fluid(k), |q| {
                 let j = q.index();
                 let (xij, vij) = (xi - pos[j], vi - vel[j]);
                 let vx = vij.dot(xij);
                 let nu_ij = if vx < 0.0 { nu + nu_art } else { nu };
-                let s =
-                    MORRIS * v * nu_ij * 2.0 / (ri + ratio[j]) * vx / (xij.length_squared() + eps);
+                let s = D::MORRIS * v * nu_ij * 2.0 / (ri + ratio[j]) * vx
+                    / (xij.length_squared() + eps);
                 q.grad() * s
             });
         }
@@ -78,7 +74,7 @@ impl NonPressure {
             for q in block.walls(k) {
                 let b = q.index();
                 let xib = xi - walls.pos[b];
-                let s = MORRIS * walls.volume[b] * self.nu_wall * vi.dot(xib)
+                let s = D::MORRIS * walls.volume[b] * self.nu_wall * vi.dot(xib)
                     / (xib.length_squared() + eps);
                 sum += q.grad() * s;
             }
@@ -90,15 +86,15 @@ impl NonPressure {
 /// Writes every particle's non-pressure acceleration at time t into `acc`; returns the largest
 /// |a| (for the force limit on the step).
 #[allow(clippy::too_many_arguments)]
-pub fn non_pressure(
-    p: &Params,
+pub fn non_pressure<D: Dim>(
+    p: &Params<D>,
     t: f64,
-    nb: &Neighbours,
-    walls: &Boundary,
-    pos: &[DVec2],
-    vel: &[DVec2],
+    nb: &Neighbours<D>,
+    walls: &Boundary<D>,
+    pos: &[D::V],
+    vel: &[D::V],
     ratio: &[f64],
-    acc: &mut [DVec2],
+    acc: &mut [D::V],
     exec: Exec,
 ) -> f64 {
     let f = NonPressure::new(p, t);

@@ -1,8 +1,10 @@
-//! 2D SPH scenes (thesis ch. 6): the falling square, the dam break and the emitter. This module
-//! runs one (its emitter, its steps, its counters and metrics); drawing it and its checkpoint
-//! are in `draw` and `state`, the physics in the solver's modules.
+//! SPH scenes: the thesis's 2D ones (ch. 6: the falling square, the dam break and the
+//! emitter) and 3D ones, from one core generic over the dimension (`dim`). This module runs one
+//! (its emitter, its steps, its counters and metrics); drawing it and its checkpoint are in
+//! `draw` and `state`, the physics in the solver's modules.
 
 pub mod boundary;
+pub mod dim;
 mod draw;
 mod fingerprints;
 pub mod fluid;
@@ -15,18 +17,27 @@ pub mod params;
 pub mod pressure;
 pub mod solver;
 mod state;
+#[cfg(test)]
+mod tests_3d;
 pub mod validation;
-
-use glam::DVec2;
 
 use super::{Counters, Interrupt, ParticleFields, SimError, Simulation, StateError};
 use crate::draw::DrawData;
 use crate::scene::{self, ColourBy, Look, SolverKind};
+use dim::{D2, D3, Dim};
 pub use draw::colour_map;
 use solver::Solver;
 
-pub struct SphSim {
-    pub solver: Solver,
+/// The simulation of an `[sph]` table, in the dimension of its `domain`.
+pub fn build(cfg: &scene::Sph) -> Box<dyn Simulation> {
+    match cfg.dims() {
+        3 => Box::new(SphSim::<D3>::new(cfg)),
+        _ => Box::new(SphSim::<D2>::new(cfg)),
+    }
+}
+
+pub struct SphSim<D: Dim> {
+    pub solver: Solver<D>,
     cfg: scene::Sph,
     steps: u64,
     emitted: u64,
@@ -38,8 +49,8 @@ pub struct SphSim {
     interrupt: Interrupt,
 }
 
-impl SphSim {
-    pub fn new(cfg: &scene::Sph) -> SphSim {
+impl<D: Dim> SphSim<D> {
+    pub fn new(cfg: &scene::Sph) -> SphSim<D> {
         let solver = Solver::new(cfg);
         let h = cfg.fluid_height();
         let colour_range = cfg.colour_range.unwrap_or(match cfg.colour_by {
@@ -68,14 +79,16 @@ impl SphSim {
             return;
         }
         self.carry += e.rate * (t1 - t0.max(e.start));
+        // A point nozzle in the x–y plane (validation refuses an emitter in 3D).
         let (s, c) = e.direction_deg.to_radians().sin_cos();
-        let dir = DVec2::new(c, s);
+        let dir = D::from_xyz([c, s, 0.0]);
         while self.carry >= 1.0 && (self.solver.len() as u64) < e.max_particles as u64 {
             self.carry -= 1.0;
             // Born where it would be by now had it left the nozzle on time, so a stream of
             // particles keeps its spacing whatever the step.
             let late = self.carry / e.rate;
-            let p = DVec2::from(e.position) + dir * (e.speed * late);
+            let [x, y] = e.position;
+            let p = D::from_xyz([x, y, 0.0]) + dir * (e.speed * late);
             self.solver.add_particle(p, dir * e.speed);
             self.emitted += 1;
         }
@@ -85,7 +98,7 @@ impl SphSim {
     }
 }
 
-impl Simulation for SphSim {
+impl<D: Dim> Simulation for SphSim<D> {
     fn set_interrupt(&mut self, interrupt: Interrupt) {
         self.interrupt = interrupt;
     }
@@ -120,7 +133,7 @@ impl Simulation for SphSim {
     }
 
     fn draw(&self, out: &mut DrawData) {
-        match self.cfg.look {
+        match self.cfg.look() {
             Look::Liquid => self.draw_liquid(out),
             Look::Particles => self.draw_particles(out),
         }
@@ -169,8 +182,8 @@ impl Simulation for SphSim {
     fn particle_fields(&self) -> Option<ParticleFields<'_>> {
         let f = &self.solver.fluid;
         Some(ParticleFields {
-            pos: &f.pos,
-            vel: &f.vel,
+            pos: D::vectors(&f.pos),
+            vel: D::vectors(&f.vel),
             density: &f.density,
             pressure: &f.pressure,
         })
@@ -179,6 +192,8 @@ impl Simulation for SphSim {
 
 #[cfg(test)]
 mod tests {
+    use glam::DVec2;
+
     use super::*;
     use crate::scene::{Scene, WallRule};
     use crate::sim::rng::SimRng;
@@ -194,13 +209,13 @@ mod tests {
     const SOLVERS: [SolverKind; 2] = [SolverKind::Wcsph, SolverKind::Dfsph];
 
     /// A domain so large no particle reaches a wall, no gravity, no wall particles.
-    fn open_space(n: usize, seed: u64, solver: SolverKind) -> Solver {
+    fn open_space(n: usize, seed: u64, solver: SolverKind) -> Solver<D2> {
         let mut c = cfg(
             "[sph]\ndomain = [-10, -10, 10, 10]\nblocks = [[0, 0, 0.2, 0.2]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n",
         );
         c.blocks.clear();
         c.solver = solver;
-        let mut s = Solver::new(&c);
+        let mut s = Solver::<D2>::new(&c);
         let mut rng = SimRng::new(seed);
         // A jittered lattice of 0.02 m with random velocities: particles crowd and part.
         let side = (n as f64).sqrt().ceil() as usize;
@@ -269,7 +284,7 @@ mod tests {
                     .unwrap();
                 c.spacing = 0.005;
                 c.solver = solver;
-                let mut s = Solver::new(&c);
+                let mut s = Solver::<D2>::new(&c);
                 assert!(s.len() >= par::PARALLEL_MIN);
                 pool.install(|| s.advance_to(0.05, 100_000).unwrap());
                 s.fluid
@@ -297,7 +312,7 @@ mod tests {
         // the mean, which is what the bound is on.
         for solver in [SolverKind::Dfsph, SolverKind::Wcsph] {
             let c = resting_tank(solver);
-            let r = validation::hydrostatic(&c, 4.0).unwrap();
+            let r = validation::hydrostatic::<D2>(&c, 4.0).unwrap();
             eprintln!(
                 "{solver:?} hydrostatic: worst band error {:.4} (from the top particle {:.4}; worst snapshot {:.4}), interior density error max {:.4}, mean {:.2e}, KE {:.2e} J/m at 0.8 s, {:.2e} at 4 s ({:.1e} of the potential energy)",
                 r.pressure_error,
@@ -333,7 +348,7 @@ mod tests {
     fn dfsph_iterations_stay_bounded_and_reach_the_tolerance() {
         let mut c = resting_tank(SolverKind::Dfsph);
         c.gravity_ramp = 0.0;
-        let mut s = Solver::new(&c);
+        let mut s = Solver::<D2>::new(&c);
         let mut worst = 0;
         let mut total = 0u64;
         let mut steps = 0u64;
@@ -376,7 +391,7 @@ mod tests {
         assert!(e.worst < 0.10, "{e:?}");
     }
 
-    fn falling_square(walls: WallRule, solver: SolverKind) -> SphSim {
+    fn falling_square(walls: WallRule, solver: SolverKind) -> SphSim<D2> {
         let mut c = Scene::load("sph-falling-square")
             .unwrap()
             .sph()
@@ -385,7 +400,7 @@ mod tests {
         c.spacing = 0.02;
         c.walls = walls;
         c.solver = solver;
-        SphSim::new(&c)
+        SphSim::<D2>::new(&c)
     }
 
     #[test]
@@ -404,10 +419,7 @@ mod tests {
                     sim.end_frame()
                         .unwrap_or_else(|e| panic!("{solver:?} {rule:?}: {e}"));
                     for p in &sim.solver.fluid.pos {
-                        assert!(
-                            p.x >= d[0] && p.x <= d[2] && p.y >= d[1] && p.y <= d[3],
-                            "{solver:?} {rule:?}: {p}"
-                        );
+                        assert!(d.contains::<D2>(*p), "{solver:?} {rule:?}: {p}");
                     }
                 }
             }
@@ -419,7 +431,7 @@ mod tests {
         let c = cfg(
             "[sph]\ndomain = [0, 0, 1, 1]\nspacing = 0.02\n[sph.emitter]\nposition = [0.1, 0.8]\nspeed = 1.0\nrate = 40.0\nmax_particles = 30\n",
         );
-        let mut sim = SphSim::new(&c);
+        let mut sim = SphSim::<D2>::new(&c);
         for _ in 0..50 {
             sim.step().unwrap();
         }
@@ -439,7 +451,7 @@ mod tests {
             .cloned()
             .unwrap();
         c.max_substeps = 1;
-        let mut sim = SphSim::new(&c);
+        let mut sim = SphSim::<D2>::new(&c);
         let e = (0..10).find_map(|_| sim.step().err()).unwrap();
         let SimError::TooManySubsteps { needed, max, .. } = &e else {
             panic!("{e}");
@@ -463,7 +475,7 @@ mod tests {
             c.spacing = 0.02;
             c.solver = solver;
             c.fixed_dt = Some(50.0 * c.dt_limit());
-            let mut sim = SphSim::new(&c);
+            let mut sim = SphSim::<D2>::new(&c);
             let err = (0..200)
                 .find_map(|_| sim.step().and_then(|_| sim.end_frame()).err())
                 .expect("must blow up");
@@ -481,7 +493,7 @@ mod tests {
             .unwrap();
         c.spacing = 0.02;
         c.solver = SolverKind::Dfsph;
-        let mut sim = SphSim::new(&c);
+        let mut sim = SphSim::<D2>::new(&c);
         for _ in 0..30 {
             sim.step().unwrap();
         }

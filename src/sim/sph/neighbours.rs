@@ -8,10 +8,10 @@
 //! with its own reused arrays: a block is filled by one task in particle order, so the lists
 //! are the same for any thread count.
 
-use glam::DVec2;
 use rayon::prelude::*;
 
 use super::boundary::{Boundary, near_wall};
+use super::dim::{Dim, Vector};
 use super::grid::Grid;
 use super::par::{CHUNK, Exec};
 use super::params::{KernelPair, Params};
@@ -23,19 +23,28 @@ use super::params::{KernelPair, Params};
 /// pair, 3.6 MB) no longer fitted the cores' L2 caches, so every pass streamed from L3. The
 /// rounding (a relative 6e-8) is far below any tolerance the solvers reach, it is the same on
 /// every run, and ∇W_ji = −∇W_ij still holds exactly (negation rounds exactly), so pair terms
-/// stay antisymmetric and momentum is still kept; the sums are made in f64.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Pair {
+/// stay antisymmetric and momentum is still kept; the sums are made in f64. (16 bytes in 3D.)
+#[derive(Debug, Clone, Copy)]
+pub struct Pair<D: Dim> {
     pub j: u32,
-    g: [f32; 2],
+    g: D::Packed,
 }
 
-impl Pair {
+impl<D: Dim> Default for Pair<D> {
+    fn default() -> Self {
+        Pair {
+            j: 0,
+            g: D::Packed::default(),
+        }
+    }
+}
+
+impl<D: Dim> Pair<D> {
     #[inline]
-    fn new(j: usize, grad: DVec2) -> Pair {
+    fn new(j: usize, grad: D::V) -> Pair<D> {
         Pair {
             j: j as u32,
-            g: [grad.x as f32, grad.y as f32],
+            g: D::pack(grad),
         }
     }
 
@@ -46,8 +55,8 @@ impl Pair {
 
     /// ∇W(x_i − x_j).
     #[inline(always)]
-    pub fn grad(&self) -> DVec2 {
-        DVec2::new(self.g[0] as f64, self.g[1] as f64)
+    pub fn grad(&self) -> D::V {
+        D::unpack(self.g)
     }
 }
 
@@ -56,8 +65,8 @@ impl Pair {
 /// bounded the solver passes; two halve that chain. The order is fixed by the list, so the
 /// result is the same on every run and thread count.
 #[inline(always)]
-pub fn sum_pairs(pairs: &[Pair], mut f: impl FnMut(&Pair) -> DVec2) -> DVec2 {
-    let (mut even, mut odd) = (DVec2::ZERO, DVec2::ZERO);
+pub fn sum_pairs<D: Dim>(pairs: &[Pair<D>], mut f: impl FnMut(&Pair<D>) -> D::V) -> D::V {
+    let (mut even, mut odd) = (D::V::ZERO, D::V::ZERO);
     let mut twos = pairs.chunks_exact(2);
     for two in &mut twos {
         even += f(&two[0]);
@@ -72,24 +81,36 @@ pub fn sum_pairs(pairs: &[Pair], mut f: impl FnMut(&Pair) -> DVec2) -> DVec2 {
 /// One block's lists: particle `first + k` has fluid neighbours `start[k]..start[k + 1]` of
 /// `pairs` and wall neighbours `wall_start[k]..wall_start[k + 1]` of `wall_pairs` (there `j`
 /// is the wall particle).
-#[derive(Debug, Clone, Default)]
-pub struct Block {
+#[derive(Debug, Clone)]
+pub struct Block<D: Dim> {
     pub start: Vec<u32>,
-    pub pairs: Vec<Pair>,
+    pub pairs: Vec<Pair<D>>,
     pub wall_start: Vec<u32>,
-    pub wall_pairs: Vec<Pair>,
+    pub wall_pairs: Vec<Pair<D>>,
     /// The search's scratch: one particle's candidates within h, in stencil order.
     hits: Vec<u32>,
 }
 
-impl Block {
+impl<D: Dim> Default for Block<D> {
+    fn default() -> Self {
+        Block {
+            start: Vec::new(),
+            pairs: Vec::new(),
+            wall_start: Vec::new(),
+            wall_pairs: Vec::new(),
+            hits: Vec::new(),
+        }
+    }
+}
+
+impl<D: Dim> Block<D> {
     #[inline]
-    pub fn fluid(&self, k: usize) -> &[Pair] {
+    pub fn fluid(&self, k: usize) -> &[Pair<D>] {
         &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
     }
 
     #[inline]
-    pub fn walls(&self, k: usize) -> &[Pair] {
+    pub fn walls(&self, k: usize) -> &[Pair<D>] {
         &self.wall_pairs[self.wall_start[k] as usize..self.wall_start[k + 1] as usize]
     }
 }
@@ -103,24 +124,43 @@ impl Block {
 /// `wall` is Σ_b Ψ_b∇W_ib alone: the walls do not move, so the solves' wall terms (the density
 /// change v_i·Σ Ψ∇W and the push k_i·Σ Ψ∇W) need only this sum, not a walk of the wall pairs.
 /// It is summed by `sum_pairs` over the same pairs, as the solves used to: the same bits.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct GradSums {
-    pub sum: DVec2,
+#[derive(Debug, Clone, Copy)]
+pub struct GradSums<D: Dim> {
+    pub sum: D::V,
     pub sq: f64,
-    pub wall: DVec2,
+    pub wall: D::V,
 }
 
-#[derive(Debug, Clone, Default)]
-pub struct Neighbours {
-    pub blocks: Vec<Block>,
+impl<D: Dim> Default for GradSums<D> {
+    fn default() -> Self {
+        GradSums {
+            sum: D::V::ZERO,
+            sq: 0.0,
+            wall: D::V::ZERO,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Neighbours<D: Dim> {
+    pub blocks: Vec<Block<D>>,
     /// Fluid–fluid pairs in the lists (each pair twice), for the work counters.
     pub pairs: u64,
 }
 
-impl Neighbours {
+impl<D: Dim> Default for Neighbours<D> {
+    fn default() -> Self {
+        Neighbours {
+            blocks: Vec::new(),
+            pairs: 0,
+        }
+    }
+}
+
+impl<D: Dim> Neighbours<D> {
     /// The block holding particle `first` (a multiple of `CHUNK`).
     #[inline]
-    pub fn block(&self, first: usize) -> &Block {
+    pub fn block(&self, first: usize) -> &Block<D> {
         &self.blocks[first / CHUNK]
     }
 
@@ -130,19 +170,19 @@ impl Neighbours {
     #[allow(clippy::too_many_arguments)]
     pub fn build<P: KernelPair>(
         &mut self,
-        p: &Params,
+        p: &Params<D>,
         grid: &Grid,
-        pos: &[DVec2],
-        walls: &Boundary,
+        pos: &[D::V],
+        walls: &Boundary<D>,
         ratio: &mut [f64],
-        grads: &mut [GradSums],
+        grads: &mut [GradSums<D>],
         exec: Exec,
     ) {
         let n = pos.len();
         self.blocks.resize_with(n.div_ceil(CHUNK), Block::default);
-        type Out<'a> = (&'a mut Block, (&'a mut [f64], &'a mut [GradSums]));
-        let fill = |(b, (block, (ratio, grads))): (usize, Out)| {
-            fill_block::<P>(block, b * CHUNK, p, grid, pos, walls, ratio, grads)
+        type Out<'a, D> = (&'a mut Block<D>, (&'a mut [f64], &'a mut [GradSums<D>]));
+        let fill = |(b, (block, (ratio, grads))): (usize, Out<D>)| {
+            fill_block::<D, P>(block, b * CHUNK, p, grid, pos, walls, ratio, grads)
         };
         let pairs: u64 = if exec.parallel {
             self.blocks
@@ -164,17 +204,17 @@ impl Neighbours {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn fill_block<P: KernelPair>(
-    block: &mut Block,
+fn fill_block<D: Dim, P: KernelPair>(
+    block: &mut Block<D>,
     first: usize,
-    p: &Params,
+    p: &Params<D>,
     grid: &Grid,
-    pos: &[DVec2],
-    walls: &Boundary,
+    pos: &[D::V],
+    walls: &Boundary<D>,
     ratio: &mut [f64],
-    grads: &mut [GradSums],
+    grads: &mut [GradSums<D>],
 ) -> u64 {
-    let (k, volume, domain) = (&p.kernels, p.volume, p.domain);
+    let (k, volume, domain) = (&p.kernels, p.volume, &p.domain);
     let self_w = P::density(k, 0.0, 0.0);
     block.start.clear();
     block.pairs.clear();
@@ -185,14 +225,14 @@ fn fill_block<P: KernelPair>(
     for (i, (rho, gs)) in (first..).zip(ratio.iter_mut().zip(grads.iter_mut())) {
         let xi = pos[i];
         let mut sum = 0.0;
-        let (mut gsum, mut gsq) = (DVec2::ZERO, 0.0);
+        let (mut gsum, mut gsq) = (D::V::ZERO, 0.0);
         // Two passes: the distance test over each stencil run first, writing every candidate
         // and advancing past it only if it is within h (no branch: about half the candidates
         // are, so a branch there was mispredicted on every other one), then the kernels over
         // the hits alone. Hits keep the stencil order, so the sums are those of one pass.
         let hits = &mut block.hits;
         let mut n = 0;
-        grid.for_each_run(xi, |run| {
+        grid.for_each_run::<D>(xi, |run| {
             if hits.len() < n + run.len() {
                 hits.resize(n + run.len(), 0);
             }
@@ -209,7 +249,7 @@ fn fill_block<P: KernelPair>(
             let r2 = d.length_squared();
             let r = r2.sqrt();
             sum += P::density(k, r2, r);
-            let pair = Pair::new(j, P::grad(k, d, r));
+            let pair = Pair::<D>::new(j, P::grad(k, d, r));
             let g = pair.grad() * volume;
             gsum += g;
             gsq += g.length_squared();
@@ -217,14 +257,14 @@ fn fill_block<P: KernelPair>(
         }));
         let mut wall_sum = 0.0;
         let wall_first = block.wall_pairs.len();
-        if !walls.is_empty() && near_wall(xi, domain, k.h) {
-            walls.grid.for_each_candidate(xi, |b| {
+        if !walls.is_empty() && near_wall(xi, domain, D::N, k.h) {
+            walls.grid.for_each_candidate::<D>(xi, |b| {
                 let d = xi - walls.pos[b];
                 let r2 = d.length_squared();
                 if r2 < k.h2 {
                     let r = r2.sqrt();
                     wall_sum += walls.volume[b] * P::density(k, r2, r);
-                    let pair = Pair::new(b, P::grad(k, d, r));
+                    let pair = Pair::<D>::new(b, P::grad(k, d, r));
                     gsum += pair.grad() * walls.volume[b];
                     block.wall_pairs.push(pair);
                 }

@@ -1,13 +1,12 @@
 //! The numbers a solver runs with, derived once from the scene's `[sph]` table: kernel, particle
 //! mass and volume, equation of state, viscosities, gravity, step limits and solver tolerances.
 
-use glam::DVec2;
-
+use super::dim::{Aabb, Dim, Vector};
 use super::kernels::Kernels;
 use crate::scene::{self, KernelSet, SolverKind, StateEquation};
 
 #[derive(Debug, Clone)]
-pub struct Params {
+pub struct Params<D: Dim> {
     pub solver: SolverKind,
     pub kernels: Kernels,
     pub kernel: KernelSet,
@@ -15,7 +14,7 @@ pub struct Params {
     pub rest_density: f64,
     /// Particle mass, kg (per metre of depth in 2D), set so a full lattice sums to ρ0.
     pub mass: f64,
-    /// Rest volume m/ρ0, m².
+    /// Rest volume m/ρ0, m² (m³ in 3D).
     pub volume: f64,
     pub eos: Eos,
     /// The speed of sound c0 (WCSPH's stiffness; the scale of the artificial viscosity), m/s.
@@ -28,22 +27,23 @@ pub struct Params {
     pub artificial_viscosity: f64,
     /// Kinematic viscosity against the walls, ν_wall = α_wall·h·c0/8, m²/s.
     pub wall_friction: f64,
-    pub gravity: DVec2,
+    pub gravity: D::V,
     pub gravity_ramp: f64,
     pub cfl: f64,
     pub fixed_dt: Option<f64>,
-    /// The box [x_min, y_min, x_max, y_max].
-    pub domain: [f64; 4],
+    /// The box.
+    pub domain: Aabb<D::V>,
     pub density_tolerance: f64,
     pub divergence_tolerance: f64,
     pub min_iterations: u32,
     pub max_iterations: u32,
 }
 
-impl Params {
-    pub fn new(cfg: &scene::Sph) -> Params {
+impl<D: Dim> Params<D> {
+    pub fn new(cfg: &scene::Sph) -> Params<D> {
+        debug_assert_eq!(cfg.dims(), D::N);
         let h = cfg.support * cfg.spacing;
-        let kernels = Kernels::new(h);
+        let kernels = Kernels::new::<D>(h);
         let dx = cfg.spacing;
         let c0 = cfg.sound_speed();
         let stiffness = match cfg.state {
@@ -52,10 +52,14 @@ impl Params {
         };
         // Mass such that a particle inside a full lattice has exactly the rest density.
         let reach = (h / dx).ceil() as i64 + 1;
+        let z = if D::N == 3 { reach } else { 0 };
         let mut lattice = 0.0;
         for i in -reach..=reach {
             for j in -reach..=reach {
-                lattice += density_w(&kernels, cfg.kernel, ((i * i + j * j) as f64) * dx * dx);
+                for k in -z..=z {
+                    let r2 = ((i * i + j * j + k * k) as f64) * dx * dx;
+                    lattice += density_w(&kernels, cfg.kernel, r2);
+                }
             }
         }
         let volume = 1.0 / lattice;
@@ -78,11 +82,14 @@ impl Params {
             viscosity: cfg.viscosity,
             artificial_viscosity: cfg.artificial_viscosity * h * c0 / 8.0,
             wall_friction: cfg.wall_friction * h * c0 / 8.0,
-            gravity: DVec2::new(0.0, -cfg.gravity),
+            gravity: D::from_xyz([0.0, -cfg.gravity, 0.0]),
             gravity_ramp: cfg.gravity_ramp,
             cfl: cfg.cfl,
             fixed_dt: cfg.fixed_dt,
-            domain: cfg.domain,
+            domain: Aabb {
+                min: D::from_xyz(cfg.domain.min()),
+                max: D::from_xyz(cfg.domain.max()),
+            },
             density_tolerance: cfg.density_tolerance,
             divergence_tolerance: cfg.divergence_tolerance,
             min_iterations: cfg.min_iterations,
@@ -95,7 +102,7 @@ impl Params {
     }
 
     /// Gravity at time t: eased in as ½(1 − cos(π·t/ramp)) over the ramp.
-    pub fn gravity_at(&self, t: f64) -> DVec2 {
+    pub fn gravity_at(&self, t: f64) -> D::V {
         if t >= self.gravity_ramp {
             self.gravity
         } else {
@@ -161,7 +168,7 @@ pub trait KernelPair {
     /// The density kernel at distance r < h (and r² = r·r, whichever the kernel wants).
     fn density(k: &Kernels, r2: f64, r: f64) -> f64;
     /// The gradient at `d = x_i − x_j`, `r = |d|`.
-    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2;
+    fn grad<V: Vector>(k: &Kernels, d: V, r: f64) -> V;
 }
 
 pub struct Wendland;
@@ -175,7 +182,7 @@ impl KernelPair for Wendland {
         k.wendland(r)
     }
     #[inline(always)]
-    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+    fn grad<V: Vector>(k: &Kernels, d: V, r: f64) -> V {
         k.wendland_grad(d, r)
     }
 }
@@ -186,7 +193,7 @@ impl KernelPair for Spiky {
         k.spiky(r)
     }
     #[inline(always)]
-    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+    fn grad<V: Vector>(k: &Kernels, d: V, r: f64) -> V {
         k.spiky_grad(d, r)
     }
 }
@@ -197,7 +204,7 @@ impl KernelPair for Muller {
         k.poly6(r2)
     }
     #[inline(always)]
-    fn grad(k: &Kernels, d: DVec2, r: f64) -> DVec2 {
+    fn grad<V: Vector>(k: &Kernels, d: V, r: f64) -> V {
         k.spiky_grad(d, r)
     }
 }
@@ -216,7 +223,7 @@ pub fn density_w(k: &Kernels, kind: KernelSet, r2: f64) -> f64 {
 }
 
 /// The gradient kernel of `kind` at `d`.
-pub fn grad_w(k: &Kernels, kind: KernelSet, d: DVec2, r: f64) -> DVec2 {
+pub fn grad_w<V: Vector>(k: &Kernels, kind: KernelSet, d: V, r: f64) -> V {
     match kind {
         KernelSet::Wendland => Wendland::grad(k, d, r),
         KernelSet::Spiky => Spiky::grad(k, d, r),

@@ -9,10 +9,10 @@
 
 use std::ops::RangeInclusive;
 
-use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use super::boundary::Boundary;
+use super::dim::{Aabb, Dim, Vector, for_each_lattice_point};
 use super::fluid::{self, Fluid};
 use super::grid::Grid;
 use super::neighbours::{GradSums, Neighbours};
@@ -63,14 +63,14 @@ pub struct Window {
 }
 
 #[derive(Debug, Clone)]
-pub struct Solver {
-    pub params: Params,
-    pub fluid: Fluid,
+pub struct Solver<D: Dim> {
+    pub params: Params<D>,
+    pub fluid: Fluid<D>,
     pub progress: Progress,
-    pub boundary: Boundary,
-    work: Work,
-    pressure: PressureSolver,
-    scratch: fluid::Scratch,
+    pub boundary: Boundary<D>,
+    work: Work<D>,
+    pressure: PressureSolver<D>,
+    scratch: fluid::Scratch<D>,
     /// Parallel passes forced on or off whatever the size (`cargo bench --bench sph --
     /// threshold` measures where they pay); None: `Exec::for_len`.
     parallel: Option<bool>,
@@ -78,19 +78,21 @@ pub struct Solver {
 
 /// The solver's dynamic state, borrowed for saving.
 #[derive(Serialize)]
-pub struct StateRef<'a> {
-    fluid: &'a Fluid,
+#[serde(bound = "")]
+pub struct StateRef<'a, D: Dim> {
+    fluid: &'a Fluid<D>,
     progress: &'a Progress,
 }
 
 /// The same, owned, for restoring (and, in tests, for saving edited).
 #[derive(Deserialize, Serialize)]
-pub struct State {
-    pub fluid: Fluid,
+#[serde(bound = "")]
+pub struct State<D: Dim> {
+    pub fluid: Fluid<D>,
     pub progress: Progress,
 }
 
-impl State {
+impl<D: Dim> State<D> {
     pub fn time(&self) -> f64 {
         self.progress.time
     }
@@ -116,22 +118,23 @@ impl Progress {
     }
 }
 
-impl Solver {
-    pub fn new(cfg: &scene::Sph) -> Solver {
+impl<D: Dim> Solver<D> {
+    /// The solver of a scene whose `sph.domain` has `D`'s dimension.
+    pub fn new(cfg: &scene::Sph) -> Solver<D> {
         let params = Params::new(cfg);
-        let boundary = Boundary::new(&params, cfg.walls);
+        let boundary = Boundary::new(&params, &cfg.layout(), cfg.walls);
         let dx = cfg.spacing;
         let mut fluid = Fluid::default();
         for b in &cfg.blocks {
-            let [nx, ny] = scene::block_lattice(b, dx).map(|n| n as usize);
-            for j in 0..ny {
-                for i in 0..nx {
-                    let p = DVec2::new(b[0] + (i as f64 + 0.5) * dx, b[1] + (j as f64 + 0.5) * dx);
-                    fluid.push(p, DVec2::ZERO, cfg.rest_density);
-                }
-            }
+            let n = scene::block_lattice(b, dx).map(|n| n as usize);
+            let lo = b.min();
+            for_each_lattice_point(n, |i, j, k| {
+                let ijk = [i, j, k];
+                let p = D::from_xyz(std::array::from_fn(|a| lo[a] + (ijk[a] as f64 + 0.5) * dx));
+                fluid.push(p, D::V::ZERO, cfg.rest_density);
+            });
         }
-        let grid = Grid::subdivided(params.h(), GRID_REACH, boundary.min, boundary.max);
+        let grid = Grid::subdivided::<D>(params.h(), GRID_REACH, boundary.min, boundary.max);
         Solver {
             work: Work {
                 grid,
@@ -152,7 +155,7 @@ impl Solver {
         }
     }
 
-    pub fn state(&self) -> StateRef<'_> {
+    pub fn state(&self) -> StateRef<'_, D> {
         StateRef {
             fluid: &self.fluid,
             progress: &self.progress,
@@ -165,7 +168,7 @@ impl Solver {
     /// the guard itself must pass, as it did when the state was saved.
     pub fn restore(
         &mut self,
-        s: State,
+        s: State<D>,
         particles: RangeInclusive<usize>,
     ) -> Result<(), StateError> {
         s.fluid.check_lengths()?;
@@ -177,7 +180,7 @@ impl Solver {
                 particles.end()
             )));
         }
-        s.fluid.check_values(self.params.domain)?;
+        s.fluid.check_values(&self.params.domain)?;
         s.progress.check()?;
         self.check_crowding(&s.fluid.pos)?;
         self.guard(&s.fluid)
@@ -193,7 +196,7 @@ impl Solver {
     /// of at least k·m·W(diagonal), which the guard bounds by `MAX_DENSITY_RATIO`·ρ0.
     pub fn crowding_limit(&self) -> usize {
         let p = &self.params;
-        let diagonal = std::f64::consts::SQRT_2 * p.h() / GRID_REACH as f64;
+        let diagonal = D::CELL_DIAGONAL * p.h() / GRID_REACH as f64;
         let w = density_w(&p.kernels, p.kernel, diagonal * diagonal);
         let most = 2.0 * MAX_DENSITY_RATIO * p.rest_density / (p.mass * w);
         most.ceil().max(1.0) as usize
@@ -201,10 +204,10 @@ impl Solver {
 
     /// Refuse particles piled into one cell: the neighbour search of k particles in a cell is
     /// k², so 200,000 particles at one point would take hours and all memory.
-    fn check_crowding(&mut self, pos: &[DVec2]) -> Result<(), StateError> {
+    fn check_crowding(&mut self, pos: &[D::V]) -> Result<(), StateError> {
         let limit = self.crowding_limit();
         let grid = &mut self.work.grid;
-        grid.build(pos, false);
+        grid.build::<D>(pos, false);
         let most = grid.most_in_a_cell();
         if most > limit {
             return Err(StateError(format!(
@@ -235,21 +238,21 @@ impl Solver {
         self.params.spacing
     }
 
-    pub fn domain(&self) -> [f64; 4] {
+    pub fn domain(&self) -> Aabb<D::V> {
         self.params.domain
     }
 
-    pub fn wall_particles(&self) -> &[DVec2] {
+    pub fn wall_particles(&self) -> &[D::V] {
         &self.boundary.pos
     }
 
-    pub fn add_particle(&mut self, p: DVec2, v: DVec2) {
+    pub fn add_particle(&mut self, p: D::V, v: D::V) {
         self.fluid.push(p, v, self.params.rest_density);
     }
 
     /// Acceleration of particle i from the last step (non-pressure and, for WCSPH, pressure;
     /// in the current cell order).
-    pub fn acc_of(&self, i: usize) -> DVec2 {
+    pub fn acc_of(&self, i: usize) -> D::V {
         self.work.acc[i]
     }
 
@@ -268,12 +271,12 @@ impl Solver {
             None => Exec::for_len(n),
         };
         self.work.exec = exec;
-        self.work.grid.build(&self.fluid.pos, exec.parallel);
+        self.work.grid.build::<D>(&self.fluid.pos, exec.parallel);
         self.progress.grid_builds += 1;
         // The grid's cell ranges index the sorted order, which the arrays now follow.
         self.fluid.reorder(&self.work.grid, &mut self.scratch);
         self.work.ratio.resize(n, 1.0);
-        self.work.acc.resize(n, DVec2::ZERO);
+        self.work.acc.resize(n, D::V::ZERO);
         self.work.grads.resize(n, GradSums::default());
         // The search is compiled once per kernel pair; the scene's choice picks the copy.
         let build = match self.params.kernel {
@@ -344,7 +347,7 @@ impl Solver {
         &mut self,
         t_end: f64,
         max_substeps: u32,
-        observe: impl FnMut(&Solver, f64),
+        observe: impl FnMut(&Solver<D>, f64),
     ) -> Result<u32, SimError> {
         self.advance_loop(t_end, max_substeps, observe, &Interrupt::default())
     }
@@ -353,7 +356,7 @@ impl Solver {
         &mut self,
         t_end: f64,
         max_substeps: u32,
-        mut observe: impl FnMut(&Solver, f64),
+        mut observe: impl FnMut(&Solver<D>, f64),
         interrupt: &Interrupt,
     ) -> Result<u32, SimError> {
         let mut n = 0;
@@ -426,7 +429,7 @@ impl Solver {
     }
 
     /// `check` of the particles `f`.
-    fn guard(&self, f: &Fluid) -> Result<(), SimError> {
+    fn guard(&self, f: &Fluid<D>) -> Result<(), SimError> {
         let finite = f
             .pos
             .iter()
@@ -457,7 +460,7 @@ impl Solver {
         max_speed(&self.fluid.vel, Exec::for_len(self.fluid.len()))
     }
 
-    /// Σ ½·m·|v|², J per metre of depth.
+    /// Σ ½·m·|v|², J (per metre of depth in 2D).
     pub fn kinetic_energy(&self) -> f64 {
         0.5 * self.params.mass
             * self
@@ -469,8 +472,8 @@ impl Solver {
     }
 
     /// Σ m·v.
-    pub fn momentum(&self) -> DVec2 {
-        self.params.mass * self.fluid.vel.iter().copied().sum::<DVec2>()
+    pub fn momentum(&self) -> D::V {
+        self.fluid.vel.iter().copied().sum::<D::V>() * self.params.mass
     }
 
     /// Mean and max of |ρ/ρ0 − 1| over the particles.

@@ -1,13 +1,15 @@
 //! An SPH run's checkpoint: what it saves, and the checks a restored state passes before it
 //! replaces the running one.
 
+use super::dim::Dim;
 use super::{SphSim, solver};
 use crate::sim::{StateError, decode, encode};
 
 /// What changes as an SPH scene runs (saved by reference, restored owned: the same bytes).
 #[derive(serde::Serialize)]
-struct SphStateRef<'a> {
-    solver: solver::StateRef<'a>,
+#[serde(bound = "")]
+struct SphStateRef<'a, D: Dim> {
+    solver: solver::StateRef<'a, D>,
     steps: u64,
     emitted: u64,
     carry: f64,
@@ -15,15 +17,16 @@ struct SphStateRef<'a> {
 }
 
 #[derive(serde::Deserialize, serde::Serialize)]
-struct SphState {
-    solver: solver::State,
+#[serde(bound = "")]
+struct SphState<D: Dim> {
+    solver: solver::State<D>,
     steps: u64,
     emitted: u64,
     carry: f64,
     last_substeps: u32,
 }
 
-impl SphSim {
+impl<D: Dim> SphSim<D> {
     /// The state `Simulation::save_state` writes.
     pub(super) fn state_bytes(&self) -> Vec<u8> {
         encode(&SphStateRef {
@@ -38,7 +41,7 @@ impl SphSim {
     /// A saved state in place of this run's, once it passes the checks below and the
     /// solver's.
     pub(super) fn restore(&mut self, bytes: &[u8]) -> Result<(), StateError> {
-        let s: SphState = decode(bytes)?;
+        let s: SphState<D> = decode(bytes)?;
         // Emission carries a fraction of a particle from step to step, and each step ends at
         // its own time: a state past either would emit or step without bound.
         if !(0.0..1.0).contains(&s.carry) {
@@ -78,6 +81,7 @@ mod tests {
     use super::*;
     use crate::scene::{self, Scene, SolverKind};
     use crate::sim::Simulation;
+    use crate::sim::sph::dim::D2;
 
     #[test]
     fn a_restored_dfsph_state_continues_bit_for_bit() {
@@ -88,12 +92,12 @@ mod tests {
             .unwrap();
         c.spacing = 0.02;
         c.solver = SolverKind::Dfsph;
-        let mut a = SphSim::new(&c);
+        let mut a = SphSim::<D2>::new(&c);
         for _ in 0..10 {
             a.step().unwrap();
         }
         let saved = a.save_state();
-        let mut b = SphSim::new(&c);
+        let mut b = SphSim::<D2>::new(&c);
         b.load_state(&saved).unwrap();
         for _ in 0..10 {
             a.step().unwrap();
@@ -113,17 +117,17 @@ mod tests {
             .cloned()
             .unwrap();
         c.spacing = 0.02;
-        let mut sim = SphSim::new(&c);
+        let mut sim = SphSim::<D2>::new(&c);
         (0..5).for_each(|_| sim.step().unwrap());
         let saved = sim.save_state();
-        let load = |c: &scene::Sph, edit: fn(&mut SphState)| {
-            let mut s: SphState = postcard::from_bytes(&saved).unwrap();
+        let load = |c: &scene::Sph, edit: fn(&mut SphState<D2>)| {
+            let mut s: SphState<D2> = postcard::from_bytes(&saved).unwrap();
             edit(&mut s);
-            let mut fresh = SphSim::new(c);
+            let mut fresh = SphSim::<D2>::new(c);
             fresh.load_state(&encode(&s)).map_err(|e| e.to_string())
         };
         load(&c, |_| {}).unwrap();
-        type Edit = fn(&mut SphState);
+        type Edit = fn(&mut SphState<D2>);
         let cases: [(Edit, &str); 7] = [
             (
                 |s| s.solver.fluid.pos[3] = DVec2::splat(1e300),

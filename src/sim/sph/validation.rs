@@ -1,10 +1,9 @@
 //! Experimental reference data and the measurement that compares the solver with it, shared by
 //! the tests and `cargo bench --bench sph -- accuracy`.
 
-use glam::DVec2;
-
+use super::dim::{D2, Dim};
 use super::solver::Solver;
-use crate::scene::{self, Scene};
+use crate::scene::{self, Scene, SphBox};
 use crate::sim::SimError;
 
 /// The times T over which a front is scored against Martin & Moyce (the window: before
@@ -66,8 +65,8 @@ pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
         .cloned()
         .expect("it is an SPH scene");
     let a = 0.5;
-    c.domain = [0.0, 0.0, 8.0 * a, 2.0 * a];
-    c.blocks = vec![[0.0, 0.0, a, a]];
+    c.domain = SphBox::d2([0.0, 0.0, 8.0 * a, 2.0 * a]);
+    c.blocks = vec![SphBox::d2([0.0, 0.0, a, a])];
     c.spacing = a / across as f64;
     c.solver = solver;
     c
@@ -81,7 +80,7 @@ pub fn dam_break_error(spacing: f64) -> DamBreakError {
         .cloned()
         .expect("it is an SPH scene");
     c.spacing = spacing;
-    let f = dam_break_front(&c).expect("the built-in dam break is stable");
+    let f = dam_break_front::<D2>(&c).expect("the built-in dam break is stable");
     experiment_error(&f)
 }
 
@@ -98,11 +97,12 @@ pub fn experiment_error(f: &Fronts) -> DamBreakError {
     }
 }
 
-/// The front Z = x/a of a dam break set up by `c` at each of Martin & Moyce's times T. The
-/// column is `c.blocks[0]`, against the left wall.
-pub fn dam_break_front(c: &scene::Sph) -> Result<Fronts, SimError> {
-    let a = c.blocks[0][2] - c.blocks[0][0];
-    let mut s = Solver::new(c);
+/// The front Z = x/a of a dam break set up by `c` (2D or 3D, `D`) at each of Martin & Moyce's
+/// times T. The column is `c.blocks[0]`, against the left wall.
+pub fn dam_break_front<D: Dim>(c: &scene::Sph) -> Result<Fronts, SimError> {
+    let a = c.blocks[0].size()[0];
+    let x0 = c.domain.min()[0];
+    let mut s = Solver::<D>::new(c);
     let (mut max, mut p99) = (Vec::new(), Vec::new());
     let mut xs = Vec::new();
     for (t_star, _) in MARTIN_MOYCE {
@@ -112,7 +112,7 @@ pub fn dam_break_front(c: &scene::Sph) -> Result<Fronts, SimError> {
         )?;
         s.check()?;
         xs.clear();
-        xs.extend(s.fluid.pos.iter().map(|p| p.x - c.domain[0]));
+        xs.extend(s.fluid.pos.iter().map(|&p| D::xyz(p)[0] - x0));
         xs.sort_by(f64::total_cmp);
         let last = xs.len() - 1;
         max.push((t_star, xs[last] / a));
@@ -141,13 +141,14 @@ pub fn front_error(front: &[(f64, f64)], reference: impl Fn(usize) -> f64) -> (f
 }
 
 /// The depth of rest-density fluid that the particles above height `y` would fill in a tank
-/// `width` wide: each particle's mass ρ0·spacing² spread over a slab one spacing high around it.
+/// whose floor is `area` (its width in 2D): each particle's volume `cell` (spacing² in 2D,
+/// spacing³ in 3D) spread over a slab one spacing high around it.
 /// ρ0·g times this is the weight above per unit width, the pressure hydrostatics asks for.
 /// `heights` are the particles' y, sorted: those a half spacing or more above `y` count whole,
 /// and only the row around `y` needs its share worked out (the average over substeps calls
 /// this for every band particle of every substep, so one walk of all particles each time
 /// would make it quadratic).
-fn weight_depth(heights: &[f64], y: f64, spacing: f64, width: f64) -> f64 {
+fn weight_depth(heights: &[f64], y: f64, spacing: f64, cell: f64, area: f64) -> f64 {
     let half = 0.5 * spacing;
     let (lo, hi) = (
         heights.partition_point(|&q| q <= y - half),
@@ -158,35 +159,51 @@ fn weight_depth(heights: &[f64], y: f64, spacing: f64, width: f64) -> f64 {
         .map(|q| ((q + half - y) / spacing).clamp(0.0, 1.0))
         .sum();
     let above = (heights.len() - hi) as f64 + row;
-    above * spacing * spacing / width
+    above * cell / area
 }
 
 /// The height of the top particle plus half a spacing: where the lattice put the surface.
-fn top_surface(pos: &[DVec2], spacing: f64) -> f64 {
-    pos.iter().map(|p| p.y).fold(f64::MIN, f64::max) + 0.5 * spacing
+fn top_surface<D: Dim>(pos: &[D::V], spacing: f64) -> f64 {
+    pos.iter().map(|p| p[1]).fold(f64::MIN, f64::max) + 0.5 * spacing
+}
+
+/// A particle's volume at rest on the lattice, and the tank's floor area (its width in 2D).
+fn cell_and_floor<D: Dim>(c: &scene::Sph) -> (f64, f64) {
+    let (dx, size) = (c.spacing, c.domain.size());
+    match D::N {
+        3 => (dx * dx * dx, size[0] * size[2]),
+        _ => (dx * dx, size[0]),
+    }
+}
+
+/// Whether `p` is more than `margin` from every side wall (x, and z in 3D).
+fn away_from_side_walls<D: Dim>(c: &scene::Sph, p: D::V, margin: f64) -> bool {
+    let (lo, hi, p) = (c.domain.min(), c.domain.max(), D::xyz(p));
+    let axes: &[usize] = if D::N == 3 { &[0, 2] } else { &[0] };
+    axes.iter()
+        .all(|&a| p[a] > lo[a] + margin && p[a] < hi[a] - margin)
 }
 
 /// The four depth bands of a resting tank now (away from the surface, the floor and the side
 /// walls): per band Σp, Σ ρ0·g·(depth of the weight above) and Σ ρ0·g·(depth below the top
 /// particle + half a spacing) over the particles in it.
-fn band_sums(c: &scene::Sph, s: &Solver) -> [[f64; 3]; 4] {
+fn band_sums<D: Dim>(c: &scene::Sph, s: &Solver<D>) -> [[f64; 3]; 4] {
     let (rho0, g, h) = (c.rest_density, c.gravity, s.params.h());
     let f = &s.fluid;
-    let [x0, _, x1, _] = c.domain;
-    let b = c.blocks[0];
-    let depth = b[3] - b[1];
-    let top = top_surface(&f.pos, c.spacing);
+    let (cell, floor) = cell_and_floor::<D>(c);
+    let depth = c.blocks[0].size()[1];
+    let top = top_surface::<D>(&f.pos, c.spacing);
     let band = (depth - 4.0 * h) / 4.0;
-    let mut heights: Vec<f64> = f.pos.iter().map(|p| p.y).collect();
+    let mut heights: Vec<f64> = f.pos.iter().map(|p| p[1]).collect();
     heights.sort_by(f64::total_cmp);
     let mut sums = [[0.0; 3]; 4];
     for (k, sums) in sums.iter_mut().enumerate() {
         let (d0, d1) = (2.0 * h + k as f64 * band, 2.0 * h + (k + 1) as f64 * band);
         for i in 0..s.len() {
-            let (x, d) = (f.pos[i].x, top - f.pos[i].y);
-            if d >= d0 && d < d1 && x > x0 + 2.0 * h && x < x1 - 2.0 * h {
+            let (y, d) = (f.pos[i][1], top - f.pos[i][1]);
+            if d >= d0 && d < d1 && away_from_side_walls::<D>(c, f.pos[i], 2.0 * h) {
                 sums[0] += f.pressure[i];
-                sums[1] += rho0 * g * weight_depth(&heights, f.pos[i].y, c.spacing, x1 - x0);
+                sums[1] += rho0 * g * weight_depth(&heights, y, c.spacing, cell, floor);
                 sums[2] += rho0 * g * d;
             }
         }
@@ -230,10 +247,12 @@ pub struct Hydrostatic {
     pub density_error: f64,
     /// Mean of max(ρ/ρ0 − 1, 0) over every particle: the measure DFSPH's tolerance bounds.
     pub density_error_mean: f64,
-    /// Kinetic energy at a fifth of the settling time and at its end, J per metre of depth.
+    /// Kinetic energy at a fifth of the settling time and at its end, J (per metre of depth in
+    /// 2D).
     pub kinetic_early: f64,
     pub kinetic_late: f64,
-    /// ρ0·g·H²/2 times the tank width: the column's potential energy scale.
+    /// ρ0·g·H²/2 times the tank's width (its floor area in 3D): the column's potential energy
+    /// scale.
     pub potential: f64,
 }
 
@@ -243,8 +262,8 @@ pub struct Hydrostatic {
 /// a frame are shortened to land on its time, and a short step's solve stops with less
 /// pressure (its compression is smaller): at 400 and 1,600 particles the frame ends' mean read
 /// 0.6–2.5 % off where the substeps' read 0.7–1.5 %.
-pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError> {
-    let mut s = Solver::new(c);
+pub fn hydrostatic<D: Dim>(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError> {
+    let mut s = Solver::<D>::new(c);
     let frame = 0.02;
     let mut early = 0.0;
     let frames = (seconds / frame).ceil() as usize;
@@ -281,13 +300,12 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
     let late = s.kinetic_energy();
     let rho0 = c.rest_density;
     let f = &s.fluid;
-    let [x0, _, x1, _] = c.domain;
-    let b = c.blocks[0];
-    let depth = b[3] - b[1];
+    let floor = cell_and_floor::<D>(c).1;
+    let depth = c.blocks[0].size()[1];
     let h = s.params.h();
-    let top = top_surface(&f.pos, c.spacing);
+    let top = top_surface::<D>(&f.pos, c.spacing);
     let density_error = (0..s.len())
-        .filter(|&i| top - f.pos[i].y > 2.0 * h)
+        .filter(|&i| top - f.pos[i][1] > 2.0 * h)
         .map(|i| (f.density[i] / rho0 - 1.0).abs())
         .fold(0.0, f64::max);
     let density_error_mean = f
@@ -305,6 +323,6 @@ pub fn hydrostatic(c: &scene::Sph, seconds: f64) -> Result<Hydrostatic, SimError
         density_error_mean,
         kinetic_early: early,
         kinetic_late: late,
-        potential: 0.5 * rho0 * c.gravity * depth * depth * (x1 - x0),
+        potential: 0.5 * rho0 * c.gravity * depth * depth * floor,
     })
 }

@@ -227,7 +227,7 @@ fn cheap_to_build(scene: &Scene) -> bool {
         }
         SimConfig::Sph(s) => {
             let layout = s.layout();
-            let [gx, gy] = layout.grid_cells();
+            let [gx, gy, _] = layout.grid_cells();
             gx * gy <= BUILD_BUDGET
                 && s.block_particles() as f64 + layout.wall_particles() <= BUILD_BUDGET / 4.0
         }
@@ -260,7 +260,7 @@ fn cheap_to_step(scene: &Scene) -> bool {
         }
         SimConfig::Sph(s) => {
             let layout = s.layout();
-            let [gx, gy] = layout.grid_cells();
+            let [gx, gy, _] = layout.grid_cells();
             let emitted = s
                 .emitter
                 .as_ref()

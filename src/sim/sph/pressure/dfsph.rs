@@ -23,9 +23,8 @@
 //!
 //! The pair terms are exactly antisymmetric, so without walls and gravity momentum is kept.
 
-use glam::DVec2;
-
 use super::super::boundary::Boundary;
+use super::super::dim::{Dim, Vector};
 use super::super::fluid::Fluid;
 use super::super::forces::{self, NonPressure};
 use super::super::neighbours::{Block, GradSums, Neighbours, sum_pairs};
@@ -37,22 +36,42 @@ use super::{StepReport, Work, advect, fit, kick, max_speed};
 pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, lower sph.density_tolerance or raise \
      sph.max_iterations, or use a larger sph.support (h) relative to sph.spacing";
 
-#[derive(Debug, Clone, Default)]
-pub struct Dfsph {
+#[derive(Debug, Clone)]
+pub struct Dfsph<D: Dim> {
     factor: Vec<f64>,
     /// This iteration's increment of k (or μ).
     dk: Vec<f64>,
     /// The density solve's iterates before this iteration and before the last one, for the
     /// Chebyshev blend.
-    now: Iterate,
-    before: Iterate,
+    now: Iterate<D>,
+    before: Iterate<D>,
+}
+
+impl<D: Dim> Default for Dfsph<D> {
+    fn default() -> Self {
+        Dfsph {
+            factor: Vec::new(),
+            dk: Vec::new(),
+            now: Iterate::default(),
+            before: Iterate::default(),
+        }
+    }
 }
 
 /// One iterate of the density solve: the pressures and the velocities they leave.
-#[derive(Debug, Clone, Default)]
-struct Iterate {
+#[derive(Debug, Clone)]
+struct Iterate<D: Dim> {
     kappa: Vec<f64>,
-    vel: Vec<DVec2>,
+    vel: Vec<D::V>,
+}
+
+impl<D: Dim> Default for Iterate<D> {
+    fn default() -> Self {
+        Iterate {
+            kappa: Vec::new(),
+            vel: Vec::new(),
+        }
+    }
 }
 
 /// What the divergence solve did, and whether `Work::acc` already holds the non-pressure
@@ -86,14 +105,14 @@ const CHEBYSHEV: f64 = 0.8;
 /// iterations a step on the dam break instead of 3.58), 1.5 stops it and costs nothing there.
 const GUARD: f64 = 1.5;
 
-impl Dfsph {
+impl<D: Dim> Dfsph<D> {
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
-        p: &Params,
-        fluid: &mut Fluid,
-        walls: &Boundary,
-        work: &mut Work,
+        p: &Params<D>,
+        fluid: &mut Fluid<D>,
+        walls: &Boundary<D>,
+        work: &mut Work<D>,
         t: f64,
         remaining: f64,
         last_dt: f64,
@@ -163,7 +182,7 @@ impl Dfsph {
     }
 
     /// α_i = 1/(|Σ V∇W|² + Σ |V∇W|²) from the sums the neighbour search made.
-    fn compute_factor(&mut self, p: &Params, work: &Work) {
+    fn compute_factor(&mut self, p: &Params<D>, work: &Work<D>) {
         // An isolated particle (no gradient to push along) gets no pressure.
         let floor = 1e-9 / p.kernels.h2;
         let grads = &work.grads;
@@ -184,11 +203,11 @@ impl Dfsph {
     /// (0.00 iterations per step), so the fusion saves a pass on every step there.
     fn divergence_solve(
         &mut self,
-        p: &Params,
-        fluid: &mut Fluid,
-        walls: &Boundary,
-        work: &mut Work,
-        forces: &NonPressure,
+        p: &Params<D>,
+        fluid: &mut Fluid<D>,
+        walls: &Boundary<D>,
+        work: &mut Work<D>,
+        forces: &NonPressure<D>,
         dt: f64,
     ) -> Divergence {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
@@ -207,7 +226,7 @@ impl Dfsph {
         loop {
             let (factor, ratio, vel, pos) = (&self.factor, &work.ratio, &fluid.vel, &fluid.pos);
             let grads = &work.grads;
-            let rate = |block: &Block, k: usize, i: usize, dk: &mut f64| -> f64 {
+            let rate = |block: &Block<D>, k: usize, i: usize, dk: &mut f64| -> f64 {
                 if ratio[i] < 1.0 {
                     *dk = 0.0;
                     return 0.0;
@@ -273,7 +292,13 @@ impl Dfsph {
 
     /// Correct the predicted velocities so the densities they lead to after `dt` are at rest;
     /// returns the iterations and the mean density error reached.
-    fn density_solve(&mut self, p: &Params, fluid: &mut Fluid, work: &Work, dt: f64) -> (u32, f64) {
+    fn density_solve(
+        &mut self,
+        p: &Params<D>,
+        fluid: &mut Fluid<D>,
+        work: &Work<D>,
+        dt: f64,
+    ) -> (u32, f64) {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's pressure (all of it made a resting tank ring
         // up: kinetic energy grew to ~2 J/m within a second, where half lets it decay).
@@ -360,7 +385,7 @@ impl Dfsph {
     /// The Chebyshev blend extrapolates, so a particle whose Jacobi update was cut at k = 0
     /// (at the free surface) can end below it: tension. Set those k to 0 and take their push
     /// back out of the velocities (one pass, only when some k is negative).
-    fn release_tension(&mut self, p: &Params, fluid: &mut Fluid, work: &Work, dt: f64) {
+    fn release_tension(&mut self, p: &Params<D>, fluid: &mut Fluid<D>, work: &Work<D>, dt: f64) {
         let mut any = false;
         for (dk, &k) in self.dk.iter_mut().zip(&fluid.kappa) {
             *dk = (-k).max(0.0);
@@ -384,18 +409,25 @@ impl Dfsph {
 /// Dρ_i/Dt / ρ0 = Σ_j V (v_i − v_j)·∇W_ij + Σ_b Ψ_b v_i·∇W_ib (the walls at rest), with
 /// `wall` = Σ_b Ψ_b ∇W_ib from the search.
 #[inline]
-fn density_rate(p: &Params, block: &Block, k: usize, vel: &[DVec2], wall: DVec2, vi: DVec2) -> f64 {
-    // Component by component: the dot product's halves are added once, after the sum.
+fn density_rate<D: Dim>(
+    p: &Params<D>,
+    block: &Block<D>,
+    k: usize,
+    vel: &[D::V],
+    wall: D::V,
+    vi: D::V,
+) -> f64 {
+    // Component by component: the dot product's parts are added once, after the sum.
     let fluid = sum_pairs(block.fluid(k), |q| (vi - vel[q.index()]) * q.grad());
-    p.volume * (fluid.x + fluid.y) + vi.dot(wall)
+    p.volume * fluid.component_sum() + vi.dot(wall)
 }
 
 /// Start a solve from `share` of the last step's `total` (k or μ): that much is applied to the
 /// velocities again and becomes the new total.
-fn warm_start(
-    p: &Params,
-    work: &Work,
-    vel: &mut [DVec2],
+fn warm_start<D: Dim>(
+    p: &Params<D>,
+    work: &Work<D>,
+    vel: &mut [D::V],
     total: &mut [f64],
     dk: &mut [f64],
     share: f64,
@@ -426,11 +458,11 @@ fn warm_start(
 
 /// v_i −= dt·(Σ_j V (dk_i + dk_j) ∇W_ij + Σ_b Ψ_b dk_i ∇W_ib), and total += dk.
 #[allow(clippy::too_many_arguments)]
-fn apply(
-    p: &Params,
-    nb: &Neighbours,
-    grads: &[GradSums],
-    vel: &mut [DVec2],
+fn apply<D: Dim>(
+    p: &Params<D>,
+    nb: &Neighbours<D>,
+    grads: &[GradSums<D>],
+    vel: &mut [D::V],
     total: &mut [f64],
     dk: &[f64],
     dt: f64,
@@ -454,7 +486,7 @@ fn apply(
 /// the force limit `0.25·√(h/a_max)`. The floor plays the part of SPlisHSPlasH's largest step:
 /// with the fluid at rest the CFL term alone allowed 10 ms steps, in which the Jacobi solves
 /// left a resting tank ringing (kinetic energy ~1–10 J/m instead of decaying).
-pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
+pub fn stable_dt<D: Dim>(p: &Params<D>, a_max: f64, v_max: f64) -> f64 {
     let mut dt = p.viscous_dt();
     let v = v_max.max(p.top_speed);
     if v > 0.0 {
@@ -468,7 +500,7 @@ pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
 
 /// DFSPH has no speed of sound: a run has blown up past `mach` times the default WCSPH one,
 /// c0 = 10 × the expected top speed.
-pub fn speed_bound(p: &Params, mach: f64) -> (f64, String) {
+pub fn speed_bound<D: Dim>(p: &Params<D>, mach: f64) -> (f64, String) {
     let bound = mach * 10.0;
     (
         bound * p.top_speed,

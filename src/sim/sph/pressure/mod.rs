@@ -6,9 +6,8 @@
 pub mod dfsph;
 pub mod wcsph;
 
-use glam::DVec2;
-
 use super::boundary::{Boundary, apply_walls};
+use super::dim::{Dim, Vector};
 use super::fluid::Fluid;
 use super::grid::Grid;
 use super::neighbours::{GradSums, Neighbours};
@@ -19,15 +18,15 @@ use crate::scene::SolverKind;
 /// What a step of any solver works with besides the fluid: this step's neighbour lists and the
 /// arrays every solver fills.
 #[derive(Debug, Clone)]
-pub struct Work {
+pub struct Work<D: Dim> {
     pub grid: Grid,
-    pub neighbours: Neighbours,
+    pub neighbours: Neighbours<D>,
     /// ρ/ρ0 of each particle at the step's start.
     pub ratio: Vec<f64>,
     /// Each particle's kernel-gradient sums (DFSPH's factor).
-    pub grads: Vec<GradSums>,
+    pub grads: Vec<GradSums<D>>,
     /// Non-pressure (WCSPH: total) acceleration of each particle.
-    pub acc: Vec<DVec2>,
+    pub acc: Vec<D::V>,
     pub exec: Exec,
     /// A stop request: an iterative solve ends at its next iteration, and the step it was in
     /// is thrown away (`Solver::advance_interruptible`), so one long solve does not hold the
@@ -50,13 +49,13 @@ pub struct StepReport {
 }
 
 #[derive(Debug, Clone)]
-pub enum PressureSolver {
-    Wcsph(wcsph::Wcsph),
-    Dfsph(dfsph::Dfsph),
+pub enum PressureSolver<D: Dim> {
+    Wcsph(wcsph::Wcsph<D>),
+    Dfsph(dfsph::Dfsph<D>),
 }
 
-impl PressureSolver {
-    pub fn new(kind: SolverKind) -> PressureSolver {
+impl<D: Dim> PressureSolver<D> {
+    pub fn new(kind: SolverKind) -> PressureSolver<D> {
         match kind {
             SolverKind::Wcsph => PressureSolver::Wcsph(wcsph::Wcsph::default()),
             SolverKind::Dfsph => PressureSolver::Dfsph(dfsph::Dfsph::default()),
@@ -73,7 +72,7 @@ impl PressureSolver {
 
     /// The speed past which a run has blown up, `mach` times the solver's reference speed, and
     /// that bound in words.
-    pub fn speed_bound(&self, p: &Params, mach: f64) -> (f64, String) {
+    pub fn speed_bound(&self, p: &Params<D>, mach: f64) -> (f64, String) {
         match self {
             PressureSolver::Wcsph(_) => wcsph::speed_bound(p, mach),
             PressureSolver::Dfsph(_) => dfsph::speed_bound(p, mach),
@@ -86,10 +85,10 @@ impl PressureSolver {
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
-        p: &Params,
-        fluid: &mut Fluid,
-        walls: &Boundary,
-        work: &mut Work,
+        p: &Params<D>,
+        fluid: &mut Fluid<D>,
+        walls: &Boundary<D>,
+        work: &mut Work<D>,
         t: f64,
         remaining: f64,
         last_dt: f64,
@@ -114,13 +113,13 @@ pub fn fit(limit: f64, remaining: f64) -> f64 {
 }
 
 /// The largest |v|.
-pub fn max_speed(vel: &[DVec2], exec: Exec) -> f64 {
+pub fn max_speed<V: Vector>(vel: &[V], exec: Exec) -> f64 {
     let parts = exec.map_chunks(vel, |_, v| v.iter().map(|v| v.length()).fold(0.0, f64::max));
     max_of(&parts)
 }
 
 /// v += dt·a, the accelerations of `acc`.
-pub fn kick(vel: &mut [DVec2], acc: &[DVec2], dt: f64, exec: Exec) {
+pub fn kick<V: Vector>(vel: &mut [V], acc: &[V], dt: f64, exec: Exec) {
     exec.chunks(vel, |first, v| {
         for (k, v) in v.iter_mut().enumerate() {
             *v += acc[first + k] * dt;
@@ -129,14 +128,20 @@ pub fn kick(vel: &mut [DVec2], acc: &[DVec2], dt: f64, exec: Exec) {
 }
 
 /// x += dt·v, then the wall rule; returns how many particles the clamp put back.
-pub fn advect(fluid: &mut Fluid, dt: f64, p: &Params, walls: &Boundary, exec: Exec) -> u64 {
-    let (d, rule) = (p.domain, walls.rule);
+pub fn advect<D: Dim>(
+    fluid: &mut Fluid<D>,
+    dt: f64,
+    p: &Params<D>,
+    walls: &Boundary<D>,
+    exec: Exec,
+) -> u64 {
+    let (d, rule) = (&p.domain, walls.rule);
     let parts = exec.chunks2(&mut fluid.pos, &mut fluid.vel, |_, x, v| {
         x.iter_mut()
             .zip(v.iter_mut())
             .map(|(x, v)| {
                 *x += *v * dt;
-                apply_walls(x, v, d, rule)
+                apply_walls::<D>(x, v, d, rule)
             })
             .sum::<u64>()
     });

@@ -7,9 +7,8 @@
 //! particle's density from the inverse equation of state. Only wall particles with fluid within
 //! reach are computed.
 
-use glam::DVec2;
-
 use super::super::boundary::Boundary;
+use super::super::dim::{Dim, Vector};
 use super::super::fluid::Fluid;
 use super::super::forces;
 use super::super::neighbours::sum_pairs;
@@ -21,23 +20,36 @@ use super::{StepReport, Work, advect, fit, kick, max_speed};
 pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, raise sph.sound_speed (stiffness k = c0²), \
      or use a larger sph.support (h) relative to sph.spacing (particle mass)";
 
-#[derive(Debug, Clone, Default)]
-pub struct Wcsph {
+#[derive(Debug, Clone)]
+pub struct Wcsph<D: Dim> {
     /// p/ρ² of each particle.
     p_term: Vec<f64>,
     wall_pressure: Vec<f64>,
     wall_density: Vec<f64>,
     /// Wall particles some fluid particle has within reach this step.
     active: Vec<bool>,
+    dim: std::marker::PhantomData<D>,
 }
 
-impl Wcsph {
+impl<D: Dim> Default for Wcsph<D> {
+    fn default() -> Self {
+        Wcsph {
+            p_term: Vec::new(),
+            wall_pressure: Vec::new(),
+            wall_density: Vec::new(),
+            active: Vec::new(),
+            dim: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<D: Dim> Wcsph<D> {
     pub fn step(
         &mut self,
-        p: &Params,
-        fluid: &mut Fluid,
-        walls: &Boundary,
-        work: &mut Work,
+        p: &Params<D>,
+        fluid: &mut Fluid<D>,
+        walls: &Boundary<D>,
+        work: &mut Work<D>,
         t: f64,
         remaining: f64,
     ) -> StepReport {
@@ -81,7 +93,7 @@ impl Wcsph {
             for (k, a) in acc.iter_mut().enumerate() {
                 let pi = pt[first + k];
                 let sum = -sum_pairs(block.fluid(k), |q| q.grad() * (pi + pt[q.index()]));
-                let mut wall = DVec2::ZERO;
+                let mut wall = D::V::ZERO;
                 for q in block.walls(k) {
                     let b = q.index();
                     let pb = wp[b] / (wr[b] * wr[b]);
@@ -105,7 +117,14 @@ impl Wcsph {
         }
     }
 
-    fn wall_pressures(&mut self, p: &Params, fluid: &Fluid, walls: &Boundary, work: &Work, t: f64) {
+    fn wall_pressures(
+        &mut self,
+        p: &Params<D>,
+        fluid: &Fluid<D>,
+        walls: &Boundary<D>,
+        work: &Work<D>,
+        t: f64,
+    ) {
         let w = walls.len();
         if w == 0 {
             return;
@@ -142,7 +161,7 @@ impl Wcsph {
                     }
                     let xb = walls.pos[b];
                     let (mut wsum, mut psum, mut hsum) = (0.0, 0.0, 0.0);
-                    grid.for_each_candidate(xb, |f| {
+                    grid.for_each_candidate::<D>(xb, |f| {
                         let r = xb - pos[f];
                         let w = k.poly6(r.length_squared());
                         wsum += w;
@@ -163,7 +182,7 @@ impl Wcsph {
 
 /// The substep the limits allow now: CFL `λ·h/(c0 + v_max)`, viscous `0.125·h²/ν`, force
 /// `0.25·√(h/a_max)` (Monaghan; PySPH).
-pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
+pub fn stable_dt<D: Dim>(p: &Params<D>, a_max: f64, v_max: f64) -> f64 {
     let h = p.h();
     let mut dt = p.cfl * h / (p.sound_speed + v_max);
     dt = dt.min(p.viscous_dt());
@@ -174,7 +193,7 @@ pub fn stable_dt(p: &Params, a_max: f64, v_max: f64) -> f64 {
 }
 
 /// A WCSPH run has blown up past `mach` times its speed of sound.
-pub fn speed_bound(p: &Params, mach: f64) -> (f64, String) {
+pub fn speed_bound<D: Dim>(p: &Params<D>, mach: f64) -> (f64, String) {
     let c0 = p.sound_speed;
     (mach * c0, format!("{mach}× the speed of sound {c0:.3} m/s"))
 }
