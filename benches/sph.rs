@@ -4,11 +4,17 @@
 //!                                           0.4 m in a 2.4 m × 0.8 m tank, walls included) at
 //!                                           10k and 40k particles, the whole collapse to
 //!                                           T = 3.2: particle-steps/s, simulated seconds per
-//!                                           wall second, steps and solver iterations
+//!                                           wall second, steps and solver iterations; then
+//!                                           `peers3d` at 37 and 58 across (50,653 and 195,112
+//!                                           particles)
 //!   cargo bench --bench sph -- peers        the peers' dam break (a = 0.5 m, tank 8a × 2a,
 //!                                           6,400 particles, to T = 3.2): wall time and front
 //!                                           error (rightmost particle and 99th-percentile x)
 //!                                           against Martin & Moyce, per solver
+//!   cargo bench --bench sph -- peers3d [N…] the peers' 3D dam break (a = 0.5 m column across the
+//!                                           whole width of a tank 8a × 1.5a × a, N particles
+//!                                           across a, N³ particles; default 37 and 58): wall
+//!                                           time, particle-steps/s and front error, DFSPH
 //!   cargo bench --bench sph -- threshold    serial against parallel passes on small fluids
 //!                                           (the size at which `par::PARALLEL_MIN` pays)
 //!   cargo bench --bench sph -- accuracy     the built-in dam break's front error at several
@@ -26,10 +32,11 @@
 use std::time::Instant;
 
 use splash::scene::{Scene, SolverKind};
-use splash::sim::sph::dim::D2;
+use splash::sim::sph::dim::{D2, D3};
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
-    Fronts, dam_break_front, experiment_error, front_error, peers_dam_break,
+    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, front_error, peers_dam_break,
+    peers_dam_break_3d,
 };
 
 const SOLVERS: [(SolverKind, &str); 2] =
@@ -77,6 +84,8 @@ fn whole_run() {
             );
         }
     }
+    // 3D: the peers' dam break at ~50k and ~200k particles.
+    peers3d(&[37, 58]);
 }
 
 fn peers() {
@@ -103,6 +112,51 @@ fn peers() {
                 100.0 * e.worst_p99
             );
         }
+    }
+}
+
+fn peers3d(across: &[u32]) {
+    println!(
+        "peers' 3D dam break: a = 0.5 m across the whole width of a tank 8a x 1.5a x a, to T = 3.2 (t = 0.722 s), DFSPH, support 2, walls included, {} threads",
+        rayon::current_num_threads()
+    );
+    for &n in across {
+        let c = peers_dam_break_3d(n);
+        let t0 = Instant::now();
+        let mut s = Solver::<D3>::new(&c);
+        let setup = t0.elapsed().as_secs_f64();
+        let a = c.blocks[0].size()[0];
+        let (mut max, mut p99, mut xs) = (Vec::new(), Vec::new(), Vec::new());
+        let t1 = Instant::now();
+        for (t_star, _) in MARTIN_MOYCE {
+            s.advance_to(t_star * (a / c.gravity).sqrt(), u32::MAX)
+                .unwrap();
+            xs.clear();
+            xs.extend(s.fluid.pos.iter().map(|p| p.x));
+            xs.sort_by(f64::total_cmp);
+            let last = xs.len() - 1;
+            max.push((t_star, xs[last] / a));
+            p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
+        }
+        let wall = t1.elapsed().as_secs_f64();
+        let p = &s.progress;
+        let e = experiment_error(&Fronts {
+            particles: s.len(),
+            max,
+            p99,
+        });
+        println!(
+            "{n:>4} across {:>7} particles ({} wall)  set-up {setup:.2} s  steps {wall:.2} s  {} steps  {:.3e} particle-steps/s  {:.2} density iterations a step  x99 {:.2} % ({:.2} %)  max x {:.2} % ({:.2} %)",
+            s.len(),
+            s.boundary.len(),
+            p.substeps,
+            p.substeps_particles as f64 / wall,
+            p.density_iterations as f64 / p.substeps as f64,
+            100.0 * e.mean_p99,
+            100.0 * e.worst_p99,
+            100.0 * e.mean,
+            100.0 * e.worst
+        );
     }
 }
 
@@ -220,6 +274,16 @@ fn main() {
         accuracy();
     } else if has("peers") {
         peers();
+    } else if let Some(k) = args.iter().position(|a| a == "peers3d") {
+        let across: Vec<u32> = args[k + 1..]
+            .iter()
+            .filter_map(|v| v.parse().ok())
+            .collect();
+        peers3d(if across.is_empty() {
+            &[37, 58]
+        } else {
+            &across
+        });
     } else if has("threshold") {
         threshold();
     } else {

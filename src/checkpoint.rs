@@ -94,10 +94,18 @@ pub fn fingerprint(scene: &crate::scene::Scene) -> String {
     // An unset `sph.look` is its dimension's default, hashed as that look: a checkpoint saved
     // before the key could be unset names it, and still resumes.
     let sph = v.get_mut("sph").and_then(|s| s.as_object_mut());
-    if let (Some(cfg), Some(o)) = (scene.sph(), sph)
-        && o.get("look").is_some_and(|l| l.is_null())
-    {
-        o.insert("look".into(), serde_json::json!(cfg.look()));
+    if let (Some(cfg), Some(o)) = (scene.sph(), sph) {
+        if o.get("look").is_some_and(|l| l.is_null()) {
+            o.insert("look".into(), serde_json::json!(cfg.look()));
+        }
+        // Keys added with 3D nozzles, unset: hashed as a checkpoint saved before them was.
+        if let Some(e) = o.get_mut("emitter").and_then(|e| e.as_object_mut()) {
+            for key in ["direction", "radius"] {
+                if e.get(key).is_some_and(|x| x.is_null()) {
+                    e.remove(key);
+                }
+            }
+        }
     }
     v.to_string()
 }

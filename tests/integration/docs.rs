@@ -80,6 +80,10 @@ const NOT_RUN: &[(&str, &str)] = &[
         "a benchmark, not a check",
     ),
     (
+        "cargo bench --bench sph -- peers3d",
+        "a benchmark, not a check",
+    ),
+    (
         "cargo run --release -p splash-peers",
         "builds salva2d, outside the default workspace members",
     ),
@@ -901,7 +905,13 @@ fn key_rows(text: &str) -> Vec<Row> {
 /// The smallest scene document in which a table's keys are read, all of them absent: what the
 /// defaults are the defaults of. SPH needs fluid, so it has an emitter (with its defaults); a
 /// stroke needs a point.
-fn base_doc(table: &str) -> &'static str {
+/// Keys a 3D scene alone takes (a 2D one refuses them), checked on a 3D base.
+const THREE_D_KEYS: [&str; 2] = ["sph.emitter.direction", "sph.emitter.radius"];
+
+fn base_doc(table: &str, key: &str) -> &'static str {
+    if THREE_D_KEYS.contains(&key) {
+        return THREE_D;
+    }
     match table.split(['.', '[']).next().unwrap() {
         "" | "output" | "camera" => "[fountain]\n",
         "fountain" if table.starts_with("fountain.layers") => "[fountain]\n[[fountain.layers]]\n",
@@ -918,14 +928,18 @@ fn base_doc(table: &str) -> &'static str {
     }
 }
 
+/// A 3D SPH scene with an emitter.
+const THREE_D: &str = "[sph]\ndomain = [0, 0, 0, 1, 1, 1]\nblocks = [[0, 0, 0, 0.1, 0.1, 0.1]]\nsupport = 2.0\n[sph.emitter]\nposition = [0.5, 0.5, 0.5]\n";
+
 /// Every base document, so that every key the program reads is walked.
-const BASES: [&str; 6] = [
+const BASES: [&str; 7] = [
     "[fountain]\n",
     "[fountain]\n[[fountain.layers]]\n",
     "[surface]\n",
     "[surface]\n[[surface.strokes]]\npoints = [[0.5, 0.9]]\n",
     "[surface]\n[rain]\n",
     "[sph]\n[sph.emitter]\n",
+    THREE_D,
 ];
 
 /// The base documents as files (`--set` edits a named scene), loaded once each.
@@ -942,8 +956,8 @@ impl Bases {
         Bases { dir }
     }
 
-    fn path(&self, table: &str) -> String {
-        let doc = base_doc(table);
+    fn path(&self, table: &str, key: &str) -> String {
+        let doc = base_doc(table, key);
         let i = BASES.iter().position(|b| *b == doc).unwrap();
         self.dir
             .path()
@@ -952,8 +966,8 @@ impl Bases {
             .into_owned()
     }
 
-    fn load(&self, table: &str, sets: &[String]) -> Result<Scene, SceneError> {
-        Scene::load_with(&self.path(table), sets)
+    fn load(&self, table: &str, key: &str, sets: &[String]) -> Result<Scene, SceneError> {
+        Scene::load_with(&self.path(table, key), sets)
     }
 }
 
@@ -1022,7 +1036,7 @@ fn every_documented_key_takes_its_documented_default() {
     let mut failures = Vec::new();
     let mut checked = 0;
     for row in &rows {
-        let base = bases.load(&row.table, &[]).unwrap();
+        let base = bases.load(&row.table, &row.path, &[]).unwrap();
         let program = json(&base);
         let Some(value) = at(&program, &row.path) else {
             failures.push(format!(
@@ -1052,7 +1066,7 @@ fn every_documented_key_takes_its_documented_default() {
         }
         // (a) writing the documented default is accepted and changes nothing.
         let set = format!("{}={}", row.path, unquote(&row.default));
-        match bases.load(&row.table, std::slice::from_ref(&set)) {
+        match bases.load(&row.table, &row.path, std::slice::from_ref(&set)) {
             Ok(s) if s == base => {}
             Ok(s) => failures.push(format!(
                 "line {}: --set {set} changed the scene: {} instead of {value}",
@@ -1336,7 +1350,7 @@ fn documented_ranges_are_the_programs() {
             for (value, accepted) in [(outside, false), (x, inclusive)] {
                 // A u32 key cannot be written negative: serde refuses it, naming the key.
                 let set = set_at(row, value, upper, range.integer);
-                let result = bases.load(&row.table, std::slice::from_ref(&set));
+                let result = bases.load(&row.table, &row.path, std::slice::from_ref(&set));
                 let elsewhere = EDGE_REFUSED_ELSEWHERE
                     .iter()
                     .find(|(k, v, _)| *k == row.path && *v == value);

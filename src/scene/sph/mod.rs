@@ -204,17 +204,23 @@ impl Default for Sph {
     }
 }
 
-/// Particles emitted one at a time from a nozzle.
+/// Particles emitted from a nozzle: in 2D one at a time from a point, in 3D a disc of them at
+/// a time (the nozzle's cross-section on a lattice of `spacing`).
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Emitter {
-    /// Nozzle position [x, y], m.
-    pub position: [f64; 2],
-    /// Direction, degrees from +x towards +y.
+    /// Nozzle position [x, y] (2D) or [x, y, z] (3D), m.
+    pub position: Vec<f64>,
+    /// Direction, degrees from +x towards +y (2D; in 3D the direction in the x–y plane
+    /// unless `direction` is given).
     pub direction_deg: f64,
+    /// 3D: the direction as a vector [x, y, z] (any length but zero).
+    pub direction: Option<[f64; 3]>,
+    /// 3D: the nozzle's radius, m (default one spacing: five particles a disc).
+    pub radius: Option<f64>,
     /// Exit speed, m/s.
     pub speed: f64,
-    /// Particles per second.
+    /// Particles per second (2D); discs per second (3D).
     pub rate: f64,
     /// Stop emitting at this many particles in the scene, the blocks' included.
     pub max_particles: u32,
@@ -222,11 +228,47 @@ pub struct Emitter {
     pub start: f64,
 }
 
+impl Emitter {
+    /// The 3D nozzle's radius, m: `radius`, or one spacing.
+    pub fn nozzle_radius(&self, spacing: f64) -> f64 {
+        self.radius.unwrap_or(spacing)
+    }
+
+    /// The 3D direction, unit length: `direction`, or `direction_deg` in the x–y plane.
+    pub fn direction_3d(&self) -> [f64; 3] {
+        let d = self.direction.unwrap_or_else(|| {
+            let (s, c) = self.direction_deg.to_radians().sin_cos();
+            [c, s, 0.0]
+        });
+        let n = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+        d.map(|x| x / n)
+    }
+
+    /// The 3D nozzle's particles as offsets (u, v) in its plane, m: the points of a square
+    /// lattice of `spacing` within its radius, row by row. Validation bounds the radius
+    /// (`MAX_NOZZLE_SPACINGS`), and so the disc, before any is made.
+    pub fn disc(&self, spacing: f64) -> Vec<[f64; 2]> {
+        let reach = self.nozzle_radius(spacing) / spacing;
+        let m = (reach + 1e-9).floor() as i64;
+        let mut points = Vec::new();
+        for j in -m..=m {
+            for i in -m..=m {
+                if ((i * i + j * j) as f64) <= reach * reach + 1e-9 {
+                    points.push([i as f64 * spacing, j as f64 * spacing]);
+                }
+            }
+        }
+        points
+    }
+}
+
 impl Default for Emitter {
     fn default() -> Self {
         Self {
-            position: [0.1, 0.8],
+            position: vec![0.1, 0.8],
             direction_deg: -30.0,
+            direction: None,
+            radius: None,
             speed: 1.5,
             // Under speed / (0.8 · spacing) = 93.75 at the default spacing, as the rule asks.
             rate: 90.0,

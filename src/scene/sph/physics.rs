@@ -12,7 +12,10 @@ impl Sph {
             .iter()
             .map(|b| b.max()[1] - floor)
             .fold(0.0, f64::max);
-        let emitter = self.emitter.as_ref().map_or(0.0, |e| e.position[1] - floor);
+        let emitter = self
+            .emitter
+            .as_ref()
+            .map_or(0.0, |e| e.position.get(1).map_or(0.0, |y| y - floor));
         blocks.max(emitter).max(self.spacing)
     }
 

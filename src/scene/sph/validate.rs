@@ -336,10 +336,15 @@ fn validate_emitter(v: &mut Validator, s: &Sph, blocks: u64) -> u64 {
     let Some(e) = &s.emitter else {
         return 0;
     };
-    if d.dims() == 3 {
+    if e.position.len() != d.dims() {
+        let form = if d.dims() == 3 { "[x, y, z]" } else { "[x, y]" };
         v.fail(
-            "sph.emitter",
-            "is not available in a 3D scene yet (the emitter is a 2D point nozzle); fill a 3D scene with sph.blocks",
+            "sph.emitter.position",
+            &format!(
+                "has {} numbers; the nozzle of a {}D scene is {form}",
+                e.position.len(),
+                d.dims()
+            ),
         );
         return 0;
     }
@@ -348,16 +353,32 @@ fn validate_emitter(v: &mut Validator, s: &Sph, blocks: u64) -> u64 {
         v.fail("sph.emitter.position", "must lie inside sph.domain");
     }
     v.finite("sph.emitter.direction_deg", e.direction_deg);
+    if d.dims() == 2 {
+        for (key, set) in [
+            ("direction", e.direction.is_some()),
+            ("radius", e.radius.is_some()),
+        ] {
+            if set {
+                v.fail(
+                    &format!("sph.emitter.{key}"),
+                    "is for a 3D scene's nozzle; a 2D emitter is a point aimed by direction_deg",
+                );
+            }
+        }
+    } else {
+        validate_nozzle(v, s, e);
+    }
     v.positive("sph.emitter.speed", e.speed);
     v.positive("sph.emitter.rate", e.rate);
     v.non_negative("sph.emitter.start", e.start);
     // Particles born closer than about a spacing apart overlap and explode.
     let max_rate = e.speed / (0.8 * s.spacing);
     if e.rate > max_rate {
+        let what = if d.dims() == 3 { "discs" } else { "particles" };
         v.fail(
             "sph.emitter.rate",
             &format!(
-                "is {} particles/s, but at speed {} m/s particles would be born closer than 0.8 spacings apart; use rate ≤ {max_rate:.1} or a higher speed",
+                "is {} {what}/s, but at speed {} m/s {what} would be born closer than 0.8 spacings apart; use rate ≤ {max_rate:.1} or a higher speed",
                 e.rate, e.speed
             ),
         );
@@ -374,6 +395,41 @@ fn validate_emitter(v: &mut Validator, s: &Sph, blocks: u64) -> u64 {
         );
     }
     e.max_particles as u64
+}
+
+/// Most spacings a 3D nozzle's radius may span: a disc of up to ~31,000 particles a time.
+pub const MAX_NOZZLE_SPACINGS: f64 = 100.0;
+
+/// A 3D nozzle: a direction to aim along, a radius whose disc lies inside the box.
+fn validate_nozzle(v: &mut Validator, s: &Sph, e: &super::Emitter) {
+    if let Some(dir) = e.direction {
+        v.finite_all("sph.emitter.direction", &dir);
+        if dir.iter().all(|x| *x == 0.0) {
+            v.fail("sph.emitter.direction", "must not be [0, 0, 0]");
+        }
+    }
+    let r = e.nozzle_radius(s.spacing);
+    if !(r.is_finite() && r >= 0.0 && r <= MAX_NOZZLE_SPACINGS * s.spacing) {
+        v.fail(
+            "sph.emitter.radius",
+            &format!(
+                "must be in 0..={MAX_NOZZLE_SPACINGS} spacings ({} m at sph.spacing = {}; got {r})",
+                MAX_NOZZLE_SPACINGS * s.spacing,
+                s.spacing
+            ),
+        );
+        return;
+    }
+    let (lo, hi) = (s.domain.min(), s.domain.max());
+    let inside = (0..3).all(|a| e.position[a] - r > lo[a] && e.position[a] + r < hi[a]);
+    if !inside {
+        v.fail(
+            "sph.emitter.radius",
+            &format!(
+                "is {r} m: the nozzle's disc around sph.emitter.position must lie inside sph.domain"
+            ),
+        );
+    }
 }
 
 /// The speed of sound against the flow, and a fixed step against the stability limit.
@@ -427,14 +483,20 @@ mod tests {
         let d = "[0, 0, 0, 1, 1, 0.5]";
         let b = "[0, 0, 0, 0.2, 0.2, 0.2]";
         parse(&scene(d, b, "")).unwrap();
+        parse(&scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5, 0.25]\ndirection = [1, -1, 0]\nradius = 0.05\nmax_particles = 3000")).unwrap();
         let cases = [
             (scene(d, "[0, 0, 0.2, 0.2]", ""), "sph.blocks[0]"),
             (scene(d, "[0, 0, 0, 0.2, 0.2, 0.6]", ""), "sph.blocks[0]"),
             (scene("[0, 0, 0.5, 1, 1, 0.2]", b, ""), "sph.domain"),
             (scene(d, b, "look = \"liquid\""), "sph.look"),
+            (scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5]"), "sph.emitter.position"),
+            (scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5, 0.6]"), "sph.emitter.position"),
+            (scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5, 0.25]\nradius = 0.3"), "sph.emitter.radius"),
+            (scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5, 0.25]\nradius = 1e9"), "sph.emitter.radius"),
+            (scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5, 0.25]\ndirection = [0, 0, 0]"), "sph.emitter.direction"),
             (
-                scene(d, b, "[sph.emitter]\nposition = [0.5, 0.5]"),
-                "sph.emitter",
+                "[sph]\nblocks = [[0, 0, 0.2, 0.2]]\n[sph.emitter]\nposition = [0.5, 0.5]\nradius = 0.02\n".into(),
+                "sph.emitter.radius",
             ),
             (
                 scene(d, b, "support = 3.0\nsolver = \"dfsph\"").replace("support = 2.0\n", ""),

@@ -47,6 +47,37 @@ pub struct SphSim<D: Dim> {
     point_size: f32,
     last_substeps: u32,
     interrupt: Interrupt,
+    /// A 3D nozzle's particles as offsets from its centre (empty: a point nozzle, 2D).
+    nozzle: Vec<D::V>,
+}
+
+/// The offsets of a 3D nozzle's disc: `disc` in the plane across `dir`.
+fn nozzle<D: Dim>(e: &scene::Emitter, spacing: f64) -> Vec<D::V> {
+    if D::N != 3 {
+        return Vec::new();
+    }
+    let d = e.direction_3d();
+    // Any vector not along d, crossed with it, spans the plane across it.
+    let helper = if d[1].abs() < 0.9 {
+        [0.0, 1.0, 0.0]
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let u = cross(d, helper);
+    let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let u = u.map(|x| x / n);
+    let v = cross(d, u);
+    e.disc(spacing)
+        .into_iter()
+        .map(|[a, b]| D::from_xyz(std::array::from_fn(|k| a * u[k] + b * v[k])))
+        .collect()
 }
 
 impl<D: Dim> SphSim<D> {
@@ -68,6 +99,10 @@ impl<D: Dim> SphSim<D> {
             colour_range,
             last_substeps: 0,
             interrupt: Interrupt::default(),
+            nozzle: cfg
+                .emitter
+                .as_ref()
+                .map_or(Vec::new(), |e| nozzle::<D>(e, cfg.spacing)),
         }
     }
 
@@ -79,18 +114,32 @@ impl<D: Dim> SphSim<D> {
             return;
         }
         self.carry += e.rate * (t1 - t0.max(e.start));
-        // A point nozzle in the x–y plane (validation refuses an emitter in 3D).
-        let (s, c) = e.direction_deg.to_radians().sin_cos();
-        let dir = D::from_xyz([c, s, 0.0]);
-        while self.carry >= 1.0 && (self.solver.len() as u64) < e.max_particles as u64 {
+        // 2D: a point nozzle in the x–y plane, one particle an emission; 3D: a disc.
+        let dir = if D::N == 3 {
+            D::from_xyz(e.direction_3d())
+        } else {
+            let (s, c) = e.direction_deg.to_radians().sin_cos();
+            D::from_xyz([c, s, 0.0])
+        };
+        let max = e.max_particles as usize;
+        while self.carry >= 1.0 && self.solver.len() < max {
             self.carry -= 1.0;
             // Born where it would be by now had it left the nozzle on time, so a stream of
             // particles keeps its spacing whatever the step.
             let late = self.carry / e.rate;
-            let [x, y] = e.position;
-            let p = D::from_xyz([x, y, 0.0]) + dir * (e.speed * late);
-            self.solver.add_particle(p, dir * e.speed);
-            self.emitted += 1;
+            let at = std::array::from_fn(|a| e.position.get(a).copied().unwrap_or(0.0));
+            let p = D::from_xyz(at) + dir * (e.speed * late);
+            if self.nozzle.is_empty() {
+                self.solver.add_particle(p, dir * e.speed);
+                self.emitted += 1;
+            }
+            for &offset in &self.nozzle {
+                if self.solver.len() >= max {
+                    break;
+                }
+                self.solver.add_particle(p + offset, dir * e.speed);
+                self.emitted += 1;
+            }
         }
         if self.solver.len() as u64 >= e.max_particles as u64 {
             self.carry = 0.0;

@@ -163,6 +163,37 @@ fn a_restored_3d_state_continues_bit_for_bit() {
     assert!(b.load_state(&two).is_err());
 }
 
+/// A 3D nozzle emits its disc (radius one spacing: five particles) `rate` times a second, each
+/// particle at the nozzle's speed along its direction, up to `max_particles`.
+#[test]
+fn a_3d_nozzle_emits_discs_at_its_rate_up_to_the_maximum() {
+    let c = cfg(
+        "[sph]\ndomain = [0, 0, 0, 0.4, 0.4, 0.4]\nblocks = []\nspacing = 0.02\nsupport = 2.0\nsolver = \"dfsph\"\n[sph.emitter]\nposition = [0.2, 0.3, 0.2]\ndirection = [0, -2, 0]\nspeed = 1.0\nrate = 40.0\nmax_particles = 120\n",
+    );
+    let mut sim = SphSim::<D3>::new(&c);
+    // The first disc (at 0.025 s, the third step): the centre and four around it, leaving
+    // along −y at the nozzle's speed.
+    for _ in 0..3 {
+        sim.step().unwrap();
+    }
+    assert_eq!(sim.counters().born, 5);
+    for v in &sim.solver.fluid.vel {
+        assert!(v.y < -0.9 && v.x.abs() < 0.1 && v.z.abs() < 0.1, "{v}");
+    }
+    // 0.31 s at 40 discs a second: 12 discs (12.4 owed).
+    for _ in 3..31 {
+        sim.step().unwrap();
+    }
+    assert_eq!(sim.counters().born, 60);
+    for _ in 0..40 {
+        sim.step().unwrap();
+    }
+    assert_eq!(sim.counters().born, 120, "stops at max_particles");
+    assert_eq!(sim.solver.len(), 120);
+    let d = sim.solver.domain();
+    assert!(sim.solver.fluid.pos.iter().all(|&p| d.contains::<D3>(p)));
+}
+
 /// Every wall rule keeps a falling 3D block inside the box.
 #[test]
 fn every_wall_rule_keeps_a_3d_block_in_the_box() {

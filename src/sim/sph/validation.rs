@@ -72,6 +72,20 @@ pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
     c
 }
 
+/// The 3D dam break SPlisHSPlasH was measured on (`../shared/peers/splishsplash_front3d.py`):
+/// a column a × a (a = 0.5 m) spanning the whole width a of a tank 8a long and 1.5a high,
+/// `across` particles across the column (across³ particles), DFSPH at support 2 (its 3D
+/// support), the built-in dam break's other settings.
+pub fn peers_dam_break_3d(across: u32) -> scene::Sph {
+    let mut c = peers_dam_break(across, scene::SolverKind::Dfsph);
+    let a = 0.5;
+    c.domain = SphBox::d3([0.0, 0.0, 0.0, 8.0 * a, 1.5 * a, a]);
+    c.blocks = vec![SphBox::d3([0.0, 0.0, 0.0, a, a, a])];
+    c.support = 2.0;
+    c.look = Some(scene::Look::Particles);
+    c
+}
+
 /// Run the built-in `sph-dam-break` at `spacing` (the front is the rightmost particle).
 pub fn dam_break_error(spacing: f64) -> DamBreakError {
     let mut c = Scene::load("sph-dam-break")
