@@ -347,12 +347,28 @@ impl<D: Dim> Solver<D> {
         &mut self,
         t_end: f64,
         max_substeps: u32,
-        observe: impl FnMut(&Solver<D>, f64),
+        observe: impl FnMut(&Solver<D>, f64) + Send,
     ) -> Result<u32, SimError> {
         self.advance_loop(t_end, max_substeps, observe, &Interrupt::default())
     }
 
+    /// The substeps to `t_end`, run on a thread of the pool, so their parallel passes are the
+    /// pool's own joins: called from outside it, each pass (tens a substep) was handed over
+    /// and waited for through the kernel, and a third of a 2D render's samples were that
+    /// (rayon's sleep and wake-ups, `perf record` on the dam break). Measured at 1280×720
+    /// (`--stats`, before / after, two runs each): falling square 44.1 / 75.2 and 57.2 / 83.3
+    /// frames/s, dam break 54.3 / 74.1 and 49.2 / 62.3, emitter 76.1 / 94.3 and 69.0 / 103.6.
     fn advance_loop(
+        &mut self,
+        t_end: f64,
+        max_substeps: u32,
+        observe: impl FnMut(&Solver<D>, f64) + Send,
+        interrupt: &Interrupt,
+    ) -> Result<u32, SimError> {
+        rayon::scope(|_| self.substeps(t_end, max_substeps, observe, interrupt))
+    }
+
+    fn substeps(
         &mut self,
         t_end: f64,
         max_substeps: u32,
