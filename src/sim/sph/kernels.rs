@@ -109,21 +109,30 @@ impl Kernels {
 mod tests {
     use std::f64::consts::PI;
 
-    use glam::DVec2;
+    use glam::{DVec2, DVec3};
 
     use super::*;
-    use crate::sim::sph::dim::D2;
+    use crate::sim::sph::dim::{D2, D3};
 
-    /// ∫ f(r) dA over the disc of radius h, by the midpoint rule in r (2πr dr).
-    fn integrate(h: f64, f: impl Fn(f64) -> f64) -> f64 {
+    /// ∫ f(r) over the disc (2D: 2πr dr) or the ball (3D: 4πr² dr) of radius h, by the
+    /// midpoint rule in r.
+    fn integrate_in(dims: usize, h: f64, f: impl Fn(f64) -> f64) -> f64 {
         let n = 200_000;
         let dr = h / n as f64;
+        let shell = |r: f64| match dims {
+            3 => 4.0 * PI * r * r,
+            _ => 2.0 * PI * r,
+        };
         (0..n)
             .map(|k| {
                 let r = (k as f64 + 0.5) * dr;
-                f(r) * 2.0 * PI * r * dr
+                f(r) * shell(r) * dr
             })
             .sum()
+    }
+
+    fn integrate(h: f64, f: impl Fn(f64) -> f64) -> f64 {
+        integrate_in(2, h, f)
     }
 
     #[test]
@@ -182,37 +191,15 @@ mod tests {
         // Positive inside the support, so (v_j − v_i)·∇²W pulls velocities together.
         assert!(k.visc_laplacian(0.05) > 0.0);
     }
-}
-
-#[cfg(test)]
-mod tests_3d {
-    use std::f64::consts::PI;
-
-    use glam::DVec3;
-
-    use super::*;
-    use crate::sim::sph::dim::D3;
-
-    /// ∫ f(r) dV over the ball of radius h (4πr² dr).
-    fn integrate(h: f64, f: impl Fn(f64) -> f64) -> f64 {
-        let n = 200_000;
-        let dr = h / n as f64;
-        (0..n)
-            .map(|k| {
-                let r = (k as f64 + 0.5) * dr;
-                f(r) * 4.0 * PI * r * r * dr
-            })
-            .sum()
-    }
 
     #[test]
     fn kernels_integrate_to_one_over_space() {
         for h in [0.01, 0.1, 1.0] {
             let k = Kernels::new::<D3>(h);
             for (name, w) in [
-                ("poly6", integrate(h, |r| k.poly6(r * r))),
-                ("spiky", integrate(h, |r| k.spiky(r))),
-                ("wendland", integrate(h, |r| k.wendland(r))),
+                ("poly6", integrate_in(3, h, |r| k.poly6(r * r))),
+                ("spiky", integrate_in(3, h, |r| k.spiky(r))),
+                ("wendland", integrate_in(3, h, |r| k.wendland(r))),
             ] {
                 assert!((w - 1.0).abs() < 1e-8, "{name} at h = {h}: {w}");
             }

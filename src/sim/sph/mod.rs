@@ -257,25 +257,28 @@ mod tests {
 
     const SOLVERS: [SolverKind; 2] = [SolverKind::Wcsph, SolverKind::Dfsph];
 
-    /// A domain so large no particle reaches a wall, no gravity, no wall particles.
-    fn open_space(n: usize, seed: u64, solver: SolverKind) -> Solver<D2> {
-        let mut c = cfg(
-            "[sph]\ndomain = [-10, -10, 10, 10]\nblocks = [[0, 0, 0.2, 0.2]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n",
-        );
+    /// A domain so large no particle reaches a wall, no gravity, no wall particles: `n`
+    /// particles on a jittered lattice of 0.02 m with random velocities (they crowd and part).
+    pub(super) fn open_space<D: Dim>(n: usize, seed: u64, solver: SolverKind) -> Solver<D> {
+        let mut c = cfg(match D::N {
+            3 => {
+                "[sph]\ndomain = [-2, -2, -2, 2, 2, 2]\nblocks = [[0, 0, 0, 0.1, 0.1, 0.1]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n"
+            }
+            _ => {
+                "[sph]\ndomain = [-10, -10, 10, 10]\nblocks = [[0, 0, 0.2, 0.2]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n"
+            }
+        });
         c.blocks.clear();
         c.solver = solver;
-        let mut s = Solver::<D2>::new(&c);
+        let mut s = Solver::<D>::new(&c);
         let mut rng = SimRng::new(seed);
-        // A jittered lattice of 0.02 m with random velocities: particles crowd and part.
-        let side = (n as f64).sqrt().ceil() as usize;
+        let side = (n as f64).powf(1.0 / D::N as f64).ceil() as usize;
         for k in 0..n {
-            let (i, j) = ((k % side) as f64, (k / side) as f64);
-            let p = DVec2::new(
-                0.02 * (i + 0.2 * rng.signed()),
-                0.02 * (j + 0.2 * rng.signed()),
-            );
-            let v = DVec2::new(rng.signed(), rng.signed());
-            s.add_particle(p, v);
+            let ijk = [k % side, (k / side) % side, k / (side * side)];
+            let mut random = |a: usize| if a < D::N { rng.signed() } else { 0.0 };
+            let p: [f64; 3] = std::array::from_fn(|a| 0.02 * (ijk[a] as f64 + 0.2 * random(a)));
+            let v: [f64; 3] = std::array::from_fn(&mut random);
+            s.add_particle(D::from_xyz(p), D::from_xyz(v));
         }
         s
     }
@@ -283,7 +286,7 @@ mod tests {
     #[test]
     fn the_pair_forces_between_two_particles_are_equal_and_opposite() {
         for solver in SOLVERS {
-            let mut s = open_space(0, 1, solver);
+            let mut s = open_space::<D2>(0, 1, solver);
             s.add_particle(DVec2::new(0.0, 0.0), DVec2::ZERO);
             s.add_particle(DVec2::new(0.013, 0.021), DVec2::new(0.3, -0.1));
             let before = s.fluid.vel[0] + s.fluid.vel[1];
@@ -303,7 +306,7 @@ mod tests {
     #[test]
     fn momentum_is_conserved_without_walls_and_gravity() {
         for solver in SOLVERS {
-            let mut s = open_space(300, 4, solver);
+            let mut s = open_space::<D2>(300, 4, solver);
             let p0 = s.momentum();
             let scale = s.params.mass * s.fluid.vel.iter().map(|v| v.length()).sum::<f64>();
             s.advance_to(0.05, 100_000).unwrap();

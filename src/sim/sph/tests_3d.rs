@@ -2,15 +2,12 @@
 //! (hydrostatics in a box, a thin slab against the 2D run at the same spacing) and for the
 //! properties every run keeps (momentum, thread count, checkpoints).
 
-use glam::DVec3;
-
 use super::dim::{D2, D3};
 use super::solver::Solver;
 use super::validation::{self, MARTIN_MOYCE, SCORED};
 use super::{SphSim, par};
 use crate::scene::{self, Scene, SolverKind, SphBox, WallRule};
 use crate::sim::Simulation;
-use crate::sim::rng::SimRng;
 
 fn cfg(text: &str) -> scene::Sph {
     Scene::from_toml(text, "test.toml", "test")
@@ -86,29 +83,10 @@ fn a_thin_3d_slab_follows_the_2d_dam_break() {
     assert!(worst_p99 < 0.03, "x99 off the 2D front by {worst_p99}");
 }
 
-/// Particles scattered in a box far larger than they reach, no gravity, no walls.
-fn open_space_3d(n: usize, seed: u64, solver: SolverKind) -> Solver<D3> {
-    let mut c = cfg(
-        "[sph]\ndomain = [-2, -2, -2, 2, 2, 2]\nblocks = [[0, 0, 0, 0.1, 0.1, 0.1]]\nspacing = 0.02\ngravity = 0.0\nwalls = \"slip\"\nsound_speed = 20.0\n",
-    );
-    c.blocks.clear();
-    c.solver = solver;
-    let mut s = Solver::<D3>::new(&c);
-    let mut rng = SimRng::new(seed);
-    let side = (n as f64).cbrt().ceil() as usize;
-    for k in 0..n {
-        let ijk = [k % side, (k / side) % side, k / (side * side)];
-        let p = DVec3::from_array(ijk.map(|i| 0.02 * (i as f64 + 0.2 * rng.signed())));
-        let v = DVec3::new(rng.signed(), rng.signed(), rng.signed());
-        s.add_particle(p, v);
-    }
-    s
-}
-
 #[test]
 fn momentum_is_conserved_in_3d_without_walls_and_gravity() {
     for solver in [SolverKind::Wcsph, SolverKind::Dfsph] {
-        let mut s = open_space_3d(343, 4, solver);
+        let mut s = super::tests::open_space::<D3>(343, 4, solver);
         let p0 = s.momentum();
         let scale = s.params.mass * s.fluid.vel.iter().map(|v| v.length()).sum::<f64>();
         s.advance_to(0.02, 100_000).unwrap();
