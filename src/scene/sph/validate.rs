@@ -94,7 +94,7 @@ fn validate_layout(v: &mut Validator, s: &Sph) {
             &format!(
                 "is {size}: at sph.spacing = {} its neighbour grid (cells of h/{GRID_REACH} = {} m) would have {} cells, more than {MAX_GRID_CELLS}; use a smaller domain or a larger sph.spacing",
                 s.spacing,
-                layout.h / GRID_REACH as f64,
+                number(layout.h / GRID_REACH as f64),
                 count(cells)
             ),
         );
