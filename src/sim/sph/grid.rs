@@ -65,8 +65,12 @@ impl Grid {
     fn coords<D: Dim>(&self, p: D::V) -> [usize; 3] {
         let p = D::xyz(p);
         let n = [self.nx, self.ny, self.nz];
-        // Per axis as the 2D grid did it: (p − origin)/cell, floored and clamped.
+        // Per axis as the 2D grid did it: (p − origin)/cell, floored and clamped; a 2D grid's
+        // one layer along z needs no floor (this runs for every particle of every search).
         std::array::from_fn(|a| {
+            if a >= D::N {
+                return 0;
+            }
             let q = (p[a] - self.origin[a]) / self.cell;
             (q.floor().max(0.0) as usize).min(n[a] - 1)
         })
