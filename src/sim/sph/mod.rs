@@ -56,27 +56,11 @@ fn nozzle<D: Dim>(e: &scene::Emitter, spacing: f64) -> Vec<D::V> {
     if D::N != 3 {
         return Vec::new();
     }
-    let d = e.direction_3d();
-    // Any vector not along d, crossed with it, spans the plane across it.
-    let helper = if d[1].abs() < 0.9 {
-        [0.0, 1.0, 0.0]
-    } else {
-        [1.0, 0.0, 0.0]
-    };
-    let cross = |a: [f64; 3], b: [f64; 3]| {
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    };
-    let u = cross(d, helper);
-    let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let u = u.map(|x| x / n);
-    let v = cross(d, u);
+    // Two unit vectors across the direction span the nozzle's plane.
+    let (u, v) = glam::DVec3::from_array(e.direction_3d()).any_orthonormal_pair();
     e.disc(spacing)
         .into_iter()
-        .map(|[a, b]| D::from_xyz(std::array::from_fn(|k| a * u[k] + b * v[k])))
+        .map(|[a, b]| D::from_xyz((u * a + v * b).to_array()))
         .collect()
 }
 
