@@ -15,6 +15,9 @@
 //!                                           whole width of a tank 8a × 1.5a × a, N particles
 //!                                           across a, N³ particles; default 37 and 58): wall
 //!                                           time, particle-steps/s and front error, DFSPH
+//!   cargo bench --bench sph -- roofline     the dense rate of each kind of pair pass (the search,
+//!                                           viscosity, density changes, pushes) at 2D 10k/40k and
+//!                                           3D 50k/200k particles: what `pairs/s` is set against
 //!   cargo bench --bench sph -- threshold    serial against parallel passes on small fluids
 //!                                           (the size at which `par::PARALLEL_MIN` pays)
 //!   cargo bench --bench sph -- accuracy     the built-in dam break's front error at several
@@ -32,7 +35,8 @@
 use std::time::Instant;
 
 use splash::scene::{Scene, SolverKind};
-use splash::sim::sph::dim::{D2, D3};
+use splash::sim::sph::dim::{D2, D3, Dim};
+use splash::sim::sph::roofline::Roofline;
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
     Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, front_error, peers_dam_break,
@@ -60,8 +64,18 @@ fn whole_run() {
         "SPH dam-break block, walls included, the whole collapse to T = 3.2 ({threads} threads, one run each; p-steps/s = particle-steps per second)"
     );
     println!(
-        "{:>6} {:>9} {:>8} {:>13} {:>11} {:>8} {:>11} {:>11}",
-        "solver", "particles", "wall s", "p-steps/s", "sim s/s", "steps", "dens it", "div it"
+        "{:>6} {:>9} {:>8} {:>13} {:>11} {:>8} {:>11} {:>11} {:>11} {:>11} {:>7}",
+        "solver",
+        "particles",
+        "wall s",
+        "p-steps/s",
+        "sim s/s",
+        "steps",
+        "dens it",
+        "div it",
+        "pairs/s",
+        "roofline",
+        "share"
     );
     for particles in [10_000usize, 40_000] {
         for (solver, name) in SOLVERS {
@@ -73,19 +87,30 @@ fn whole_run() {
             s.advance_to(t_end, u32::MAX).unwrap();
             let wall = t0.elapsed().as_secs_f64();
             let p = &s.progress;
+            let (pairs, roof) = pair_rates(&s, wall);
             println!(
-                "{name:>6} {:>9} {wall:>8.2} {:>13.3e} {:>11.4} {:>8} {:>11.1} {:>11.1}",
+                "{name:>6} {:>9} {wall:>8.2} {:>13.3e} {:>11.4} {:>8} {:>11.1} {:>11.1} {pairs:>11.3e} {roof:>11.3e} {:>6.1}%",
                 s.len(),
                 p.substeps_particles as f64 / wall,
                 t_end / wall,
                 p.substeps,
                 p.density_iterations as f64 / p.substeps as f64,
                 p.divergence_iterations as f64 / p.substeps as f64,
+                100.0 * pairs / roof
             );
         }
     }
     // 3D: the peers' dam break at ~50k and ~200k particles.
     peers3d(&[37, 58]);
+}
+
+/// A finished run's pair evaluations per second, and the dense roofline's rate for the same mix
+/// of kinds, measured now at the run's size and mean neighbour count.
+fn pair_rates<D: Dim>(s: &Solver<D>, wall: f64) -> (f64, f64) {
+    let e = &s.pair_evals;
+    let neighbours = e.search as f64 / s.progress.substeps_particles.max(1) as f64;
+    let roof = Roofline::measure::<D>(s.len(), neighbours.round() as usize);
+    (e.total() as f64 / wall, roof.rate_for(e))
 }
 
 fn peers() {
@@ -139,6 +164,7 @@ fn peers3d(across: &[u32]) {
             p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
         }
         let wall = t1.elapsed().as_secs_f64();
+        let (pairs, roof) = pair_rates(&s, wall);
         let p = &s.progress;
         let e = experiment_error(&Fronts {
             particles: s.len(),
@@ -146,17 +172,42 @@ fn peers3d(across: &[u32]) {
             p99,
         });
         println!(
-            "{n:>4} across {:>7} particles ({} wall)  set-up {setup:.2} s  steps {wall:.2} s  {} steps  {:.3e} particle-steps/s  {:.2} density iterations a step  x99 {:.2} % ({:.2} %)  max x {:.2} % ({:.2} %)",
+            "{n:>4} across {:>7} particles ({} wall)  set-up {setup:.2} s  steps {wall:.2} s  {} steps  {:.3e} particle-steps/s  {:.2} density iterations a step  {pairs:.3e} pair evaluations/s ({:.1} % of the dense roofline's {roof:.3e})  x99 {:.2} % ({:.2} %)  max x {:.2} % ({:.2} %)",
             s.len(),
             s.boundary.len(),
             p.substeps,
             p.substeps_particles as f64 / wall,
             p.density_iterations as f64 / p.substeps as f64,
+            100.0 * pairs / roof,
             100.0 * e.mean_p99,
             100.0 * e.worst_p99,
             100.0 * e.mean,
             100.0 * e.worst
         );
+    }
+}
+
+/// The dense rates of each kind of pair pass at the benches' sizes.
+fn roofline() {
+    println!(
+        "dense pair arithmetic (no index lists, no grid), pair evaluations/s, {} threads",
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:>3} {:>9} {:>10} {:>11} {:>11} {:>11} {:>11}",
+        "dim", "particles", "neighbours", "search", "viscosity", "rate", "apply"
+    );
+    let row = |dim: &str, n: usize, k: usize, r: Roofline| {
+        println!(
+            "{dim:>3} {n:>9} {k:>10} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e}",
+            r.search, r.viscosity, r.rate, r.apply
+        )
+    };
+    for n in [10_000, 40_000] {
+        row("2D", n, 28, Roofline::measure::<D2>(n, 28));
+    }
+    for n in [50_000, 200_000] {
+        row("3D", n, 32, Roofline::measure::<D3>(n, 32));
     }
 }
 
@@ -284,6 +335,8 @@ fn main() {
         } else {
             &across
         });
+    } else if has("roofline") {
+        roofline();
     } else if has("threshold") {
         threshold();
     } else {

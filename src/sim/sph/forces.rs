@@ -39,7 +39,7 @@ impl<D: Dim> NonPressure<D> {
             nu_wall: p.wall_friction,
             eps: 0.01 * p.kernels.h2,
             volume: p.volume,
-            viscous: nu > 0.0 || nu_art > 0.0,
+            viscous: viscous(p),
         }
     }
 
@@ -81,6 +81,11 @@ impl<D: Dim> NonPressure<D> {
         }
         self.g + sum
     }
+}
+
+/// Whether the non-pressure forces walk the fluid pairs (some viscosity is on).
+pub fn viscous<D: Dim>(p: &Params<D>) -> bool {
+    p.viscosity > 0.0 || p.artificial_viscosity > 0.0
 }
 
 /// Writes every particle's non-pressure acceleration at time t into `acc`; returns the largest

@@ -15,6 +15,7 @@ pub mod neighbours;
 pub mod par;
 pub mod params;
 pub mod pressure;
+pub mod roofline;
 pub mod solver;
 mod state;
 #[cfg(test)]

@@ -41,7 +41,7 @@ impl<D: Dim> Default for Pair<D> {
 
 impl<D: Dim> Pair<D> {
     #[inline]
-    fn new(j: usize, grad: D::V) -> Pair<D> {
+    pub(crate) fn new(j: usize, grad: D::V) -> Pair<D> {
         Pair {
             j: j as u32,
             g: D::pack(grad),

@@ -19,6 +19,7 @@ use super::neighbours::{GradSums, Neighbours};
 use super::par::Exec;
 use super::params::{Muller, Params, Spiky, Wendland, density_w};
 use super::pressure::{PressureSolver, StepReport, Work, max_speed};
+use super::roofline::PairEvals;
 use crate::scene::{self, KernelSet, SolverKind};
 use crate::sim::{Interrupt, SimError, StateError};
 
@@ -68,6 +69,9 @@ pub struct Solver<D: Dim> {
     pub fluid: Fluid<D>,
     pub progress: Progress,
     pub boundary: Boundary<D>,
+    /// Pair evaluations by kind since the solver was made (a work counter for the benches,
+    /// not part of the saved state).
+    pub pair_evals: PairEvals,
     work: Work<D>,
     pressure: PressureSolver<D>,
     scratch: fluid::Scratch<D>,
@@ -150,6 +154,7 @@ impl<D: Dim> Solver<D> {
             params,
             fluid,
             progress: Progress::default(),
+            pair_evals: PairEvals::default(),
             boundary,
             scratch: fluid::Scratch::default(),
         }
@@ -309,6 +314,8 @@ impl<D: Dim> Solver<D> {
             remaining,
             self.progress.last_dt,
         );
+        self.pair_evals
+            .add_step(self.work.neighbours.pairs, r.sweeps);
         let pr = &mut self.progress;
         pr.clamps += r.clamps;
         pr.density_iterations += r.density_iterations as u64;

@@ -30,7 +30,7 @@ use super::super::forces::{self, NonPressure};
 use super::super::neighbours::{Block, GradSums, Neighbours, sum_pairs};
 use super::super::par::{Exec, max_of, sum_of};
 use super::super::params::Params;
-use super::{StepReport, Work, advect, fit, kick, max_speed};
+use super::{StepReport, Sweeps, Work, advect, fit, kick, max_speed};
 
 /// What a user changes when a DFSPH run blows up.
 pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, lower sph.density_tolerance or raise \
@@ -45,6 +45,8 @@ pub struct Dfsph<D: Dim> {
     /// Chebyshev blend.
     now: Iterate<D>,
     before: Iterate<D>,
+    /// This step's passes over the pairs, so far.
+    sweeps: Sweeps,
 }
 
 impl<D: Dim> Default for Dfsph<D> {
@@ -54,6 +56,7 @@ impl<D: Dim> Default for Dfsph<D> {
             dk: Vec::new(),
             now: Iterate::default(),
             before: Iterate::default(),
+            sweeps: Sweeps::default(),
         }
     }
 }
@@ -119,6 +122,7 @@ impl<D: Dim> Dfsph<D> {
     ) -> StepReport {
         let exec = work.exec;
         let n = fluid.len();
+        self.sweeps = Sweeps::default();
         self.factor.resize(n, 0.0);
         self.dk.resize(n, 0.0);
         let rho0 = p.rest_density;
@@ -143,17 +147,20 @@ impl<D: Dim> Dfsph<D> {
         let (divergence_iterations, divergence_error) = (divergence.iterations, divergence.error);
         let a_max = match divergence.forces_max {
             Some(a_max) => a_max,
-            None => forces::non_pressure(
-                p,
-                t,
-                &work.neighbours,
-                walls,
-                &fluid.pos,
-                &fluid.vel,
-                &work.ratio,
-                &mut work.acc,
-                exec,
-            ),
+            None => {
+                self.sweeps.viscosity += u32::from(forces::viscous(p));
+                forces::non_pressure(
+                    p,
+                    t,
+                    &work.neighbours,
+                    walls,
+                    &fluid.pos,
+                    &fluid.vel,
+                    &work.ratio,
+                    &mut work.acc,
+                    exec,
+                )
+            }
         };
         let v_max = max_speed(&fluid.vel, exec);
         let limit = p.fixed_dt.unwrap_or_else(|| stable_dt(p, a_max, v_max));
@@ -178,6 +185,7 @@ impl<D: Dim> Dfsph<D> {
             density_error,
             divergence_error,
             clamps,
+            sweeps: self.sweeps,
         }
     }
 
@@ -212,7 +220,7 @@ impl<D: Dim> Dfsph<D> {
     ) -> Divergence {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's potential.
-        warm_start(
+        self.sweeps.apply += u32::from(warm_start(
             p,
             work,
             &mut fluid.vel,
@@ -220,7 +228,7 @@ impl<D: Dim> Dfsph<D> {
             &mut self.dk,
             0.5,
             1.0,
-        );
+        ));
         let mut iterations = 0;
         let mut forces_max = None;
         loop {
@@ -235,7 +243,9 @@ impl<D: Dim> Dfsph<D> {
                 *dk = rate * factor[i];
                 rate
             };
+            self.sweeps.rate += 1;
             let error = if iterations == 0 {
+                self.sweeps.viscosity += u32::from(forces::viscous(p));
                 // The first sweep reads the same lists and velocities as the non-pressure
                 // forces: both in one pass. Mostly the solve stops here (the error after the
                 // warm start is under the tolerance), and the forces' own pass is saved.
@@ -276,6 +286,7 @@ impl<D: Dim> Dfsph<D> {
                     forces_max: forces_max.filter(|_| iterations == 0),
                 };
             }
+            self.sweeps.apply += 1;
             apply(
                 p,
                 nb,
@@ -302,7 +313,7 @@ impl<D: Dim> Dfsph<D> {
         let (nb, exec, n) = (&work.neighbours, work.exec, fluid.len() as f64);
         // Warm start: half of the last step's pressure (all of it made a resting tank ring
         // up: kinetic energy grew to ~2 J/m within a second, where half lets it decay).
-        warm_start(
+        self.sweeps.apply += u32::from(warm_start(
             p,
             work,
             &mut fluid.vel,
@@ -310,7 +321,7 @@ impl<D: Dim> Dfsph<D> {
             &mut self.dk,
             WARM_START,
             dt,
-        );
+        ));
         let inv_dt2 = 1.0 / (dt * dt);
         let mut iterations = 0;
         let mut omega = 1.0;
@@ -318,6 +329,7 @@ impl<D: Dim> Dfsph<D> {
         loop {
             let (factor, ratio, vel, kappa) = (&self.factor, &work.ratio, &fluid.vel, &fluid.kappa);
             let grads = &work.grads;
+            self.sweeps.rate += 1;
             let parts = exec.chunks(&mut self.dk, |first, dk| {
                 let block = nb.block(first);
                 let mut err = 0.0;
@@ -351,6 +363,7 @@ impl<D: Dim> Dfsph<D> {
                 now.vel.clear();
                 now.vel.extend_from_slice(&fluid.vel);
             }
+            self.sweeps.apply += 1;
             apply(
                 p,
                 nb,
@@ -392,6 +405,7 @@ impl<D: Dim> Dfsph<D> {
             any |= *dk > 0.0;
         }
         if any {
+            self.sweeps.apply += 1;
             apply(
                 p,
                 &work.neighbours,
@@ -423,7 +437,7 @@ fn density_rate<D: Dim>(
 }
 
 /// Start a solve from `share` of the last step's `total` (k or μ): that much is applied to the
-/// velocities again and becomes the new total.
+/// velocities again and becomes the new total. Whether it walked the pairs to do so.
 fn warm_start<D: Dim>(
     p: &Params<D>,
     work: &Work<D>,
@@ -432,7 +446,7 @@ fn warm_start<D: Dim>(
     dk: &mut [f64],
     share: f64,
     dt: f64,
-) {
+) -> bool {
     let mut any = false;
     for (dk, t) in dk.iter_mut().zip(total.iter_mut()) {
         *dk = share * *t;
@@ -442,7 +456,7 @@ fn warm_start<D: Dim>(
     // Nothing to apply (the divergence solve of a step that did not iterate leaves μ at zero,
     // so on the peers' dam break this is every step): the pass would subtract zeros.
     if !any {
-        return;
+        return false;
     }
     apply(
         p,
@@ -454,6 +468,7 @@ fn warm_start<D: Dim>(
         dt,
         work.exec,
     );
+    true
 }
 
 /// v_i −= dt·(Σ_j V (dk_i + dk_j) ∇W_ij + Σ_b Ψ_b dk_i ∇W_ib), and total += dk.

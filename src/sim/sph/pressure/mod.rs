@@ -46,6 +46,20 @@ pub struct StepReport {
     pub divergence_error: f64,
     /// Particles the safety clamp put back in the box.
     pub clamps: u64,
+    /// The step's passes over the fluid–fluid neighbour lists after the search.
+    pub sweeps: Sweeps,
+}
+
+/// Passes over every fluid–fluid pair of the neighbour lists, by the arithmetic each does per
+/// pair (the work counters of `Solver::pair_evals` and the roofline's kinds).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Sweeps {
+    /// Viscosity: Morris's term with artificial viscosity (one dot product, one division).
+    pub viscosity: u32,
+    /// A density change: Σ (v_i − v_j)·∇W_ij.
+    pub rate: u32,
+    /// A symmetric push: Σ (a_i + a_j)·∇W_ij (DFSPH's velocity updates, WCSPH's pressure).
+    pub apply: u32,
 }
 
 #[derive(Debug, Clone)]

@@ -14,7 +14,7 @@ use super::super::forces;
 use super::super::neighbours::sum_pairs;
 use super::super::par::max_of;
 use super::super::params::Params;
-use super::{StepReport, Work, advect, fit, kick, max_speed};
+use super::{StepReport, Sweeps, Work, advect, fit, kick, max_speed};
 
 /// What a user changes when a WCSPH run blows up.
 pub const BLOW_UP_FIX: &str = "lower sph.cfl or sph.fixed_dt, raise sph.sound_speed (stiffness k = c0²), \
@@ -113,6 +113,11 @@ impl<D: Dim> Wcsph<D> {
         StepReport {
             dt,
             clamps,
+            sweeps: Sweeps {
+                viscosity: forces::viscous(p).into(),
+                rate: 0,
+                apply: 1,
+            },
             ..Default::default()
         }
     }
