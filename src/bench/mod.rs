@@ -11,6 +11,7 @@ mod plot;
 pub mod sph;
 pub mod stability;
 pub mod surface;
+pub mod throughput;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -163,7 +164,7 @@ impl Which {
         match self {
             Which::Fountain => &[fountain::NAME],
             Which::Surface => &[surface::NAME, surface::RING],
-            Which::Sph => &[sph::DAM_BREAK, sph::HYDROSTATIC],
+            Which::Sph => &[sph::DAM_BREAK, sph::HYDROSTATIC, throughput::NAME],
             Which::Stability => &[
                 stability::SURFACE,
                 stability::SPH_STIFFNESS,
@@ -177,7 +178,11 @@ impl Which {
         let mut v = match self {
             Which::Fountain => vec![fountain::study(quick)],
             Which::Surface => vec![surface::study(quick), surface::ring_study(quick)],
-            Which::Sph => vec![sph::study(quick), sph::hydrostatic_study(quick)],
+            Which::Sph => vec![
+                sph::study(quick),
+                sph::hydrostatic_study(quick),
+                throughput::study(quick),
+            ],
             Which::Stability => Vec::new(),
         };
         v.iter_mut().for_each(Study::mark_pareto);
