@@ -10,6 +10,11 @@
 //!       pysplishsplash; SPLASH_PEERS_HARNESS if the harness is not in ../shared/peers) and
 //!       salva2d, one run each back to back: wall time, its ratio to splash DFSPH's, and the
 //!       front error (rightmost particle and 99th-percentile x) against Martin & Moyce
+//!   cargo run --release -p splash-peers -- dam-break-3d [ACROSS]
+//!       the peers' 3D dam break (default 37 across, ~50k particles; 58 is ~200k): splash
+//!       DFSPH and SPlisHSPlasH 2.19 DFSPH (`splishsplash_front3d.py`, same variables) at the
+//!       same spacing, back to back: wall time of the steps, splash's over SPlisHSPlasH's, and
+//!       both front errors
 //!
 //! Both simulate the block of `sph-dam-break` (a 0.4 m square column in a 2.4 m × 0.8 m tank) at
 //! the same particle spacing, from rest, for 0.02 s after a 0.005 s warm-up, each choosing its
@@ -26,9 +31,11 @@ use salva2d::object::interaction_groups::InteractionGroups;
 use salva2d::object::{Boundary, Fluid};
 use salva2d::solver::DFSPHSolver;
 use splash::scene::{Scene, SolverKind};
+use splash::sim::sph::dim::{D2, D3};
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
     Fronts, MARTIN_MOYCE, SCORED, dam_break_front, experiment_error, peers_dam_break,
+    peers_dam_break_3d,
 };
 
 fn block(particles: usize) -> splash::scene::Sph {
@@ -37,14 +44,14 @@ fn block(particles: usize) -> splash::scene::Sph {
         .sph()
         .cloned()
         .unwrap();
-    let a = c.blocks[0][2] - c.blocks[0][0];
+    let a = c.blocks[0].size()[0];
     c.spacing = a / (particles as f64).sqrt();
     c
 }
 
 /// (particle-steps per second, wall seconds for the 0.02 s simulated).
 fn splash_rate(c: &splash::scene::Sph) -> (f64, f64) {
-    let mut s = Solver::new(c);
+    let mut s = Solver::<D2>::new(c);
     s.advance_to(0.005, u32::MAX).unwrap();
     let n0 = s.progress.substeps_particles;
     let t0 = Instant::now();
@@ -64,17 +71,17 @@ fn salva_world(c: &splash::scene::Sph) -> (LiquidWorld, usize) {
         2.0,
         1.0,
     );
-    let b = c.blocks[0];
+    let (lo, size) = (c.blocks[0].min(), c.blocks[0].size());
     let (nx, ny) = (
-        ((b[2] - b[0]) / c.spacing).round() as usize,
-        ((b[3] - b[1]) / c.spacing).round() as usize,
+        (size[0] / c.spacing).round() as usize,
+        (size[1] / c.spacing).round() as usize,
     );
     let mut fluid = Vec::new();
     for j in 0..ny {
         for i in 0..nx {
             fluid.push(Vector::new(
-                b[0] as f32 + (i as f32 + 0.5) * dx,
-                b[1] as f32 + (j as f32 + 0.5) * dx,
+                lo[0] as f32 + (i as f32 + 0.5) * dx,
+                lo[1] as f32 + (j as f32 + 0.5) * dx,
             ));
         }
     }
@@ -86,11 +93,11 @@ fn salva_world(c: &splash::scene::Sph) -> (LiquidWorld, usize) {
         InteractionGroups::default(),
     ));
     // Three layers of boundary particles around the tank, as splash's walls.
-    let d = c.domain;
+    let (d, dsize) = (c.domain.min(), c.domain.size());
     let layers = 3;
     let (w, h) = (
-        ((d[2] - d[0]) / c.spacing).round() as i64,
-        ((d[3] - d[1]) / c.spacing).round() as i64,
+        (dsize[0] / c.spacing).round() as i64,
+        (dsize[1] / c.spacing).round() as i64,
     );
     let mut wall = Vec::new();
     for j in -layers..h + layers {
@@ -127,7 +134,7 @@ fn salva_rate(c: &splash::scene::Sph) -> (f64, f64) {
 fn salva_fronts(c: &splash::scene::Sph) -> (Fronts, f64) {
     let (mut world, n) = salva_world(c);
     let g = Vector::new(0.0, -c.gravity as f32);
-    let a = c.blocks[0][2] - c.blocks[0][0];
+    let a = c.blocks[0].size()[0];
     let (mut t, mut wall) = (0.0f64, 0.0f64);
     let (mut max, mut p99) = (Vec::new(), Vec::new());
     for (t_star, _) in MARTIN_MOYCE {
@@ -142,7 +149,7 @@ fn salva_fronts(c: &splash::scene::Sph) -> (Fronts, f64) {
         let mut xs: Vec<f64> = world.fluids().as_slice()[0]
             .positions
             .iter()
-            .map(|p| p.x as f64 - c.domain[0])
+            .map(|p| p.x as f64 - c.domain.min()[0])
             .collect();
         xs.sort_by(f64::total_cmp);
         let last = xs.len() - 1;
@@ -157,12 +164,16 @@ fn salva_fronts(c: &splash::scene::Sph) -> (Fronts, f64) {
     (fronts, wall)
 }
 
+/// The workplace's SPlisHSPlasH harnesses: the 2D dam break and the 3D one.
+const HARNESS_2D: &str = "splishsplash_front.py";
+const HARNESS_3D: &str = "splishsplash_front3d.py";
+
 /// Where SPlisHSPlasH is run from: `SPLASH_PEERS_PYTHON`, the Python of a venv with
 /// pysplishsplash 2.19.0 (`../shared/peers/README.md`), and the harness folder
 /// (`SPLASH_PEERS_HARNESS`, default the workplace's `shared/peers`).
 struct SplishSplash {
     python: PathBuf,
-    script: PathBuf,
+    harness: PathBuf,
 }
 
 impl SplishSplash {
@@ -173,27 +184,30 @@ impl SplishSplash {
         let harness = std::env::var_os("SPLASH_PEERS_HARNESS")
             .map(PathBuf::from)
             .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/peers"));
-        let script = harness.join("splishsplash_front.py");
         if !python.is_file() {
             return Err(format!("SPLASH_PEERS_PYTHON: no file {}", python.display()));
         }
-        if !script.is_file() {
-            return Err(format!(
-                "no {}; set SPLASH_PEERS_HARNESS to the folder holding splishsplash_front.py",
-                script.display()
-            ));
+        for script in [HARNESS_2D, HARNESS_3D] {
+            if !harness.join(script).is_file() {
+                return Err(format!(
+                    "no {}; set SPLASH_PEERS_HARNESS to the folder holding {script}",
+                    harness.join(script).display()
+                ));
+            }
         }
-        Ok(SplishSplash { python, script })
+        Ok(SplishSplash { python, harness })
     }
 
-    /// Run the harness's DFSPH (`--method 4`) at `across`; the fronts at Martin & Moyce's
-    /// times (interpolated between its steps), the time steps' wall time and the set-up time.
-    fn run(&self, across: u32, threads: usize) -> Result<(Fronts, f64, f64), String> {
+    /// Run the harness `script`'s DFSPH (`--method 4`) at `across`; the fronts at Martin &
+    /// Moyce's times (interpolated between its steps), the time steps' wall time and the
+    /// set-up time.
+    fn run(&self, script: &str, across: u32, threads: usize) -> Result<(Fronts, f64, f64), String> {
         let build = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/peers");
         std::fs::create_dir_all(&build).map_err(|e| format!("{}: {e}", build.display()))?;
-        let csv = build.join(format!("splishsplash_{across}.csv"));
+        let stem = script.trim_end_matches(".py");
+        let csv = build.join(format!("{stem}_{across}.csv"));
         let mut cmd = Command::new(&self.python);
-        cmd.arg(&self.script)
+        cmd.arg(self.harness.join(script))
             .args(["--across", &across.to_string(), "--method", "4", "--csv"])
             .arg(&csv)
             .env("PEERS_BUILD", &build)
@@ -217,7 +231,7 @@ impl SplishSplash {
         };
         if !out.status.success() || last(&stderr).is_some_and(|l| l.contains("stopping")) {
             return Err(format!(
-                "splishsplash_front.py failed ({}): {}",
+                "{script} failed ({}): {}",
                 out.status,
                 last(&stderr)
                     .or(last(&stdout))
@@ -228,7 +242,7 @@ impl SplishSplash {
             stdout
                 .split_whitespace()
                 .find_map(|w| w.strip_prefix(key)?.strip_prefix('=')?.parse().ok())
-                .ok_or(format!("splishsplash_front.py printed no {key}"))
+                .ok_or(format!("{script} printed no {key}"))
         };
         let (wall, setup) = (field("wall_s")?, field("setup_s")?);
         let fluid = field("fluid")? as usize;
@@ -351,14 +365,14 @@ fn dam_break(across: u32) {
     ] {
         let c = peers_dam_break(across, solver);
         let t0 = Instant::now();
-        let f = dam_break_front(&c).unwrap();
+        let f = dam_break_front::<D2>(&c).unwrap();
         let wall = t0.elapsed().as_secs_f64();
         if solver == SolverKind::Dfsph {
             ours = wall;
         }
         row(name, &f, wall, ours, "");
     }
-    match SplishSplash::find().and_then(|s| s.run(across, threads)) {
+    match SplishSplash::find().and_then(|s| s.run(HARNESS_2D, across, threads)) {
         Ok((f, wall, setup)) => row(
             "SPlisHSPlasH 2.19 DFSPH",
             &f,
@@ -370,6 +384,75 @@ fn dam_break(across: u32) {
     }
     let (f, wall) = salva_fronts(&peers_dam_break(across, SolverKind::Dfsph));
     row("salva2d 0.11 DFSPH", &f, wall, ours, "");
+}
+
+/// The peers' 3D dam break, splash then SPlisHSPlasH, back to back at the same spacing.
+fn dam_break_3d(across: u32) {
+    let threads = rayon::current_num_threads();
+    println!(
+        "peers' 3D dam break: a = 0.5 m column across the whole width of a tank 8a x 1.5a x a, {across} particles across a, to T = 3.2 (t = 0.722 s), DFSPH at support 2 (4r), {threads} threads, one run each, back to back"
+    );
+    println!(
+        "wall: splash the whole run (its wall particles' set-up included), SPlisHSPlasH its time steps (its volume map apart); front error vs Martin & Moyce over T in [1, 3], mean (worst)"
+    );
+    println!(
+        "{:<24} {:>9} {:>8} {:>9} {:>18} {:>18}",
+        "run", "particles", "wall s", "/ theirs", "max x", "x99"
+    );
+    let c = peers_dam_break_3d(across);
+    let t0 = Instant::now();
+    let ours = dam_break_front::<D3>(&c);
+    let our_wall = t0.elapsed().as_secs_f64();
+    let theirs = SplishSplash::find().and_then(|s| s.run(HARNESS_3D, across, threads));
+    let their_wall = theirs.as_ref().map_or(f64::NAN, |t| t.1);
+    let row = |name: &str, f: &Fronts, wall: f64, extra: &str| {
+        let e = experiment_error(f);
+        println!(
+            "{name:<24} {:>9} {wall:>8.2} {:>8.2}x {:>7.2} % ({:>5.2} %) {:>7.2} % ({:>5.2} %){extra}",
+            f.particles,
+            wall / their_wall,
+            100.0 * e.mean,
+            100.0 * e.worst,
+            100.0 * e.mean_p99,
+            100.0 * e.worst_p99
+        );
+    };
+    match ours {
+        Ok(f) => row("splash DFSPH", &f, our_wall, ""),
+        Err(e) => println!("{:<24} failed: {e}", "splash DFSPH"),
+    }
+    match theirs {
+        Ok((f, wall, setup)) => row(
+            "SPlisHSPlasH 2.19 DFSPH",
+            &f,
+            wall,
+            &format!("  (+{setup:.1} s set-up)"),
+        ),
+        Err(e) => println!("{:<24} skipped: {e}", "SPlisHSPlasH 2.19 DFSPH"),
+    }
+}
+
+/// `ACROSS` after the word `mode` in `args`: `default` when absent, else in `range`.
+fn across_arg(
+    args: &[String],
+    k: usize,
+    default: u32,
+    range: std::ops::RangeInclusive<u32>,
+    what: &str,
+) -> u32 {
+    match args.get(k + 1).map(|v| v.parse::<u32>()) {
+        None => default,
+        Some(Ok(n)) if range.contains(&n) => n,
+        Some(_) => {
+            eprintln!(
+                "{} ACROSS: particles across the column, {}..={} ({what})",
+                args[k],
+                range.start(),
+                range.end()
+            );
+            std::process::exit(2);
+        }
+    }
 }
 
 fn main() {
@@ -389,17 +472,17 @@ fn main() {
         return;
     }
     if let Some(k) = args.iter().position(|a| a == "dam-break") {
-        let across = match args.get(k + 1).map(|v| v.parse::<u32>()) {
-            None => 80,
-            Some(Ok(n)) if (10..=400).contains(&n) => n,
-            Some(_) => {
-                eprintln!(
-                    "dam-break ACROSS: particles across the column, 10..=400 (80 is the peers' 6,400)"
-                );
-                std::process::exit(2);
-            }
-        };
-        dam_break(across);
+        dam_break(across_arg(&args, k, 80, 10..=400, "80 is the peers' 6,400"));
+        return;
+    }
+    if let Some(k) = args.iter().position(|a| a == "dam-break-3d") {
+        dam_break_3d(across_arg(
+            &args,
+            k,
+            37,
+            8..=80,
+            "37 is the peers' ~50k particles, 58 their ~200k",
+        ));
         return;
     }
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
