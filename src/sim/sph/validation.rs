@@ -75,9 +75,18 @@ pub fn peers_dam_break(across: u32, solver: scene::SolverKind) -> scene::Sph {
 /// The 3D dam break SPlisHSPlasH was measured on (`../shared/peers/splishsplash_front3d.py`):
 /// a column a × a (a = 0.5 m) spanning the whole width a of a tank 8a long and 1.5a high,
 /// `across` particles across the column (across³ particles), DFSPH at support 2 (its 3D
-/// support), the built-in dam break's other settings.
+/// support), wall friction 0.0025 (as `sph-dam-break-3d`), the built-in dam break's other
+/// settings.
+///
+/// The friction is the 2D scenes' halved: in 3D the flow drags on the floor and both side
+/// walls. Measured (x99 against Martin & Moyce, mean over T ∈ [1, 3], at 20 / 28 / 37 / 58
+/// across): 0.005 lags by 5.76 / 4.27 / 3.40 / 2.13 %, by more as the run goes on (at 20
+/// across −3.5 % at T = 1.1, −7.6 % at T = 2.9); none runs ahead by more as the resolution
+/// rises, 2.19 / 3.02 / 3.79 % at 20 / 28 / 37 (rightmost particle 9–12 %); 0.0025 converges onto
+/// the experiment, 2.94 / 1.84 / 1.02 / 0.45 %.
 pub fn peers_dam_break_3d(across: u32) -> scene::Sph {
     let mut c = peers_dam_break(across, scene::SolverKind::Dfsph);
+    c.wall_friction = 0.0025;
     let a = 0.5;
     c.domain = SphBox::d3([0.0, 0.0, 0.0, 8.0 * a, 1.5 * a, a]);
     c.blocks = vec![SphBox::d3([0.0, 0.0, 0.0, a, a, a])];
