@@ -15,6 +15,12 @@
 //!                                           whole width of a tank 8a × 1.5a × a, N particles
 //!                                           across a, N³ particles; default 37 and 58): wall
 //!                                           time, particle-steps/s and front error, DFSPH
+//!   cargo bench --bench sph -- slab [N…]    a 3D slab of the dam break's column 4 spacings deep
+//!                                           against the 2D run at the same spacing (default
+//!                                           20, 40 and 80 across): front difference, x99 and max x
+//!   cargo bench --bench sph -- hydrostatic3d
+//!                                           a 3D resting tank at 0.025 and 0.0167 m: pressure
+//!                                           against the weight above, worst depth band
 //!   cargo bench --bench sph -- roofline     the dense rate of each kind of pair pass (the search,
 //!                                           viscosity, density changes, pushes) at 2D 10k/40k and
 //!                                           3D 50k/200k particles: what `pairs/s` is set against
@@ -34,13 +40,13 @@
 
 use std::time::Instant;
 
-use splash::scene::{Scene, SolverKind};
+use splash::scene::{Scene, SolverKind, SphBox};
 use splash::sim::sph::dim::{D2, D3, Dim};
 use splash::sim::sph::roofline::Roofline;
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
-    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, front_error, peers_dam_break,
-    peers_dam_break_3d,
+    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, front_error, hydrostatic,
+    peers_dam_break, peers_dam_break_3d, slab_and_flat,
 };
 
 const SOLVERS: [(SolverKind, &str); 2] =
@@ -183,6 +189,54 @@ fn peers3d(across: &[u32]) {
             100.0 * e.worst_p99,
             100.0 * e.mean,
             100.0 * e.worst
+        );
+    }
+}
+
+/// The 3D slab (four spacings deep) against the 2D dam break at the same spacing.
+fn slab(across: &[u32]) {
+    println!(
+        "3D slab 4 spacings deep against the 2D dam break at the same spacing (support 2, no wall friction), DFSPH, front over T in [1, 3], mean (worst), {} threads",
+        rayon::current_num_threads()
+    );
+    let pct = |(worst, mean): (f64, f64)| format!("{:.2} % ({:.2} %)", 100.0 * mean, 100.0 * worst);
+    for &n in across {
+        let (flat, slab) = slab_and_flat(n, 4);
+        let t0 = Instant::now();
+        let f2 = dam_break_front::<D2>(&flat).unwrap();
+        let f3 = dam_break_front::<D3>(&slab).unwrap();
+        println!(
+            "{n:>4} across  2D {:>6} / 3D {:>7} particles  x99 {}  max x {}  ({:.1} s)",
+            f2.particles,
+            f3.particles,
+            pct(front_error(&f3.p99, |k| f2.p99[k].1)),
+            pct(front_error(&f3.max, |k| f2.max[k].1)),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// A 3D resting tank, the 2D hydrostatic study's column (0.5 m, in a 0.5 m wide tank) as a cube:
+/// pressure averaged over the last second against the weight above, worst of four depth bands.
+fn hydrostatic_3d() {
+    println!(
+        "3D resting tank: a 0.5 m cube of fluid in a 0.5 m x 0.7 m x 0.5 m tank, gravity eased in over 0.5 s, 4 s, DFSPH, support 2, {} threads",
+        rayon::current_num_threads()
+    );
+    for spacing in [0.025, 0.0167] {
+        let mut c = dam_break(1600, SolverKind::Dfsph);
+        c.domain = SphBox::d3([0.0, 0.0, 0.0, 0.5, 0.7, 0.5]);
+        c.blocks = vec![SphBox::d3([0.0, 0.0, 0.0, 0.5, 0.5, 0.5])];
+        (c.spacing, c.support, c.gravity_ramp, c.sound_speed) = (spacing, 2.0, 0.5, 0.0);
+        c.look = Some(splash::scene::Look::Particles);
+        let t0 = Instant::now();
+        let r = hydrostatic::<D3>(&c, 4.0).unwrap();
+        println!(
+            "spacing {spacing} m  {:>6} particles  pressure vs weight above, worst band {:.2} %  interior density {:.3} %  ({:.0} s)",
+            r.particles,
+            100.0 * r.pressure_error,
+            100.0 * r.density_error,
+            t0.elapsed().as_secs_f64()
         );
     }
 }
@@ -335,6 +389,18 @@ fn main() {
         } else {
             &across
         });
+    } else if let Some(k) = args.iter().position(|a| a == "slab") {
+        let across: Vec<u32> = args[k + 1..]
+            .iter()
+            .filter_map(|v| v.parse().ok())
+            .collect();
+        slab(if across.is_empty() {
+            &[20, 40, 80]
+        } else {
+            &across
+        });
+    } else if has("hydrostatic3d") {
+        hydrostatic_3d();
     } else if has("roofline") {
         roofline();
     } else if has("threshold") {

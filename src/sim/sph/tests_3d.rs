@@ -53,21 +53,11 @@ fn a_3d_resting_tank_settles_and_is_hydrostatic() {
 }
 
 /// A slab of the dam break's column four spacings deep between walls without friction is the
-/// 2D dam break at the same spacing: the z walls' particles give every particle its full
-/// neighbourhood, and nothing moves along z.
+/// 2D dam break at the same spacing (`cargo bench --bench sph -- slab` runs it finer).
 #[test]
 fn a_thin_3d_slab_follows_the_2d_dam_break() {
     let across = 20;
-    let mut flat = Scene::load("sph-dam-break")
-        .unwrap()
-        .sph()
-        .cloned()
-        .unwrap();
-    flat.spacing = flat.blocks[0].size()[0] / across as f64;
-    // 3D DFSPH runs at SPlisHSPlasH's 3D support of 2 spacings (validation refuses more).
-    (flat.wall_friction, flat.support) = (0.0, 2.0);
-    let mut slab = dam_break_3d(across, 4.0 * flat.spacing);
-    (slab.wall_friction, slab.support) = (0.0, 2.0);
+    let (flat, slab) = validation::slab_and_flat(across, 4);
     let f2 = validation::dam_break_front::<D2>(&flat).unwrap();
     let f3 = validation::dam_break_front::<D3>(&slab).unwrap();
     assert_eq!(f3.particles, 4 * f2.particles);

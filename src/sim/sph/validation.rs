@@ -95,6 +95,28 @@ pub fn peers_dam_break_3d(across: u32) -> scene::Sph {
     c
 }
 
+/// The built-in dam break at `across` particles across its column in 2D, and the same column
+/// as a 3D slab `layers` spacings deep between walls (the 3D scene's z walls give every particle
+/// its full neighbourhood, and nothing drives motion along z): both at support 2 (3D DFSPH's)
+/// and without wall friction, so the slab must reproduce the 2D front.
+pub fn slab_and_flat(across: u32, layers: u32) -> (scene::Sph, scene::Sph) {
+    let mut flat = Scene::load("sph-dam-break")
+        .expect("the built-in scene is valid")
+        .sph()
+        .cloned()
+        .expect("it is an SPH scene");
+    let a = flat.blocks[0].size()[0];
+    flat.spacing = a / across as f64;
+    (flat.wall_friction, flat.support) = (0.0, 2.0);
+    let mut slab = flat.clone();
+    let depth = f64::from(layers) * flat.spacing;
+    let ([x0, y0, _], [x1, y1, _]) = (flat.domain.min(), flat.domain.max());
+    slab.domain = SphBox::d3([x0, y0, 0.0, x1, y1, depth]);
+    slab.blocks = vec![SphBox::d3([x0, y0, 0.0, x0 + a, y0 + a, depth])];
+    slab.look = Some(scene::Look::Particles);
+    (flat, slab)
+}
+
 /// Run the built-in `sph-dam-break` at `spacing` (the front is the rightmost particle).
 pub fn dam_break_error(spacing: f64) -> DamBreakError {
     let mut c = Scene::load("sph-dam-break")
