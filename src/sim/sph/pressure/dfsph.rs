@@ -90,6 +90,18 @@ struct Divergence {
 /// step of the dam break; ω = 0.7 diverged in the resting tank; 0.5 converges in both.
 const RELAX: f64 = 0.5;
 
+/// ω in 3D (support 2 spacings, ~33 neighbours). On the peers' 3D dam break at 24 across,
+/// density iterations a step over the first 0.1 s: 9.84 at 0.5, 8.21 at 0.6, 7.03 at 0.7, and
+/// at 0.8 the run blew up; the front moved by 0.02 points (x99 mean 2.30 → 2.32 %). 0.6 keeps
+/// a margin below the blow-up; the resting tank (8,000 particles, 4 s) settles as at 0.5
+/// (kinetic energy 7.6e-7 of the potential scale, pressure within 2.76 % against 2.93 %).
+const RELAX_3D: f64 = 0.6;
+
+/// ω for the dimension `D`.
+fn relax<D: Dim>() -> f64 {
+    if D::N == 3 { RELAX_3D } else { RELAX }
+}
+
 /// The share of the last step's density-solve pressure the next step starts from.
 const WARM_START: f64 = 0.5;
 
@@ -322,7 +334,7 @@ impl<D: Dim> Dfsph<D> {
             WARM_START,
             dt,
         ));
-        let inv_dt2 = 1.0 / (dt * dt);
+        let (inv_dt2, relax) = (1.0 / (dt * dt), relax::<D>());
         let mut iterations = 0;
         let mut omega = 1.0;
         let (mut blend, mut last_error) = (true, f64::INFINITY);
@@ -340,7 +352,7 @@ impl<D: Dim> Dfsph<D> {
                     let residual = predicted - 1.0;
                     err += residual.max(0.0);
                     let ki = kappa[i];
-                    *dk = (ki + RELAX * residual * factor[i] * inv_dt2).max(0.0) - ki;
+                    *dk = (ki + relax * residual * factor[i] * inv_dt2).max(0.0) - ki;
                 }
                 err
             });
