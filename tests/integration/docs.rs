@@ -84,6 +84,18 @@ const NOT_RUN: &[(&str, &str)] = &[
         "a benchmark, not a check",
     ),
     (
+        "cargo bench --bench sph -- roofline",
+        "a benchmark, not a check",
+    ),
+    (
+        "cargo bench --bench sph -- slab",
+        "a benchmark, not a check",
+    ),
+    (
+        "cargo bench --bench sph -- hydrostatic3d",
+        "a benchmark, not a check",
+    ),
+    (
         "cargo run --release -p splash-peers",
         "builds salva2d, outside the default workspace members",
     ),
@@ -93,6 +105,10 @@ const NOT_RUN: &[(&str, &str)] = &[
     ),
     (
         "SPLASH_PEERS_PYTHON=venv/bin/python cargo run --release -p splash-peers -- dam-break",
+        "needs a Python environment with SPlisHSPlasH",
+    ),
+    (
+        "SPLASH_PEERS_PYTHON=venv/bin/python cargo run --release -p splash-peers -- dam-break-3d 37",
         "needs a Python environment with SPlisHSPlasH",
     ),
 ];
