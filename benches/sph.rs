@@ -45,7 +45,7 @@ use splash::sim::sph::dim::{D2, D3, Dim};
 use splash::sim::sph::roofline::Roofline;
 use splash::sim::sph::solver::Solver;
 use splash::sim::sph::validation::{
-    Fronts, MARTIN_MOYCE, dam_break_front, experiment_error, front_error, hydrostatic,
+    Fronts, dam_break_front, dam_break_run, experiment_error, front_error, hydrostatic,
     peers_dam_break, peers_dam_break_3d, slab_and_flat,
 };
 
@@ -154,31 +154,15 @@ fn peers3d(across: &[u32]) {
     for &n in across {
         let c = peers_dam_break_3d(n);
         let t0 = Instant::now();
-        let mut s = Solver::<D3>::new(&c);
-        let setup = t0.elapsed().as_secs_f64();
-        let a = c.blocks[0].size()[0];
-        let (mut max, mut p99, mut xs) = (Vec::new(), Vec::new(), Vec::new());
-        let t1 = Instant::now();
-        for (t_star, _) in MARTIN_MOYCE {
-            s.advance_to(t_star * (a / c.gravity).sqrt(), u32::MAX)
-                .unwrap();
-            xs.clear();
-            xs.extend(s.fluid.pos.iter().map(|p| p.x));
-            xs.sort_by(f64::total_cmp);
-            let last = xs.len() - 1;
-            max.push((t_star, xs[last] / a));
-            p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
-        }
-        let wall = t1.elapsed().as_secs_f64();
-        let (pairs, roof) = pair_rates(&s, wall);
+        let run = dam_break_run::<D3>(&c).unwrap();
+        // The steps' wall apart, the rest of the run is the set-up and the front measurements.
+        let (s, wall) = (&run.solver, run.wall);
+        let setup = t0.elapsed().as_secs_f64() - wall;
+        let (pairs, roof) = pair_rates(s, wall);
         let p = &s.progress;
-        let e = experiment_error(&Fronts {
-            particles: s.len(),
-            max,
-            p99,
-        });
+        let e = experiment_error(&run.fronts);
         println!(
-            "{n:>4} across {:>7} particles ({} wall)  set-up {setup:.2} s  steps {wall:.2} s  {} steps  {:.3e} particle-steps/s  {:.2} density iterations a step  {pairs:.3e} pair evaluations/s ({:.1} % of the dense roofline's {roof:.3e})  x99 {:.2} % ({:.2} %)  max x {:.2} % ({:.2} %)",
+            "{n:>4} across {:>7} particles ({} wall)  set-up and fronts {setup:.2} s  steps {wall:.2} s  {} steps  {:.3e} particle-steps/s  {:.2} density iterations a step  {pairs:.3e} pair evaluations/s ({:.1} % of the dense roofline's {roof:.3e})  x99 {:.2} % ({:.2} %)  max x {:.2} % ({:.2} %)",
             s.len(),
             s.boundary.len(),
             p.substeps,

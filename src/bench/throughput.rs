@@ -5,8 +5,6 @@
 //! evaluations per second against the dense roofline measured at its size, and simulated seconds
 //! per wall second.
 
-use std::time::Instant;
-
 use super::{Sample, Study};
 use crate::scene::{self, SolverKind};
 use crate::sim::SimError;
@@ -14,7 +12,8 @@ use crate::sim::sph::dim::{D2, D3, Dim};
 use crate::sim::sph::roofline::Roofline;
 use crate::sim::sph::solver::Solver;
 use crate::sim::sph::validation::{
-    Fronts, MARTIN_MOYCE, experiment_error, peers_dam_break, peers_dam_break_3d,
+    DamBreakRun, Fronts, MARTIN_MOYCE, dam_break_run, experiment_error, peers_dam_break,
+    peers_dam_break_3d,
 };
 
 pub const NAME: &str = "sph-throughput";
@@ -32,40 +31,28 @@ struct Run {
 }
 
 /// The dam break of `c` to T = 3.2 with the front taken at Martin & Moyce's times (outside
-/// the timing), then the dense roofline at its size.
+/// the timing), and the dense roofline at its size and mean neighbour count, measured before
+/// and after it (the best of the two).
 fn run<D: Dim>(c: &scene::Sph) -> Result<Run, SimError> {
-    let a = c.blocks[0].size()[0];
-    let x0 = c.domain.min()[0];
-    let mut s = Solver::<D>::new(c);
-    let (mut max, mut p99, mut xs) = (Vec::new(), Vec::new(), Vec::new());
-    let mut wall = 0.0;
-    let mut t_end = 0.0;
-    for (t_star, _) in MARTIN_MOYCE {
-        t_end = t_star * (a / c.gravity).sqrt();
-        let t0 = Instant::now();
-        s.advance_to(t_end, c.max_substeps.saturating_mul(1000))?;
-        wall += t0.elapsed().as_secs_f64();
-        s.check()?;
-        xs.clear();
-        xs.extend(s.fluid.pos.iter().map(|&p| D::xyz(p)[0] - x0));
-        xs.sort_by(f64::total_cmp);
-        let last = xs.len() - 1;
-        max.push((t_star, xs[last] / a));
-        p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
-    }
+    // The lattice's neighbour count stands in for the run's before it has run.
+    let before = Roofline::measure::<D>(Solver::<D>::new(c).len(), if D::N == 3 { 32 } else { 28 });
+    let DamBreakRun {
+        fronts,
+        solver: s,
+        wall,
+    } = dam_break_run::<D>(c)?;
+    let t_end = MARTIN_MOYCE[MARTIN_MOYCE.len() - 1].0 * (c.blocks[0].size()[0] / c.gravity).sqrt();
     let e = s.pair_evals;
     let steps = s.progress.substeps_particles as f64;
     let neighbours = (e.search as f64 / steps.max(1.0)).round() as usize;
-    let roofline = Roofline::measure::<D>(s.len(), neighbours).rate_for(&e);
+    let roofline = Roofline::measure::<D>(s.len(), neighbours)
+        .best(before)
+        .rate_for(&e);
     Ok(Run {
         dims: D::N,
         particles: s.len(),
         wall,
-        fronts: Fronts {
-            particles: s.len(),
-            max,
-            p99,
-        },
+        fronts,
         particle_steps: steps / wall,
         pairs: e.total() as f64 / wall,
         roofline,

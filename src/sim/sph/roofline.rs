@@ -78,6 +78,17 @@ impl Roofline {
         }
     }
 
+    /// Each kind's faster rate of two measurements (a shared machine only ever slows a
+    /// measurement down: a run's figure is set against the best the machine did around it).
+    pub fn best(self, other: Roofline) -> Roofline {
+        Roofline {
+            search: self.search.max(other.search),
+            viscosity: self.viscosity.max(other.viscosity),
+            rate: self.rate.max(other.rate),
+            apply: self.apply.max(other.apply),
+        }
+    }
+
     /// The seconds the dense loops take for `e`.
     pub fn seconds(&self, e: &PairEvals) -> f64 {
         e.search as f64 / self.search

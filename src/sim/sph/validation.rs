@@ -145,16 +145,32 @@ pub fn experiment_error(f: &Fronts) -> DamBreakError {
 /// The front Z = x/a of a dam break set up by `c` (2D or 3D, `D`) at each of Martin & Moyce's
 /// times T. The column is `c.blocks[0]`, against the left wall.
 pub fn dam_break_front<D: Dim>(c: &scene::Sph) -> Result<Fronts, SimError> {
+    dam_break_run::<D>(c).map(|run| run.fronts)
+}
+
+/// A finished dam-break run: its fronts, the solver as it ended (its work counters), and the
+/// wall seconds of its steps alone (the front measurements apart).
+pub struct DamBreakRun<D: Dim> {
+    pub fronts: Fronts,
+    pub solver: Solver<D>,
+    pub wall: f64,
+}
+
+/// `dam_break_front`, keeping the solver and timing the steps.
+pub fn dam_break_run<D: Dim>(c: &scene::Sph) -> Result<DamBreakRun<D>, SimError> {
     let a = c.blocks[0].size()[0];
     let x0 = c.domain.min()[0];
     let mut s = Solver::<D>::new(c);
     let (mut max, mut p99) = (Vec::new(), Vec::new());
     let mut xs = Vec::new();
+    let mut wall = 0.0;
     for (t_star, _) in MARTIN_MOYCE {
+        let t0 = std::time::Instant::now();
         s.advance_to(
             t_star * (a / c.gravity).sqrt(),
             c.max_substeps.saturating_mul(1000),
         )?;
+        wall += t0.elapsed().as_secs_f64();
         s.check()?;
         xs.clear();
         xs.extend(s.fluid.pos.iter().map(|&p| D::xyz(p)[0] - x0));
@@ -163,10 +179,14 @@ pub fn dam_break_front<D: Dim>(c: &scene::Sph) -> Result<Fronts, SimError> {
         max.push((t_star, xs[last] / a));
         p99.push((t_star, xs[(0.99 * last as f64).round() as usize] / a));
     }
-    Ok(Fronts {
-        particles: s.len(),
-        max,
-        p99,
+    Ok(DamBreakRun {
+        fronts: Fronts {
+            particles: s.len(),
+            max,
+            p99,
+        },
+        solver: s,
+        wall,
     })
 }
 
