@@ -94,7 +94,7 @@ fn validate_layout(v: &mut Validator, s: &Sph) {
             &format!(
                 "is {size}: at sph.spacing = {} its neighbour grid (cells of h/{GRID_REACH} = {} m) would have {} cells, more than {MAX_GRID_CELLS}; use a smaller domain or a larger sph.spacing",
                 s.spacing,
-                number(layout.h / GRID_REACH as f64),
+                short(layout.h / GRID_REACH as f64),
                 count(cells)
             ),
         );
@@ -547,6 +547,11 @@ mod tests {
             .to_string();
         assert!(e.contains("1.11e15 cells, more than 16777216"), "{e}");
         assert!(e.contains("larger sph.spacing"), "{e}");
+        // A derived size is written short, the user's own value as given.
+        let third = "[sph]\ndomain = [0, 0, 0, 4.0, 0.75, 0.5]\nblocks = [[0, 0, 0, 0.5, 0.5, 0.5]]\nspacing = 0.0045454545454545\nsupport = 2.0\n";
+        let e = parse(third).unwrap_err().to_string();
+        assert!(e.contains("sph.spacing = 0.0045454545454545 its"), "{e}");
+        assert!(e.contains("(cells of h/2 = 0.004545 m)"), "{e}");
         let e = parse(&scene("[0, 0, 1e300, 1e300]", ""))
             .unwrap_err()
             .to_string();
