@@ -353,6 +353,19 @@ fn convergence(reference: u32) {
     }
 }
 
+/// The particle counts across given after the mode word at `k`, or `default` if none.
+fn across_after(args: &[String], k: usize, default: &[u32]) -> Vec<u32> {
+    let across: Vec<u32> = args[k + 1..]
+        .iter()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    if across.is_empty() {
+        default.to_vec()
+    } else {
+        across
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let has = |w: &str| args.iter().any(|a| a == w);
@@ -364,25 +377,9 @@ fn main() {
     } else if has("peers") {
         peers();
     } else if let Some(k) = args.iter().position(|a| a == "peers3d") {
-        let across: Vec<u32> = args[k + 1..]
-            .iter()
-            .filter_map(|v| v.parse().ok())
-            .collect();
-        peers3d(if across.is_empty() {
-            &[37, 58]
-        } else {
-            &across
-        });
+        peers3d(&across_after(&args, k, &[37, 58]));
     } else if let Some(k) = args.iter().position(|a| a == "slab") {
-        let across: Vec<u32> = args[k + 1..]
-            .iter()
-            .filter_map(|v| v.parse().ok())
-            .collect();
-        slab(if across.is_empty() {
-            &[20, 40, 80]
-        } else {
-            &across
-        });
+        slab(&across_after(&args, k, &[20, 40, 80]));
     } else if has("hydrostatic3d") {
         hydrostatic_3d();
     } else if has("roofline") {
